@@ -1,0 +1,259 @@
+"""The AIRR scene as data: :class:`SceneConfig` (also the Hydra schema) and the pure function
+from a config to a Mitsuba scene dict.
+
+Geometry (DESIGN.md section 3; lengths in mm, angles in degrees at this edge):
+
+* beam splitter: the plane z = x through the origin, thin, reflectance ``bs_reflectance``,
+  transmittance ``bs_transmittance``;
+* mid-air image plane: z = L (``floating_distance_mm``); its centre (0, 0, L) is the centre
+  of the camera's view;
+* source display: the plane x = L, facing -x, a square of ``display_size_mm`` centred on
+  (L, 0, 0), the mirror image of the mid-air image plane in the beam splitter;
+* retroreflector sheet: the plane z = -d_rr (``retroreflector_distance_mm``), facing +z;
+* camera: a pinhole at ``camera_distance_mm`` from (0, 0, L) looking at it, rotated by
+  ``observation_angle_deg`` about the image's vertical (y) axis; its film covers a square of
+  ``image_size_mm`` of the mid-air image plane at ``resolution``² pixels, box filter.
+
+Image coordinates: a source image S[row, col] is given in mid-air-image coordinates, i.e.
+``col`` runs along +x and ``row`` along -y of the image plane (the rendered image's own
+layout), and covers the whole display. The source point (L, y, z) shows what the image
+point (x = z, y) shows without blur.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+#: Largest |observation angle| the renderer supports: beyond it the camera ray meets the
+#: beam splitter too obliquely (it grazes it at 45 degrees) and the sheet's internal angle
+#: leaves the bulk of the shift tables' validated range.
+MAX_OBSERVATION_ANGLE_DEG = 40.0
+
+
+@dataclass
+class SceneConfig:
+    """Everything that fixes an AIRR scene except the fitted parameters (a, c_mm, mu).
+
+    Lengths in mm, angles in degrees, luminances linear (the source's bright level is
+    ``bright_level``). The dataclass is also the Hydra schema (``conf/scene``).
+    """
+
+    # --- geometry -------------------------------------------------------------------------
+    floating_distance_mm: float = 100.0  #: L: beam splitter -> mid-air image (= -> source)
+    retroreflector_distance_mm: float = 150.0  #: d_rr: sheet -> beam splitter, on axis
+    observation_angle_deg: float = 0.0  #: camera rotation about the image's vertical axis
+    camera_distance_mm: float = 400.0  #: pinhole -> image centre
+    image_size_mm: float = 12.8  #: side of the square of the image plane the film covers
+    display_size_mm: float = 120.0  #: side of the square source display
+    # --- sampling -------------------------------------------------------------------------
+    resolution: int = 128  #: pixels per side of the rendered image
+    spp: int = 64  #: samples per pixel
+    seed: int = 0  #: Monte Carlo seed (same seed, same image)
+    # --- source pattern -------------------------------------------------------------------
+    edge_angle_deg: float = 5.0  #: slanted edge, degrees off vertical (bright on +x side)
+    dark_level: float = 0.1  #: source luminance on the dark side
+    bright_level: float = 1.0  #: source luminance on the bright side
+    source_image: str | None = None  #: optional image file replacing the edge (covers the display)
+    source_texture_resolution: int = 2048  #: texels per side of the edge texture
+    # --- beam splitter --------------------------------------------------------------------
+    bs_reflectance: float = 0.5
+    bs_transmittance: float = 0.5
+    # --- sheet: fixed properties of the retroreflector ------------------------------------
+    alpha: float = 0.1  #: GGX roughness of the surface coating
+    eta: float = 1.49  #: refractive index of the coating / prism (sheet over air)
+    lattice_azimuth_deg: float = 0.0  #: azimuth of the corner-cube lattice (e1) in the sheet
+    k_lobes: float = 10.0  #: sinc² lobe truncation |a u| <= K pi
+    # --- model switches (which terms the render includes) ---------------------------------
+    diffraction: bool = True  #: sample the sinc² retro lobe (off: exact retroreflection)
+    ray_shift: bool = True  #: displace the exit point by c * s (off: no shift)
+    effective_area: bool = True  #: weight the retro term by the effective-area fraction
+    angle_dependent_shift: bool = True  #: tables at the internal angle (off: normal incidence)
+    stray_paths: bool = False  #: also trace surface reflection and the other BS branch
+    shift_table: str | None = None  #: ray-shift table file (None: the bundled one)
+
+    def validate(self) -> "SceneConfig":
+        """Checks every field; returns ``self``.
+
+        Raises:
+            ValueError: naming the first bad field, its value and the allowed range.
+        """
+        positive = (
+            "floating_distance_mm",
+            "retroreflector_distance_mm",
+            "camera_distance_mm",
+            "image_size_mm",
+            "display_size_mm",
+            "eta",
+            "alpha",
+            "k_lobes",
+        )
+        for name in positive:
+            _check_finite(name, getattr(self, name), low=0.0, low_open=True)
+        for name in ("resolution", "spp", "source_texture_resolution"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
+                raise ValueError(
+                    f"SceneConfig: {name}={value!r} must be a positive integer."
+                )
+        if self.source_texture_resolution < 2:
+            raise ValueError(
+                f"SceneConfig: source_texture_resolution={self.source_texture_resolution!r} "
+                "must be at least 2."
+            )
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ValueError(f"SceneConfig: seed={self.seed!r} must be a non-negative integer.")
+        _check_finite(
+            "observation_angle_deg",
+            self.observation_angle_deg,
+            low=-MAX_OBSERVATION_ANGLE_DEG,
+            high=MAX_OBSERVATION_ANGLE_DEG,
+        )
+        _check_finite("edge_angle_deg", self.edge_angle_deg, low=-45.0, high=45.0)
+        _check_finite("lattice_azimuth_deg", self.lattice_azimuth_deg)
+        _check_finite("eta", self.eta, low=1.0, low_open=True)
+        _check_finite("alpha", self.alpha, low=0.0, high=1.0, low_open=True)
+        for name in ("bs_reflectance", "bs_transmittance"):
+            _check_finite(name, getattr(self, name), low=0.0, high=1.0)
+        if self.bs_reflectance + self.bs_transmittance > 1.0 + 1e-9:
+            raise ValueError(
+                "SceneConfig: bs_reflectance + bs_transmittance = "
+                f"{self.bs_reflectance + self.bs_transmittance!r} must not exceed 1."
+            )
+        _check_finite("dark_level", self.dark_level, low=0.0)
+        _check_finite("bright_level", self.bright_level, low=0.0)
+        if self.dark_level > self.bright_level:
+            raise ValueError(
+                f"SceneConfig: dark_level={self.dark_level!r} must not exceed "
+                f"bright_level={self.bright_level!r}."
+            )
+        half_view = 0.5 * self.image_size_mm
+        if half_view >= 0.5 * self.display_size_mm:
+            raise ValueError(
+                f"SceneConfig: display_size_mm={self.display_size_mm!r} must exceed "
+                f"image_size_mm={self.image_size_mm!r} (the display must fill the view)."
+            )
+        return self
+
+    # --- derived quantities -------------------------------------------------------------
+    @property
+    def pixel_pitch_mm(self) -> float:
+        """Pixel pitch at the mid-air image plane (mm)."""
+        return self.image_size_mm / self.resolution
+
+    @property
+    def path_length_mm(self) -> float:
+        """On-axis path length R from the sheet to the mid-air image (mm): d_rr + L."""
+        return self.retroreflector_distance_mm + self.floating_distance_mm
+
+    def replace(self, **changes: Any) -> "SceneConfig":
+        """A copy with some fields changed (``dataclasses.replace``)."""
+        return dataclasses.replace(self, **changes)
+
+    def key(self) -> tuple:
+        """A hashable key of every field (for caching compiled scenes)."""
+        return tuple(getattr(self, f.name) for f in dataclasses.fields(self))
+
+
+def _check_finite(
+    name: str,
+    value: Any,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+) -> None:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"SceneConfig: {name}={value!r} must be a number.") from None
+    if not math.isfinite(x):
+        raise ValueError(f"SceneConfig: {name}={value!r} must be finite.")
+    if low is not None and (x < low or (low_open and x == low)):
+        bound = f"> {low}" if low_open else f">= {low}"
+        rng = f"{bound}" + (f" and <= {high}" if high is not None else "")
+        raise ValueError(f"SceneConfig: {name}={value!r} out of range; allowed: {rng}.")
+    if high is not None and x > high:
+        rng = (f">= {low} and " if low is not None else "") + f"<= {high}"
+        raise ValueError(f"SceneConfig: {name}={value!r} out of range; allowed: {rng}.")
+
+
+def config_from_mapping(mapping: Any) -> SceneConfig:
+    """A validated :class:`SceneConfig` from a dict or OmegaConf node (unknown keys refused)."""
+    if isinstance(mapping, SceneConfig):
+        return mapping.validate()
+    try:
+        from omegaconf import DictConfig, OmegaConf
+
+        if isinstance(mapping, DictConfig):
+            mapping = OmegaConf.to_container(mapping, resolve=True)
+    except ImportError:  # pragma: no cover - omegaconf is a dependency
+        pass
+    names = {f.name for f in dataclasses.fields(SceneConfig)}
+    unknown = sorted(set(mapping) - names)
+    if unknown:
+        raise ValueError(
+            f"SceneConfig: unknown field(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}."
+        )
+    return SceneConfig(**mapping).validate()
+
+
+# --- geometry helpers shared by the scene dict, the integrator and the reduced model -------
+
+
+def camera_frame(cfg: SceneConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Camera origin, look-at target and up vector (world, mm)."""
+    theta = math.radians(cfg.observation_angle_deg)
+    target = np.array([0.0, 0.0, cfg.floating_distance_mm])
+    origin = target + cfg.camera_distance_mm * np.array([math.sin(theta), 0.0, math.cos(theta)])
+    return origin, target, np.array([0.0, 1.0, 0.0])
+
+
+def camera_fov_deg(cfg: SceneConfig) -> float:
+    """Horizontal field of view that shows ``image_size_mm`` at ``camera_distance_mm``."""
+    return math.degrees(2.0 * math.atan(0.5 * cfg.image_size_mm / cfg.camera_distance_mm))
+
+
+def edge_source_image(cfg: SceneConfig, resolution: int | None = None) -> np.ndarray:
+    """The slanted-edge source pattern over the whole display, float32 (n, n).
+
+    Bright where x cos(theta_e) - y sin(theta_e) > 0 (theta_e = ``edge_angle_deg`` off
+    vertical). Texel values are the bright fraction of a texel-wide box across the edge
+    (a linear ramp of width |cos| + |sin| texels), so the bilinear texture is continuous
+    and its positions carry gradients, unlike a step.
+    """
+    n = int(resolution or cfg.source_texture_resolution)
+    half = 0.5 * cfg.display_size_mm
+    texel = cfg.display_size_mm / n
+    centres = -half + texel * (np.arange(n) + 0.5)
+    x = centres[None, :]
+    y = -centres[:, None]  # row 0 at the top (+y)
+    th = math.radians(cfg.edge_angle_deg)
+    nx, ny = math.cos(th), -math.sin(th)
+    signed = (x * nx + y * ny) / texel  # distance to the edge in texels
+    w = abs(nx) + abs(ny)
+    frac = np.clip(signed / w + 0.5, 0.0, 1.0)
+    img = cfg.dark_level + (cfg.bright_level - cfg.dark_level) * frac
+    return img.astype(np.float32)
+
+
+def midair_pixel_centres_mm(cfg: SceneConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Image-plane x (columns) and y (rows) of the pixel centres at 0 degrees (mm)."""
+    n = cfg.resolution
+    p = cfg.pixel_pitch_mm
+    c = -0.5 * cfg.image_size_mm + p * (np.arange(n) + 0.5)
+    return c, -c
+
+
+__all__ = [
+    "MAX_OBSERVATION_ANGLE_DEG",
+    "SceneConfig",
+    "camera_fov_deg",
+    "camera_frame",
+    "config_from_mapping",
+    "edge_source_image",
+    "midair_pixel_centres_mm",
+]
+
