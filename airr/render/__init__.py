@@ -1,6 +1,20 @@
-"""Differentiable AIRR renderer on Mitsuba 3 (issue 3)."""
+"""Differentiable AIRR renderer on Mitsuba 3 (issue 3).
+
+Importing this package sets the Mitsuba variant (:func:`ensure_variant`) and registers the
+``airr_retroreflector`` BSDF and the ``airr`` integrator.
+"""
 from __future__ import annotations
 
 from airr.render.variant import ensure_variant
+from airr.render.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig
+from airr.render.api import render_midair, render_source
+from airr.render.module import AIRRRenderer
 
-__all__ = ["ensure_variant"]
+__all__ = [
+    "AIRRRenderer",
+    "MAX_OBSERVATION_ANGLE_DEG",
+    "SceneConfig",
+    "ensure_variant",
+    "render_midair",
+    "render_source",
+]

@@ -1,0 +1,123 @@
+"""Public rendering functions: :func:`render_midair` and :func:`render_source`.
+
+Validation and defaults live here; the torch <-> Dr.Jit conversion lives in
+:mod:`airr.render.interop`.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import torch
+
+from airr.render.scene import SceneConfig
+
+
+def _scalar(name: str, value: Any, low: float, high: float | None, low_open: bool) -> torch.Tensor:
+    """A float32 0-d tensor (graph kept) after a range check of its value."""
+    t = value if isinstance(value, torch.Tensor) else torch.tensor(float(value))
+    if t.numel() != 1:
+        raise ValueError(f"airr.render_midair(): {name} must be a scalar, got shape {tuple(t.shape)}.")
+    x = float(t.detach().reshape(()))
+    bad = not math.isfinite(x) or x < low or (low_open and x == low) or (high is not None and x > high)
+    if bad:
+        rng = ("> " if low_open else ">= ") + f"{low:g}" + (f" and <= {high:g}" if high is not None else "")
+        raise ValueError(f"airr.render_midair(): {name}={x!r} out of range; allowed: {rng}.")
+    return t.reshape(()).to(torch.float32)
+
+
+def _positive_int(fn: str, name: str, value: Any, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"{fn}: {name}={value!r} must be an integer >= {minimum}.")
+    return value
+
+
+def _source_tensor(fn: str, source: Any) -> torch.Tensor:
+    t = torch.as_tensor(source)
+    if t.ndim != 2 or t.shape[0] < 2 or t.shape[1] < 2:
+        raise ValueError(
+            f"{fn}: source must be a 2-D (H, W) image with H, W >= 2 covering the display, "
+            f"got shape {tuple(t.shape)}."
+        )
+    if not torch.isfinite(t.detach()).all():
+        raise ValueError(f"{fn}: source contains NaN or Inf values.")
+    if (t.detach() < 0).any():
+        raise ValueError(f"{fn}: source has negative values; luminance must be >= 0.")
+    return t.to(torch.float32)
+
+
+def render_midair(
+    scene: SceneConfig,
+    a: float | torch.Tensor,
+    c_mm: float | torch.Tensor,
+    mu: float | torch.Tensor,
+    *,
+    spp: int | None = None,
+    seed: int | None = None,
+    source: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """Renders the mid-air image of an AIRR scene.
+
+    Args:
+        scene: the scene (geometry, camera, source, sheet's fixed properties).
+        a: diffraction lobe parameter (1/rad; larger is narrower), > 0.
+        c_mm: corner size (mm), > 0.
+        mu: retroreflectance, in [0, 1].
+        spp: samples per pixel (default ``scene.spp``).
+        seed: Monte Carlo seed (default ``scene.seed``); the same seed gives the same image.
+        source: optional (H, W) source image in mid-air-image layout (row 0 at +y, col 0 at
+            -x) covering the display square; default: the scene's own source.
+
+    Returns:
+        (resolution, resolution) float32 tensor of linear luminance (the source's bright
+        level is ``scene.bright_level``), on the CPU. Differentiable in ``a``, ``c_mm``,
+        ``mu`` and ``source`` where they require grad: call with gradients enabled or
+        nothing is recorded.
+
+    Raises:
+        ValueError: naming the bad argument or field and the allowed range.
+    """
+    fn = "airr.render_midair()"
+    scene.validate()
+    a_t = _scalar("a", a, 0.0, None, True)
+    c_t = _scalar("c_mm", c_mm, 0.0, None, True)
+    mu_t = _scalar("mu", mu, 0.0, 1.0, False)
+    spp = _positive_int(fn, "spp", scene.spp if spp is None else spp)
+    seed = _positive_int(fn, "seed", scene.seed if seed is None else seed, minimum=0)
+    from airr.render.interop import SCENES
+
+    if source is None:
+        return SCENES.get(scene).render(a_t, c_t, mu_t, spp=spp, seed=seed)
+    src = _source_tensor(fn, source)
+    compiled = SCENES.get(scene, source_shape=tuple(src.shape))
+    return compiled.render(a_t, c_t, mu_t, spp=spp, seed=seed, source=src)
+
+
+def render_source(
+    scene: SceneConfig,
+    *,
+    spp: int | None = None,
+    seed: int | None = None,
+    source: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """The camera's direct view of the source, as if it stood at the mid-air image plane.
+
+    The reference of the luminance ratio (Eq. 8): mean(bright side of the mid-air image) /
+    mean(the same pixels here).
+
+    Returns:
+        (resolution, resolution) float32 tensor, same layout and units as
+        :func:`render_midair`.
+    """
+    fn = "airr.render_source()"
+    scene.validate()
+    spp = _positive_int(fn, "spp", scene.spp if spp is None else spp)
+    seed = _positive_int(fn, "seed", scene.seed if seed is None else seed, minimum=0)
+    from airr.render.interop import SCENES
+
+    one = torch.tensor(1.0)
+    if source is None:
+        return SCENES.get(scene, direct_view=True).render(one, one, one, spp=spp, seed=seed)
+    src = _source_tensor(fn, source)
+    compiled = SCENES.get(scene, direct_view=True, source_shape=tuple(src.shape))
+    return compiled.render(one, one, one, spp=spp, seed=seed, source=src)

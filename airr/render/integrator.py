@@ -1,0 +1,178 @@
+"""The ``airr`` integrator: camera paths through the beam splitter, the sheet and the source.
+
+The scene (built by :func:`airr.render.mitsuba_scene.scene_dict`) has three shapes with the
+ids ``beam_splitter``, ``sheet`` (BSDF ``airr_retroreflector``) and ``source`` (an area
+emitter with a bitmap texture). Paths are traced from the camera (DESIGN.md section 3):
+
+* image-forming path (always): transmit through the beam splitter (weight T_bs), hit the
+  sheet and sample its retro component (lobe direction, reparameterised in ``a``), move the
+  exit point by the ray shift (linear in ``c_mm``), reflect at the beam splitter (R_bs) and
+  read the source's radiance. Every step is forced, so no sample is spent elsewhere.
+* stray paths (``stray_paths=True``): the beam splitter chooses reflection or transmission
+  stochastically (probability R/(R+T), weight R+T) and the sheet samples both of its
+  components, for up to ``max_depth`` interactions; the surface-reflection ghost and the
+  other beam-splitter branches then add to the image.
+* direct view (``direct_view=True``): the camera sees the source as if it stood at the
+  mid-air image plane (no beam splitter, no sheet), for the luminance ratio (Eq. 8).
+
+Loop state carries the paper's symbols: ``beta`` the path throughput, ``L`` the radiance.
+Every operation on attached quantities is differentiable: ray origins, directions,
+``scene.ray_intersect`` and the bilinear emitter texture (DESIGN.md section 7).
+"""
+from __future__ import annotations
+
+import drjit as dr
+import mitsuba as mi
+
+from airr.render.variant import ensure_variant
+
+ensure_variant()
+
+#: Offset (mm) along a new ray so that it does not hit the surface it leaves. The scene's
+#: lengths are hundreds of mm, where float32 spacing is about 1e-5 mm.
+_EPS_MM = 1e-3
+_BS_NORMAL = (0.7071067811865476, 0.0, -0.7071067811865476)
+
+
+def _reflect_bs(d: mi.Vector3f) -> mi.Vector3f:
+    n = mi.Vector3f(*_BS_NORMAL)
+    return d - 2.0 * dr.dot(d, n) * n
+
+
+class AIRRIntegrator(mi.SamplingIntegrator):
+    """AIRR path tracer (see the module docstring)."""
+
+    def __init__(self, props: mi.Properties) -> None:
+        super().__init__(props)
+        self.bs_reflectance = float(props.get("bs_reflectance", 0.5))
+        self.bs_transmittance = float(props.get("bs_transmittance", 0.5))
+        self.stray_paths = bool(props.get("stray_paths", False)) if props.has_property("stray_paths") else False
+        self.ray_shift = bool(props.get("ray_shift", True)) if props.has_property("ray_shift") else True
+        self.direct_view = bool(props.get("direct_view", False)) if props.has_property("direct_view") else False
+        self.floating_distance_mm = float(props.get("floating_distance_mm", 100.0))
+        self.max_depth = int(props.get("max_depth", 6))
+        self._parts = None
+
+    # --- the scene's parts, found once by id ---------------------------------------------
+    def parts(self, scene: mi.Scene):
+        if self._parts is None or self._parts[0] is not scene:
+            found = {}
+            for shape in scene.shapes():
+                found[shape.id()] = shape
+            missing = {"beam_splitter", "sheet", "source"} - set(found)
+            if missing:
+                raise ValueError(
+                    f"airr integrator: the scene lacks shape(s) {sorted(missing)}; build it with "
+                    "airr.render.mitsuba_scene.scene_dict()."
+                )
+            self._parts = (
+                scene,
+                mi.ShapePtr(found["beam_splitter"]),
+                mi.ShapePtr(found["sheet"]),
+                mi.ShapePtr(found["source"]),
+                found["sheet"].bsdf(),
+                found["source"].emitter(),
+            )
+        return self._parts[1:]
+
+    def sample(self, scene, sampler, ray, medium=None, active=True):
+        active = mi.Bool(active)
+        if self.direct_view:
+            L = self._direct_view(scene, ray, active)
+        elif self.stray_paths:
+            L = self._all_paths(scene, sampler, ray, active)
+        else:
+            L = self._image_forming_path(scene, sampler, ray, active)
+        return mi.Spectrum(L), active, []
+
+    def _emitted(self, source_ptr, emitter, si, active):
+        front = active & (si.shape == source_ptr) & (mi.Frame3f.cos_theta(si.wi) > 0.0)
+        return dr.select(front, emitter.eval(si, front).x, 0.0)
+
+    def _image_forming_path(self, scene, sampler, ray, active):
+        bs_ptr, sheet_ptr, source_ptr, bsdf, emitter = self.parts(scene)
+        # camera -> beam splitter (transmit)
+        si = scene.ray_intersect(mi.Ray3f(ray), active)
+        ok = active & si.is_valid() & (si.shape == bs_ptr)
+        beta = mi.Float(self.bs_transmittance)
+        # -> sheet (retro component)
+        si = scene.ray_intersect(mi.Ray3f(si.p + _EPS_MM * ray.d, ray.d), ok)
+        ok &= si.is_valid() & (si.shape == sheet_ptr)
+        ctx = mi.BSDFContext(mi.TransportMode.Radiance, +mi.BSDFFlags.All, 1)
+        bs, weight = bsdf.sample(ctx, si, sampler.next_1d(ok), sampler.next_2d(ok), ok)
+        shift_sample = sampler.next_2d(ok)
+        ok &= bs.pdf > 0.0
+        beta *= weight.x
+        wo = si.to_world(bs.wo)
+        origin = si.p
+        if self.ray_shift:
+            origin = origin + bsdf.sample_shift(si, shift_sample)
+        # -> beam splitter (reflect)
+        si = scene.ray_intersect(mi.Ray3f(origin + _EPS_MM * si.n, wo), ok)
+        ok &= si.is_valid() & (si.shape == bs_ptr)
+        beta *= self.bs_reflectance
+        d = _reflect_bs(wo)
+        # -> source
+        si = scene.ray_intersect(mi.Ray3f(si.p + _EPS_MM * d, d), ok)
+        return dr.select(ok, beta * self._emitted(source_ptr, emitter, si, ok), 0.0)
+
+    def _all_paths(self, scene, sampler, ray, active):
+        bs_ptr, sheet_ptr, source_ptr, bsdf, emitter = self.parts(scene)
+        r_bs, t_bs = self.bs_reflectance, self.bs_transmittance
+        p_reflect = r_bs / max(r_bs + t_bs, 1e-12)
+        ctx = mi.BSDFContext()
+        L = mi.Float(0.0)
+        beta = mi.Float(1.0)
+        origin, direction = mi.Point3f(ray.o), mi.Vector3f(ray.d)
+        alive = mi.Bool(active)
+        for _ in range(self.max_depth):
+            si = scene.ray_intersect(mi.Ray3f(origin, direction), alive)
+            alive &= si.is_valid()
+            on_source = alive & (si.shape == source_ptr)
+            L += dr.select(on_source, beta * self._emitted(source_ptr, emitter, si, on_source), 0.0)
+            on_bs = alive & (si.shape == bs_ptr)
+            on_sheet = alive & (si.shape == sheet_ptr)
+            # beam splitter: reflect or transmit
+            xi = sampler.next_1d(alive)
+            reflect = xi < p_reflect
+            d_bs = dr.select(reflect, _reflect_bs(direction), direction)
+            # sheet: either component
+            bs, weight = bsdf.sample(ctx, si, sampler.next_1d(alive), sampler.next_2d(alive), on_sheet)
+            shift_sample = sampler.next_2d(alive)
+            wo = si.to_world(bs.wo)
+            o_sheet = si.p
+            if self.ray_shift:
+                is_retro = bs.sampled_component == 1
+                o_sheet = o_sheet + dr.select(is_retro, bsdf.sample_shift(si, shift_sample), 0.0)
+            o_sheet = o_sheet + _EPS_MM * si.n
+            on_sheet &= bs.pdf > 0.0
+            beta = dr.select(on_bs, beta * (r_bs + t_bs), beta)
+            beta = dr.select(on_sheet, beta * weight.x, beta)
+            origin = dr.select(on_sheet, o_sheet, si.p + _EPS_MM * d_bs)
+            direction = dr.select(on_sheet, wo, d_bs)
+            alive = on_bs | on_sheet
+        return L
+
+    def _direct_view(self, scene, ray, active):
+        """The source seen as if it stood at the mid-air image plane z = L."""
+        _, _, source_ptr, _, emitter = self.parts(scene)
+        L_mm = self.floating_distance_mm
+        t = (L_mm - ray.o.z) / ray.d.z
+        q = ray.o + t * ray.d  # point on the image plane
+        # its mirror image in the beam splitter (x <-> z) is (L, q_y, q_x) on the source;
+        # read it with a ray arriving from the source's front (-x) side.
+        o = mi.Point3f(L_mm - 1.0, q.y, q.x)
+        si = scene.ray_intersect(mi.Ray3f(o, mi.Vector3f(1.0, 0.0, 0.0)), active)
+        return self._emitted(source_ptr, emitter, si, active & si.is_valid())
+
+    def aov_names(self):
+        return []
+
+    def to_string(self):
+        return (
+            f"AIRRIntegrator[R_bs={self.bs_reflectance}, T_bs={self.bs_transmittance}, "
+            f"stray_paths={self.stray_paths}, direct_view={self.direct_view}]"
+        )
+
+
+mi.register_integrator("airr", lambda props: AIRRIntegrator(props))

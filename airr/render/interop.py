@@ -1,0 +1,134 @@
+"""The one boundary between torch and Dr.Jit (STYLE.md: "one boundary").
+
+:class:`CompiledScene` holds a loaded Mitsuba scene for one :class:`SceneConfig` and renders
+it as a torch op through ``dr.wrap``: the sheet parameters (and, optionally, the source
+texture) arrive as torch tensors, are written into the scene's plugins as Dr.Jit arrays, the
+integrator renders with the AD graph kept (``evaluate=False``), and the image goes back to
+torch. Gradients flow from torch through that graph to a, c_mm, mu and the source pixels.
+
+Validation and defaults live in :mod:`airr.render.api`; this module trusts its input.
+"""
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+import torch
+
+from airr.render.scene import SceneConfig
+from airr.render.variant import ensure_variant
+
+ensure_variant()
+
+from airr.render.mitsuba_scene import scene_dict  # noqa: E402
+
+_SOURCE_KEY = "source.emitter.radiance.data"
+
+
+class CompiledScene:
+    """A loaded Mitsuba scene for one config, rendered as a differentiable torch op.
+
+    Built either with the config's own source (``source_shape=None``; renders take no
+    source) or for caller-supplied sources of one shape (every render passes one).
+    """
+
+    def __init__(self, cfg: SceneConfig, *, direct_view: bool = False, source_shape=None) -> None:
+        src = None
+        if source_shape is not None:
+            src = np.zeros(source_shape, dtype=np.float32)
+        self.cfg = cfg
+        self.scene = mi.load_dict(scene_dict(cfg, source=src, direct_view=direct_view))
+        self.integrator = self.scene.integrator()
+        self.sensor = self.scene.sensors()[0]
+        self.params = mi.traverse(self.scene)
+        sheet = [s for s in self.scene.shapes() if s.id() == "sheet"][0]
+        self.bsdf = sheet.bsdf()
+        self.source_shape = tuple(self.params[_SOURCE_KEY].shape[:2])
+        self._lock = threading.Lock()
+
+    def _set_parameters(self, a, c_mm, mu) -> None:
+        for name, value in (("a", a), ("c_mm", c_mm), ("mu", mu)):
+            v = mi.Float(value.array) if isinstance(value, mi.TensorXf) else mi.Float(value)
+            dr.make_opaque(v)
+            setattr(self.bsdf, name, v)
+
+    def _set_source(self, source) -> None:
+        if source is not None:
+            self.params[_SOURCE_KEY] = source
+            self.params.update()
+
+    def _render_dr(self, a, c_mm, mu, source, spp, seed):
+        self._set_parameters(a, c_mm, mu)
+        self._set_source(source)
+        img = self.integrator.render(
+            self.scene, self.sensor, seed=seed, spp=spp, develop=True, evaluate=False
+        )
+        h, w = img.shape[0], img.shape[1]
+        return mi.TensorXf(img.array, (h, w))
+
+    def render(
+        self,
+        a: torch.Tensor,
+        c_mm: torch.Tensor,
+        mu: torch.Tensor,
+        *,
+        spp: int,
+        seed: int,
+        source: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """Renders (resolution, resolution) float32; differentiable in the tensor inputs.
+
+        Args:
+            a, c_mm, mu: float32 scalar tensors (0-d).
+            spp, seed: samples per pixel and Monte Carlo seed.
+            source: optional float32 (H, W) source in mid-air-image layout (row 0 at +y);
+                it must have this scene's source shape.
+        """
+        with self._lock:
+            if source is None:
+                return _wrapped_plain(self, a, c_mm, mu, spp=spp, seed=seed)
+            # Mitsuba's texture rows run along +y from row 0: flip (differentiably)
+            tex = torch.flip(source, dims=(0,)).unsqueeze(-1).contiguous()
+            return _wrapped_source(self, a, c_mm, mu, tex, spp=spp, seed=seed)
+
+
+@dr.wrap(source="torch", target="drjit")
+def _wrapped_plain(compiled, a, c_mm, mu, spp, seed):
+    return compiled._render_dr(a, c_mm, mu, None, spp, seed)
+
+
+@dr.wrap(source="torch", target="drjit")
+def _wrapped_source(compiled, a, c_mm, mu, tex, spp, seed):
+    return compiled._render_dr(a, c_mm, mu, tex, spp, seed)
+
+
+class _SceneCache:
+    """Loaded scenes by config (loading costs ~0.1 s and compiles nothing by itself)."""
+
+    def __init__(self, size: int = 16) -> None:
+        self.size = size
+        self._items: OrderedDict = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, cfg: SceneConfig, *, direct_view: bool = False, source_shape=None) -> CompiledScene:
+        key = (cfg.key(), direct_view, source_shape)
+        with self._lock:
+            if key in self._items:
+                self._items.move_to_end(key)
+                return self._items[key]
+        compiled = CompiledScene(cfg, direct_view=direct_view, source_shape=source_shape)
+        with self._lock:
+            self._items[key] = compiled
+            while len(self._items) > self.size:
+                self._items.popitem(last=False)
+        return compiled
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+
+
+SCENES = _SceneCache()

@@ -1,0 +1,147 @@
+"""A pure function from a :class:`~airr.render.scene.SceneConfig` to a Mitsuba scene dict.
+
+Geometry and image conventions: :mod:`airr.render.scene`. The dict is plain data (easy to
+test and diff); :func:`scene_dict` imports the plugins so that ``mi.load_dict`` finds them.
+"""
+from __future__ import annotations
+
+import math
+import pathlib
+
+import mitsuba as mi
+import numpy as np
+
+from airr.render.scene import SceneConfig, camera_fov_deg, camera_frame, edge_source_image
+from airr.render.variant import ensure_variant
+
+ensure_variant()
+
+from airr.render import bsdf as _bsdf  # noqa: E402,F401  (registers airr_retroreflector)
+from airr.render import integrator as _integrator  # noqa: E402,F401  (registers airr)
+
+#: Side (mm) of the beam splitter and the sheet: large enough that no traced ray misses them.
+_PLANE_SIZE_MM = 4000.0
+
+
+def load_source_image(path: str | pathlib.Path) -> np.ndarray:
+    """Reads a source image file as a float32 (H, W) luminance array (linear, as stored)."""
+    import cv2
+
+    p = pathlib.Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"SceneConfig: source_image file {str(p)!r} does not exist.")
+    img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED | cv2.IMREAD_ANYDEPTH)
+    if img is None:
+        raise ValueError(f"SceneConfig: source_image file {str(p)!r} is not a readable image.")
+    if img.ndim == 3:
+        img = img[..., :3].mean(axis=2)
+    scale = {np.dtype(np.uint8): 255.0, np.dtype(np.uint16): 65535.0}.get(img.dtype, 1.0)
+    return (img.astype(np.float32) / scale).astype(np.float32)
+
+
+def source_array(cfg: SceneConfig) -> np.ndarray:
+    """The source pattern the scene shows: the configured image file, else the slanted edge."""
+    if cfg.source_image:
+        return load_source_image(cfg.source_image)
+    return edge_source_image(cfg)
+
+
+def bitmap_from_source(source: np.ndarray) -> mi.Bitmap:
+    """The emitter bitmap for a source in mid-air-image layout (row 0 at +y).
+
+    Mitsuba's texture v axis runs along the rectangle's local +y, i.e. world +y on the
+    source, and v = 0 is the bitmap's first row, so the rows are flipped here.
+    """
+    return mi.Bitmap(np.ascontiguousarray(source[::-1, :, None], dtype=np.float32))
+
+
+def scene_dict(
+    cfg: SceneConfig,
+    a: float = 600.0,
+    c_mm: float = 0.2,
+    mu: float = 0.8,
+    *,
+    source: np.ndarray | None = None,
+    direct_view: bool = False,
+) -> dict:
+    """The Mitsuba scene dict of an AIRR setup.
+
+    Args:
+        cfg: the scene (validated here).
+        a, c_mm, mu: initial values of the sheet's parameters (they are updated in place
+            between renders; see :mod:`airr.render.api`).
+        source: optional float32 (H, W) source pattern in mid-air-image layout covering the
+            display; default :func:`source_array`.
+        direct_view: build the integrator that sees the source directly (Eq. 8).
+    """
+    cfg.validate()
+    T = mi.ScalarTransform4f
+    L = cfg.floating_distance_mm
+    origin, target, up = camera_frame(cfg)
+    src = source_array(cfg) if source is None else np.asarray(source, dtype=np.float32)
+    # source: plane x = L facing -x; local x -> world +z, local y -> world +y, normal -> -x
+    to_source = T([[0, 0, -1, L], [0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]]) @ T().scale(
+        0.5 * cfg.display_size_mm
+    )
+    # beam splitter: plane z = x; local x -> (1, 0, 1)/sqrt2, local y -> +y, normal (-1,0,1)/sqrt2
+    s = 1.0 / math.sqrt(2.0)
+    to_bs = T([[s, 0, -s, 0], [0, 1, 0, 0], [s, 0, s, 0], [0, 0, 0, 1]]) @ T().scale(0.5 * _PLANE_SIZE_MM)
+    to_sheet = T().translate([0.0, 0.0, -cfg.retroreflector_distance_mm]) @ T().scale(0.5 * _PLANE_SIZE_MM)
+    sheet_bsdf = {
+        "type": "airr_retroreflector",
+        "a": float(a),
+        "mu": float(mu),
+        "c_mm": float(c_mm),
+        "alpha": float(cfg.alpha),
+        "eta": float(cfg.eta),
+        "lattice_azimuth_deg": float(cfg.lattice_azimuth_deg),
+        "k_lobes": float(cfg.k_lobes),
+        "diffraction": bool(cfg.diffraction),
+        "effective_area": bool(cfg.effective_area),
+        "angle_dependent_shift": bool(cfg.angle_dependent_shift),
+    }
+    if cfg.shift_table:
+        sheet_bsdf["shift_table"] = str(cfg.shift_table)
+    return {
+        "type": "scene",
+        "integrator": {
+            "type": "airr",
+            "bs_reflectance": float(cfg.bs_reflectance),
+            "bs_transmittance": float(cfg.bs_transmittance),
+            "stray_paths": bool(cfg.stray_paths),
+            "ray_shift": bool(cfg.ray_shift),
+            "direct_view": bool(direct_view),
+            "floating_distance_mm": float(L),
+        },
+        "sensor": {
+            "type": "perspective",
+            "fov": camera_fov_deg(cfg),
+            "fov_axis": "x",
+            "to_world": T().look_at(origin=origin.tolist(), target=target.tolist(), up=up.tolist()),
+            "sampler": {"type": "independent", "sample_count": int(cfg.spp)},
+            "film": {
+                "type": "hdrfilm",
+                "width": int(cfg.resolution),
+                "height": int(cfg.resolution),
+                "pixel_format": "luminance",
+                "rfilter": {"type": "box"},
+                "sample_border": False,
+            },
+        },
+        "beam_splitter": {"type": "rectangle", "to_world": to_bs, "bsdf": {"type": "diffuse"}},
+        "sheet": {"type": "rectangle", "to_world": to_sheet, "bsdf": sheet_bsdf},
+        "source": {
+            "type": "rectangle",
+            "to_world": to_source,
+            "emitter": {
+                "type": "area",
+                "radiance": {
+                    "type": "bitmap",
+                    "bitmap": bitmap_from_source(src),
+                    "raw": True,
+                    "filter_type": "bilinear",
+                    "wrap_mode": "clamp",
+                },
+            },
+        },
+    }
