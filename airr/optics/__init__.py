@@ -3,3 +3,27 @@ diffraction lobe and the GGX rough-dielectric surface term (DESIGN.md section 2)
 from __future__ import annotations
 
 __all__: list[str] = []
+
+from airr.optics.diffraction import (  # noqa: E402  (sinc² diffraction lobe)
+    DEFAULT_K_LOBES,
+    Sinc2Sampler,
+    deviation_pdf,
+    get_sampler,
+    sample_deviation,
+    sinc2_cdf,
+    sinc2_pdf,
+    subaperture_orientation_drjit,
+    subaperture_orientations_rad,
+)
+
+__all__ += [
+    "DEFAULT_K_LOBES",
+    "Sinc2Sampler",
+    "deviation_pdf",
+    "get_sampler",
+    "sample_deviation",
+    "sinc2_cdf",
+    "sinc2_pdf",
+    "subaperture_orientation_drjit",
+    "subaperture_orientations_rad",
+]
