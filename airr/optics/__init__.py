@@ -27,3 +27,25 @@ __all__ += [
     "subaperture_orientation_drjit",
     "subaperture_orientations_rad",
 ]
+
+from airr.optics.surface import (  # noqa: E402  (GGX rough-dielectric surface term f_R)
+    DEFAULT_ETA,
+    eval_surface_reflection,
+    fresnel_dielectric,
+    fresnel_dielectric_numpy,
+    pdf_surface_reflection,
+    pdf_surface_reflection_numpy,
+    sample_surface_reflection,
+    surface_reflection_numpy,
+)
+
+__all__ += [
+    "DEFAULT_ETA",
+    "eval_surface_reflection",
+    "fresnel_dielectric",
+    "fresnel_dielectric_numpy",
+    "pdf_surface_reflection",
+    "pdf_surface_reflection_numpy",
+    "sample_surface_reflection",
+    "surface_reflection_numpy",
+]
