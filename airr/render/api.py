@@ -6,11 +6,12 @@ Validation and defaults live here; the torch <-> Dr.Jit conversion lives in
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import torch
 
-from airr.render.scene import SceneConfig
+from airr.render.scene import DisplayEdgeWarning, SceneConfig, display_margin_mm, lobe_reach_mm
 
 
 def _scalar(name: str, value: Any, low: float, high: float | None, low_open: bool) -> torch.Tensor:
@@ -84,6 +85,16 @@ def render_midair(
     mu_t = _scalar("mu", mu, 0.0, 1.0, False)
     spp = _positive_int(fn, "spp", scene.spp if spp is None else spp)
     seed = _positive_int(fn, "seed", scene.seed if seed is None else seed, minimum=0)
+    reach, margin = lobe_reach_mm(scene, float(a_t), float(c_t)), display_margin_mm(scene)
+    if reach > margin:
+        warnings.warn(
+            f"airr.render_midair(): the retro lobe reaches {reach:.1f} mm but the display edge is "
+            f"{margin:.1f} mm from the view (a={float(a_t):.4g}, K={scene.k_lobes:g}, "
+            f"display_size_mm={scene.display_size_mm:g}): gradients near that edge are biased; "
+            "enlarge display_size_mm or lower k_lobes.",
+            DisplayEdgeWarning,
+            stacklevel=2,
+        )
     from airr.render.interop import SCENES
 
     if source is None:

@@ -43,10 +43,6 @@ def _surface():
     return surface
 
 
-def _flag(props: mi.Properties, name: str, default: bool) -> bool:
-    return bool(props.get(name, default)) if props.has_property(name) else default
-
-
 class AIRRRetroreflector(mi.BSDF):
     """Retroreflector sheet BSDF (see the module docstring for the model)."""
 
@@ -60,10 +56,10 @@ class AIRRRetroreflector(mi.BSDF):
         self.eta = float(props.get("eta", 1.49))
         self.lattice_azimuth_deg = float(props.get("lattice_azimuth_deg", 0.0))
         self.k_lobes = float(props.get("k_lobes", 10.0))
-        self.diffraction = _flag(props, "diffraction", True)
-        self.effective_area = _flag(props, "effective_area", True)
-        self.angle_dependent_shift = _flag(props, "angle_dependent_shift", True)
-        table_path = props.get("shift_table", "") if props.has_property("shift_table") else ""
+        self.diffraction = bool(props.get("diffraction", True))
+        self.effective_area = bool(props.get("effective_area", True))
+        self.angle_dependent_shift = bool(props.get("angle_dependent_shift", True))
+        table_path = props.get("shift_table", "")
         self._table_path = table_path or None
         self._table = None
         self._sampler = None
@@ -85,9 +81,9 @@ class AIRRRetroreflector(mi.BSDF):
     @property
     def lobe_sampler(self):
         if self._sampler is None:
-            from airr.optics.diffraction import Sinc2Sampler
+            from airr.optics.diffraction import get_sampler
 
-            self._sampler = Sinc2Sampler(k_lobes=self.k_lobes)
+            self._sampler = get_sampler(k_lobes=self.k_lobes)
         return self._sampler
 
     # --- geometry of the sheet -----------------------------------------------------------
@@ -152,6 +148,41 @@ class AIRRRetroreflector(mi.BSDF):
             p_retro = mi.Float(1.0 if has_retro else 0.0)
         return p_retro, has_surface, has_retro
 
+    def _sample_retro(self, wi: mi.Vector3f, sample1: mi.Float, sample2: mi.Point2f):
+        """Retro-lobe direction (reparameterised in ``a``), validity and albedo weight.
+
+        ``sample1`` in [0, 1) picks the sub-aperture, ``sample2`` the two lobe coordinates.
+        """
+        if self.diffraction:
+            k = dr.minimum(dr.floor(sample1 * _N_SUBAPERTURES), _N_SUBAPERTURES - 1.0)
+            beta = math.radians(self.lattice_azimuth_deg) + k * (math.pi / 3.0)
+            b1, b2 = self._lobe_frame(wi, beta)
+            sampler = self.lobe_sampler
+            u = sampler.sample_drjit(sample2.x) / self.a
+            v = sampler.sample_drjit(sample2.y) / self.a
+            ok = (dr.abs(u) < 0.5 * math.pi) & (dr.abs(v) < 0.5 * math.pi)
+            wo = dr.normalize(wi + dr.tan(u) * b1 + dr.tan(v) * b2)
+            ok &= wo.z > 0.0
+        else:
+            wo = mi.Vector3f(wi)
+            ok = mi.Bool(True)
+        albedo = self._retro_albedo_in(wi) * (1.0 - self._fresnel(wo.z))
+        return wo, ok, albedo
+
+    def sample_retro(self, si: mi.SurfaceInteraction3f, sample1: mi.Float, sample2: mi.Point2f, active=True):
+        """The integrator's lean path: a retro-lobe sample without its pdf.
+
+        Same distribution and weight as ``sample`` restricted to the retro component
+        (``BSDFContext.component = 1``), minus the six-frame pdf evaluation it does not need.
+
+        Returns:
+            (wo in the local frame, its weight mu A (1 - F_i)(1 - F_o), valid mask).
+        """
+        wi = si.wi
+        wo, ok, albedo = self._sample_retro(wi, sample1, sample2)
+        ok &= mi.Bool(active) & (mi.Frame3f.cos_theta(wi) > 0.0)
+        return wo, dr.select(ok, albedo, 0.0), ok
+
     # --- BSDF interface --------------------------------------------------------------------
     # One-sample mixture: a component is picked with a detached probability and its sample
     # is weighted by that component alone (f_c / (p_c pdf_c)); this stays unbiased, keeps the
@@ -166,26 +197,19 @@ class AIRRRetroreflector(mi.BSDF):
 
         pick_retro = active & (sample1 < p_retro)
         if has_retro:
+            s1 = sample1 / dr.maximum(p_retro, 1e-12)
+            wo, ok, albedo = self._sample_retro(wi, s1, sample2)
             if self.diffraction:
-                k = dr.minimum(dr.floor(sample1 / dr.maximum(p_retro, 1e-12) * _N_SUBAPERTURES), 5.0)
-                beta = math.radians(self.lattice_azimuth_deg) + k * (math.pi / 3.0)
-                b1, b2 = self._lobe_frame(wi, beta)
-                sampler = self.lobe_sampler
-                u = sampler.sample_drjit(sample2.x) / self.a
-                v = sampler.sample_drjit(sample2.y) / self.a
-                ok = (dr.abs(u) < 0.5 * math.pi) & (dr.abs(v) < 0.5 * math.pi)
-                wo = dr.normalize(wi + dr.tan(u) * b1 + dr.tan(v) * b2)
-                ok &= wo.z > 0.0
-                pdf = self._retro_pdf(wi, wo) * p_retro
-                if has_surface:
-                    pdf += (1.0 - p_retro) * _surface().pdf_surface_reflection(wi, wo, self.alpha, self.eta)
+                with dr.suspend_grad():
+                    pdf = self._retro_pdf(wi, wo) * p_retro
+                    if has_surface:
+                        pdf += (1.0 - p_retro) * _surface().pdf_surface_reflection(
+                            wi, wo, self.alpha, self.eta
+                        )
                 sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
             else:
-                wo = mi.Vector3f(wi)
-                ok = mi.Bool(True)
                 pdf = mi.Float(p_retro)
                 sampled_type = mi.UInt32(+mi.BSDFFlags.DeltaReflection)
-            albedo = self._retro_albedo_in(wi) * (1.0 - self._fresnel(wo.z))
             sel = pick_retro & ok
             bs.wo[sel] = wo
             bs.pdf[sel] = dr.detach(pdf)

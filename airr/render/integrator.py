@@ -46,9 +46,9 @@ class AIRRIntegrator(mi.SamplingIntegrator):
         super().__init__(props)
         self.bs_reflectance = float(props.get("bs_reflectance", 0.5))
         self.bs_transmittance = float(props.get("bs_transmittance", 0.5))
-        self.stray_paths = bool(props.get("stray_paths", False)) if props.has_property("stray_paths") else False
-        self.ray_shift = bool(props.get("ray_shift", True)) if props.has_property("ray_shift") else True
-        self.direct_view = bool(props.get("direct_view", False)) if props.has_property("direct_view") else False
+        self.stray_paths = bool(props.get("stray_paths", False))
+        self.ray_shift = bool(props.get("ray_shift", True))
+        self.direct_view = bool(props.get("direct_view", False))
         self.floating_distance_mm = float(props.get("floating_distance_mm", 100.0))
         self.max_depth = int(props.get("max_depth", 6))
         self._parts = None
@@ -98,12 +98,11 @@ class AIRRIntegrator(mi.SamplingIntegrator):
         # -> sheet (retro component)
         si = scene.ray_intersect(mi.Ray3f(si.p + _EPS_MM * ray.d, ray.d), ok)
         ok &= si.is_valid() & (si.shape == sheet_ptr)
-        ctx = mi.BSDFContext(mi.TransportMode.Radiance, +mi.BSDFFlags.All, 1)
-        bs, weight = bsdf.sample(ctx, si, sampler.next_1d(ok), sampler.next_2d(ok), ok)
+        wo_local, weight, valid = bsdf.sample_retro(si, sampler.next_1d(ok), sampler.next_2d(ok), ok)
         shift_sample = sampler.next_2d(ok)
-        ok &= bs.pdf > 0.0
-        beta *= weight.x
-        wo = si.to_world(bs.wo)
+        ok &= valid
+        beta *= weight
+        wo = si.to_world(wo_local)
         origin = si.p
         if self.ray_shift:
             origin = origin + bsdf.sample_shift(si, shift_sample)

@@ -239,6 +239,36 @@ def edge_source_image(cfg: SceneConfig, resolution: int | None = None) -> np.nda
     return img.astype(np.float32)
 
 
+class DisplayEdgeWarning(UserWarning):
+    """The retro lobe reaches past the source display's edge: gradients there are biased.
+
+    The display edge is a visibility discontinuity. Reparameterised sampling differentiates
+    the image through ray directions and positions but not through such an edge, so
+    when the truncated sinc² lobe (or the ray shift) carries paths across it, the attached
+    gradient misses the boundary term (README: "Gradient limits").
+    """
+
+
+def lobe_reach_mm(cfg: SceneConfig, a: float, c_mm: float = 0.0) -> float:
+    """How far (mm) from its undeviated point a traced path can land on the source.
+
+    R tan(K pi / a) for the truncated lobe (R the path length at the view's far corner)
+    plus the largest ray shift, 2 sqrt(2)/3 c at normal incidence (a bound at other angles).
+    """
+    u_max = min(cfg.k_lobes * math.pi / float(a), 0.5 * math.pi - 1e-6) if cfg.diffraction else 0.0
+    theta = math.radians(abs(cfg.observation_angle_deg))
+    r_far = cfg.path_length_mm / max(math.cos(theta), 1e-6) + 0.5 * cfg.image_size_mm
+    shift = 2.0 * math.sqrt(2.0) / 3.0 * float(c_mm) if cfg.ray_shift else 0.0
+    return r_far * math.tan(u_max) + shift
+
+
+def display_margin_mm(cfg: SceneConfig) -> float:
+    """Distance (mm) from the edge of the viewed patch of the source to the display's edge."""
+    theta = math.radians(abs(cfg.observation_angle_deg))
+    half_view = 0.5 * cfg.image_size_mm / max(math.cos(theta), 1e-6)
+    return 0.5 * cfg.display_size_mm - half_view
+
+
 def midair_pixel_centres_mm(cfg: SceneConfig) -> tuple[np.ndarray, np.ndarray]:
     """Image-plane x (columns) and y (rows) of the pixel centres at 0 degrees (mm)."""
     n = cfg.resolution
@@ -249,10 +279,13 @@ def midair_pixel_centres_mm(cfg: SceneConfig) -> tuple[np.ndarray, np.ndarray]:
 
 __all__ = [
     "MAX_OBSERVATION_ANGLE_DEG",
+    "DisplayEdgeWarning",
     "SceneConfig",
     "camera_fov_deg",
     "camera_frame",
     "config_from_mapping",
+    "display_margin_mm",
+    "lobe_reach_mm",
     "edge_source_image",
     "midair_pixel_centres_mm",
 ]

@@ -1,0 +1,266 @@
+"""Renderer tests: gradients against finite differences, image formation, determinism,
+kernel reuse and bad input (issue 3)."""
+from __future__ import annotations
+
+import math
+import warnings
+
+import drjit as dr
+import numpy as np
+import pytest
+import torch
+
+import airr
+from airr.render.scene import DisplayEdgeWarning, SceneConfig
+from tests.helpers import central_difference, dump_images, edge_crossings, relative_error
+
+# A small scene: 32 x 32 pixels at the default 0.1 mm pitch, 64 spp. Renders take ~0.1 s.
+SMALL = SceneConfig(image_size_mm=3.2, resolution=32, spp=64)
+A, C_MM, MU = 400.0, 0.3, 0.8
+
+
+def _mse_to(reference: torch.Tensor):
+    return lambda img: ((img - reference) ** 2).mean()
+
+
+# --- gradients -------------------------------------------------------------------------------
+#
+# Same seed for all renders, so finite differences see the same paths and only the parameter
+# moves; central differences with steps of 1% (a) and 5% (c_mm) keep the truncation error
+# below 1%. The tolerance, 5%, is the issue's; at 64 spp on 32 x 32 the gradients agree to
+# about 1% (a, mu) and 2% (c_mm).
+
+
+@pytest.mark.parametrize("angle", [0.0, 25.0])
+def test_gradients_match_finite_differences(angle):
+    scene = SMALL.replace(observation_angle_deg=angle)
+    reference = airr.render_midair(scene, 250.0, 0.6, 0.6, seed=7).detach()
+    loss = _mse_to(reference)
+
+    a = torch.tensor(A, requires_grad=True)
+    c = torch.tensor(C_MM, requires_grad=True)
+    mu = torch.tensor(MU, requires_grad=True)
+    loss(airr.render_midair(scene, a, c, mu)).backward()
+
+    fd_a = central_difference(lambda x: float(loss(airr.render_midair(scene, x, C_MM, MU))), A, 0.01 * A)
+    fd_c = central_difference(lambda x: float(loss(airr.render_midair(scene, A, x, MU))), C_MM, 0.05 * C_MM)
+    fd_mu = central_difference(lambda x: float(loss(airr.render_midair(scene, A, C_MM, x))), MU, 0.01)
+    for name, ad, fd in (("a", a.grad, fd_a), ("c_mm", c.grad, fd_c), ("mu", mu.grad, fd_mu)):
+        err = relative_error(float(ad), fd, floor=1e-3 * abs(fd) + 1e-12)
+        assert err < 0.05, f"{name} at {angle} deg: AD {float(ad):.6g} vs FD {fd:.6g} ({err:.1%})"
+
+
+def test_gradient_reaches_source_pixels():
+    scene = SMALL.replace(display_size_mm=6.4)
+    n = 16
+    rng = np.random.default_rng(3)
+    base = torch.tensor(rng.uniform(0.2, 1.0, (n, n)), dtype=torch.float32)
+    weights = torch.tensor(rng.uniform(0.5, 1.5, (scene.resolution, scene.resolution)), dtype=torch.float32)
+
+    def loss_of(src):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DisplayEdgeWarning)
+            return (weights * airr.render_midair(scene, 2000.0, 0.1, MU, source=src)).mean()
+
+    src = base.clone().requires_grad_(True)
+    loss_of(src).backward()
+    grad = src.grad.numpy()
+    assert (grad > 0).sum() >= 16, "the camera sees a patch of the source: gradients must reach it"
+    # the strongest few pixels against central differences (the image is linear in the source)
+    for idx in np.argsort(grad.ravel())[-3:]:
+        i, j = divmod(int(idx), n)
+        h = 0.05
+
+        def f(x):
+            s = base.clone()
+            s[i, j] = x
+            return float(loss_of(s))
+
+        fd = central_difference(f, float(base[i, j]), h)
+        assert relative_error(grad[i, j], fd, floor=1e-6) < 0.05, (i, j, grad[i, j], fd)
+
+
+# --- image formation -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("floating_distance_mm", [50.0, 150.0, 250.0])
+def test_image_forms_at_the_plane_symmetric_position(floating_distance_mm):
+    """The rendered edge lies where the geometry puts it (x = y tan(edge angle)), within a pixel."""
+    scene = SceneConfig(floating_distance_mm=floating_distance_mm, image_size_mm=6.4, resolution=64, spp=32)
+    img = airr.render_midair(scene, 600.0, 0.2, MU).numpy()
+    rows, cols = edge_crossings(img)
+    assert len(rows) > 48
+    slope, intercept = np.polyfit(rows, cols, 1)
+    pitch = scene.pixel_pitch_mm
+    y = 0.5 * scene.image_size_mm - pitch * (rows + 0.5)  # image-plane y of each row
+    expected = (y * math.tan(math.radians(scene.edge_angle_deg)) + 0.5 * scene.image_size_mm) / pitch - 0.5
+    deviation = np.abs(slope * rows + intercept - expected).max()
+    if deviation >= 1.0:
+        dump_images(f"edge_position_L{floating_distance_mm:g}", img=img)
+    assert deviation < 1.0, f"edge off by {deviation:.2f} px at L = {floating_distance_mm} mm"
+
+
+def test_luminance_ratio_at_normal_incidence():
+    """No blur: bright-side ratio = R_bs T_bs mu A(0) (1 - F)², within 1%."""
+    scene = SMALL.replace(diffraction=False, ray_shift=False, spp=16)
+    mid = airr.render_midair(scene, A, C_MM, MU).numpy()
+    src = airr.render_source(scene).numpy()
+    bright = src > 0.5 * (scene.dark_level + scene.bright_level)
+    bright[:, : scene.resolution // 2 + 4] = False  # well clear of the edge
+    ratio = mid[bright].mean() / src[bright].mean()
+    F = ((scene.eta - 1.0) / (scene.eta + 1.0)) ** 2
+    expected = scene.bs_reflectance * scene.bs_transmittance * MU * (2.0 / 3.0) * (1.0 - F) ** 2
+    assert relative_error(ratio, expected, floor=1e-9) < 0.01, (ratio, expected)
+
+
+def test_source_view_shows_the_source_levels():
+    src = airr.render_source(SMALL).numpy()
+    assert src[:, :4].mean() == pytest.approx(SMALL.dark_level, rel=1e-3)
+    assert src[:, -4:].mean() == pytest.approx(SMALL.bright_level, rel=1e-3)
+
+
+def test_blur_grows_with_floating_distance():
+    """Diffraction blur at the image grows with R = d_rr + L: the edge's 10-90% width widens."""
+
+    def width(L):
+        scene = SceneConfig(floating_distance_mm=L, image_size_mm=6.4, resolution=64, spp=32, edge_angle_deg=0.0)
+        profile = airr.render_midair(scene, 600.0, 0.2, MU).numpy().mean(axis=0)
+        lo, hi = profile[:6].mean(), profile[-6:].mean()
+        p = (profile - lo) / (hi - lo)
+        return np.argmax(p > 0.9) - np.argmax(p > 0.1)
+
+    assert width(50.0) < width(250.0)
+
+
+def test_stray_paths_add_the_surface_ghost():
+    """With mu = 0 only the surface reflection reaches the source; it appears with stray paths."""
+    off = airr.render_midair(SMALL, A, C_MM, 0.0).numpy()
+    on = airr.render_midair(SMALL.replace(stray_paths=True), A, C_MM, 0.0).numpy()
+    assert off.max() == 0.0
+    assert on.mean() > 1e-3
+
+
+# --- determinism and kernels -----------------------------------------------------------------
+
+
+def test_same_seed_same_image_different_seed_different_noise():
+    a = airr.render_midair(SMALL, A, C_MM, MU, seed=11).numpy()
+    b = airr.render_midair(SMALL, A, C_MM, MU, seed=11).numpy()
+    c = airr.render_midair(SMALL, A, C_MM, MU, seed=12).numpy()
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert np.abs(a - c).mean() > 1e-4
+
+
+def test_new_parameter_values_compile_no_kernels():
+    airr.render_midair(SMALL, A, C_MM, MU)  # warm up
+    x = torch.tensor(A, requires_grad=True)
+    airr.render_midair(SMALL, x, C_MM, MU).sum().backward()
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        dr.kernel_history()  # clear
+        airr.render_midair(SMALL, 0.9 * A, 1.1 * C_MM, 0.9 * MU, seed=3)
+        y = torch.tensor(1.1 * A, requires_grad=True)
+        airr.render_midair(SMALL, y, 0.9 * C_MM, 0.7 * MU, seed=4).sum().backward()
+        history = dr.kernel_history()
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+    jit = [k for k in history if k["type"] == dr.KernelType.JIT]
+    assert jit, "no kernels recorded"
+    assert all(k["cache_hit"] for k in jit), [k.get("hash") for k in jit if not k["cache_hit"]]
+
+
+# --- module ----------------------------------------------------------------------------------
+
+
+def test_module_matches_function_and_renders_batches():
+    module = airr.AIRRRenderer(a=A, c_mm=C_MM, mu=MU, scene=SMALL)
+    assert float(module.a) == pytest.approx(A, rel=1e-6)
+    assert float(module.c_mm) == pytest.approx(C_MM, rel=1e-6)
+    assert float(module.mu) == pytest.approx(MU, rel=1e-6)
+    img = module()
+    ref = airr.render_midair(SMALL, A, C_MM, MU)
+    assert torch.allclose(img, ref, atol=1e-6)
+    img.mean().backward()
+    assert all(p.grad is not None and torch.isfinite(p.grad) for p in module.parameters())
+    batch = module.render_batch([SMALL, SMALL.replace(floating_distance_mm=200.0)])
+    assert batch.shape == (2, 32, 32)
+
+
+# --- the display edge: where attached gradients are wrong ------------------------------------
+
+
+def _mean_gradient_bias(scene: SceneConfig, a: float) -> float:
+    loss = lambda img: img.mean()  # noqa: E731
+    x = torch.tensor(a, requires_grad=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DisplayEdgeWarning)
+        loss(airr.render_midair(scene, x, C_MM, MU)).backward()
+        fd = central_difference(lambda v: float(loss(airr.render_midair(scene, v, C_MM, MU))), a, 0.01 * a)
+    return relative_error(float(x.grad), fd, floor=1e-12)
+
+
+def test_display_edge_biases_gradients_and_default_scene_stays_clear():
+    """The display edge is a discontinuity reparameterised sampling does not differentiate.
+
+    With a small display and a wide lobe the attached gradient misses the light that the
+    lobe carries past the edge (biased by far more than Monte Carlo noise); in the default
+    display (120 mm) the same lobe stays inside and the gradient is right. render_midair
+    warns in the first case.
+    """
+    scene = SMALL.replace(floating_distance_mm=250.0, spp=256)
+    a = 300.0
+    narrow = scene.replace(display_size_mm=8.0)
+    with pytest.warns(DisplayEdgeWarning, match="gradients near that edge are biased"):
+        airr.render_midair(narrow, a, C_MM, MU)
+    assert _mean_gradient_bias(narrow, a) > 0.2
+    assert _mean_gradient_bias(scene, a) < 0.05
+
+
+# --- bad input -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(a=float("nan")), r"a=nan out of range; allowed: > 0"),
+        (dict(a=-1.0), r"a=-1.0 out of range; allowed: > 0"),
+        (dict(c_mm=0.0), r"c_mm=0.0 out of range; allowed: > 0"),
+        (dict(c_mm=float("inf")), r"c_mm=inf out of range"),
+        (dict(mu=1.5), r"mu=1.5 out of range; allowed: >= 0 and <= 1"),
+        (dict(mu=-0.1), r"mu=-0.1 out of range"),
+        (dict(spp=0), r"spp=0 must be an integer >= 1"),
+        (dict(source=torch.ones(4, 4, 3)), r"source must be a 2-D \(H, W\) image"),
+        (dict(source=torch.full((8, 8), float("nan"))), r"source contains NaN"),
+    ],
+)
+def test_bad_arguments_are_refused(kwargs, message):
+    args = dict(a=A, c_mm=C_MM, mu=MU)
+    args.update({k: v for k, v in kwargs.items() if k in args})
+    extra = {k: v for k, v in kwargs.items() if k not in args}
+    with pytest.raises(ValueError, match=message):
+        airr.render_midair(SMALL, args["a"], args["c_mm"], args["mu"], **extra)
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        (dict(resolution=0), r"resolution=0 must be a positive integer"),
+        (dict(spp=-4), r"spp=-4 must be a positive integer"),
+        (dict(observation_angle_deg=60.0), r"observation_angle_deg=60.0 out of range; allowed: >= -40.0 and <= 40.0"),
+        (dict(observation_angle_deg=float("nan")), r"observation_angle_deg=nan must be finite"),
+        (dict(floating_distance_mm=-5.0), r"floating_distance_mm=-5.0 out of range; allowed: > 0.0"),
+        (dict(bs_reflectance=0.7, bs_transmittance=0.7), r"must not exceed 1"),
+        (dict(display_size_mm=3.0), r"display_size_mm=3.0 must exceed image_size_mm"),
+    ],
+)
+def test_bad_scene_fields_are_refused(changes, message):
+    with pytest.raises(ValueError, match=message):
+        airr.render_midair(SMALL.replace(**changes), A, C_MM, MU)
+
+
+def test_unknown_scene_field_is_refused():
+    from airr.render.scene import config_from_mapping
+
+    with pytest.raises(ValueError, match=r"unknown field\(s\) floating_distance"):
+        config_from_mapping({"floating_distance": 100.0})
