@@ -1,0 +1,42 @@
+"""Estimation of the retroreflector parameters (issue 5): the paper's three stages.
+
+* :mod:`airr.fit.losses`: Eq. 6 (MTF curves), Eq. 7 (mean-MTF slopes), Eq. 8 (luminance ratio).
+* :mod:`airr.fit.stages`: stage 1 (a, c_mm at 0 degrees), 2 (a per angle), 3 (mu per angle).
+* :mod:`airr.fit.search`: the derivative-free search of ``mtf=exact``.
+* :mod:`airr.fit.checkpoint`, :mod:`airr.fit.outputs`: atomic checkpoints, results and plots.
+* :mod:`airr.fit.app`: the Hydra app ``airr-fit`` (``python -m airr.fit``); configs in ``conf/``.
+"""
+from __future__ import annotations
+
+from airr.fit.config import FitConfig, register_configs
+from airr.fit.data import FitData, FitDataError, Observation, load_fit_data, render_inline_dataset
+from airr.fit.losses import (
+    bin_image,
+    bright_mask,
+    fitted_slope,
+    frequency_grid,
+    luminance_ratio,
+    mean_mtf,
+    mtf_curve_loss,
+    reflectance_loss,
+    slope_loss,
+)
+
+__all__ = [
+    "FitConfig",
+    "FitData",
+    "FitDataError",
+    "Observation",
+    "bin_image",
+    "bright_mask",
+    "fitted_slope",
+    "frequency_grid",
+    "load_fit_data",
+    "luminance_ratio",
+    "mean_mtf",
+    "mtf_curve_loss",
+    "reflectance_loss",
+    "register_configs",
+    "render_inline_dataset",
+    "slope_loss",
+]

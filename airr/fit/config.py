@@ -1,0 +1,244 @@
+"""Structured configs of the fit (``airr-fit``): dataclasses registered in Hydra's ConfigStore.
+
+The dataclasses are the schema of ``conf/fit.yaml`` and its groups, so a misspelt key or a
+value of the wrong type fails at composition with one message naming it. Group files extend
+the schema nodes stored here (``defaults: [<name>_schema]``); the optimiser nodes are
+``_target_`` configs with ``_partial_: true`` that :func:`hydra.utils.instantiate` turns into
+``functools.partial(torch.optim.X, ...)``, called later with the stage's parameters.
+
+Config tree (``conf/``)::
+
+    fit.yaml            primary config: defaults list, run name, render settings, hydra dirs
+    data/               where the captures come from (root: a folder with a manifest; null: bundled)
+    retroreflector/     initial values of a, c_mm, mu
+    mtf/                surrogate (gradients through the torch estimator) | exact (search)
+    optim/              gauss_newton | lbfgs | adam | sgd: the gradient optimiser of stages 1-2
+    stages/             iterations, learning rates, loss weights, bounds of the three stages
+    experiment/         whole-run presets (``+experiment=smoke``)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, List, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+
+@dataclass
+class RetroreflectorConfig:
+    """Initial values of the fitted parameters (DESIGN.md section 2 for their meaning)."""
+
+    a: float = 550.0  #: diffraction lobe parameter (1/rad), larger is narrower
+    c_mm: float = 0.4  #: corner size (mm)
+    mu: float = 0.6  #: retroreflectance in (0, 1)
+
+
+@dataclass
+class RenderConfig:
+    """The fit's own (cheaper) render of the dataset's scene.
+
+    The fit renders the captures' scene at ``resolution``² pixels over the same
+    ``image_size_mm`` (so the same ROI in mm); captures are binned to that grid when their
+    resolution is a multiple of it, so both go through the same estimator on the same
+    pixels. ``seed`` fixes every render (common random numbers: the loss is smooth in the
+    parameters and a resumed run reproduces).
+    """
+
+    resolution: int = 64  #: pixels per side of the fit's renders
+    spp: int = 32  #: samples per pixel of the optimiser's renders
+    seed: int = 1  #: Monte Carlo seed of every fit render
+    #: spp of the control-variate reference renders (0: off): after each optimisation round the
+    #: MTF difference reference - fit spp at the estimate corrects the cheap renders
+    reference_spp: int = 1024
+    correction_rounds: int = 1  #: optimisation rounds after the first, each with a new correction
+    source_spp: int = 64  #: samples per pixel of the rendered source view (Eq. 8 denominator)
+    display_size_mm: Optional[float] = None  #: override of the display size (None: the data's)
+
+
+@dataclass
+class SearchConfig:
+    """Derivative-free search of ``mtf=exact`` (:mod:`airr.fit.search`)."""
+
+    max_evals: int = 40  #: loss evaluations per search (Nelder-Mead in 2-D, Brent in 1-D)
+    xatol: float = 2e-3  #: tolerance on log-parameters (relative step ~0.2 %)
+    fatol: float = 1e-9  #: tolerance on the loss
+
+
+@dataclass
+class MTFConfig:
+    """How MTF curves enter the losses (Eq. 6, 7)."""
+
+    kind: str = "surrogate"  #: 'surrogate' (end-to-end gradients) or 'exact' (search)
+    f_max_lpmm: float = 1.0  #: highest frequency of Eq. 6 and of the mean MTF (lp/mm)
+    n_frequencies: int = 20  #: frequencies of the curve, evenly spaced in (0, f_max]
+    oversampling: int = 4  #: ESF bins per pixel (ISO 12233)
+    search: SearchConfig = field(default_factory=SearchConfig)
+
+
+@dataclass
+class AdamConfig:
+    _target_: str = "torch.optim.Adam"
+    _partial_: bool = True
+    lr: float = 0.05
+    betas: List[float] = field(default_factory=lambda: [0.9, 0.99])
+    eps: float = 1e-8
+
+
+@dataclass
+class GaussNewtonConfig:
+    """:class:`airr.fit.stages.GaussNewton`: gradient steps preconditioned by J^T J."""
+
+    _target_: str = "airr.fit.stages.GaussNewton"
+    _partial_: bool = True
+    lr: float = 1.0
+    max_step: float = 0.3
+    fd_step: float = 0.02
+    xtol: float = 1e-3
+    damping: float = 1e-3  #: initial Levenberg-Marquardt damping (relative to diag J^T J)
+    #: how the step gets the loss gradient: "differences" (CRN forward differences of the
+    #: surrogate curves, J^T r; the default: measured more accurate and twice as fast here)
+    #: or "autograd" (through render and surrogate MTF)
+    gradient: str = "differences"
+
+
+@dataclass
+class LBFGSConfig:
+    _target_: str = "torch.optim.LBFGS"
+    _partial_: bool = True
+    lr: float = 1.0
+    history_size: int = 10
+    line_search_fn: Optional[str] = "strong_wolfe"
+    tolerance_grad: float = 1e-9
+    tolerance_change: float = 1e-12
+
+
+@dataclass
+class SGDConfig:
+    _target_: str = "torch.optim.SGD"
+    _partial_: bool = True
+    lr: float = 0.05
+    momentum: float = 0.8
+    nesterov: bool = True
+
+
+@dataclass
+class JointStageConfig:
+    """Stage 1: (a, c_mm) at 0 degrees over all floating distances (Eq. 6 + lambda Eq. 7)."""
+
+    iterations: int = 8  #: optimiser steps (LBFGS: iterations) per round
+    lr: Optional[float] = None  #: learning rate on (log a, log c_mm); None: optim.lr
+    slope_weight: float = 400.0  #: lambda of Eq. 7 (slope in mean-MTF per 100 mm)
+    a_bounds: List[float] = field(default_factory=lambda: [300.0, 3000.0])
+    c_bounds_mm: List[float] = field(default_factory=lambda: [0.05, 2.0])
+
+
+@dataclass
+class AngleStageConfig:
+    """Stage 2: a per observation angle at the shortest floating distance (Eq. 6)."""
+
+    iterations: int = 5  #: optimiser steps (LBFGS: iterations) per round
+    lr: Optional[float] = None  #: learning rate on log a; None: optim.lr
+    a_bounds: List[float] = field(default_factory=lambda: [300.0, 3000.0])
+
+
+@dataclass
+class ReflectanceStageConfig:
+    """Stage 3: mu per observation angle from the luminance ratio (Eq. 8).
+
+    The ratio is linear in mu, so the loss is quadratic: Newton steps on it (gradient and
+    curvature by autograd through the render) converge to ``tol`` in two or three renders.
+    """
+
+    max_iterations: int = 8
+    tol: float = 1e-7  #: stop when |Δmu| falls below this
+    margin_mm: float = 2.0  #: bright-side pixels at least this far from the edge count
+
+
+@dataclass
+class StagesConfig:
+    joint: JointStageConfig = field(default_factory=JointStageConfig)
+    per_angle: AngleStageConfig = field(default_factory=AngleStageConfig)
+    reflectance: ReflectanceStageConfig = field(default_factory=ReflectanceStageConfig)
+
+
+@dataclass
+class DataConfig:
+    """Where the captures come from.
+
+    ``root``: a dataset folder (manifest + images, read by :func:`airr.data.load_dataset`);
+    None: the bundled ``data/synthetic``. ``inline``: instead of files, a dataset rendered in
+    memory from a ground truth (tests and smoke runs).
+    """
+
+    root: Optional[str] = None
+    inline: Optional[Any] = None  #: InlineDataConfig as a mapping, or None
+
+
+@dataclass
+class InlineDataConfig:
+    """A dataset rendered in memory (:func:`airr.fit.data.render_inline_dataset`)."""
+
+    c_mm: float = 0.5
+    a: List[float] = field(default_factory=lambda: [600.0])  #: per angle (one: all angles)
+    mu: List[float] = field(default_factory=lambda: [0.8])  #: per angle (one: all angles)
+    floating_distances_mm: List[float] = field(default_factory=lambda: [50.0, 150.0, 250.0])
+    observation_angles_deg: List[float] = field(default_factory=lambda: [0.0, 20.0])
+    resolution: int = 64
+    spp: int = 128
+    seed: int = 12345
+    scene: Any = field(default_factory=dict)  #: SceneConfig fields of the captures
+
+
+@dataclass
+class FitConfig:
+    """Primary config of ``airr-fit`` (``conf/fit.yaml``)."""
+
+    defaults: List[Any] = field(default_factory=list)
+    run_name: str = "default"  #: names the run folder (outputs/fit/<run_name>)
+    data: DataConfig = MISSING
+    retroreflector: RetroreflectorConfig = MISSING
+    mtf: MTFConfig = MISSING
+    optim: Any = MISSING
+    stages: StagesConfig = MISSING
+    render: RenderConfig = field(default_factory=RenderConfig)
+    scene: Any = field(default_factory=dict)  #: SceneConfig fields overriding the data's scene
+    resume: bool = True  #: continue from the run folder's checkpoint when it matches
+    plots: bool = True
+    progress: bool = True  #: tqdm bars on stderr
+
+
+def register_configs() -> None:
+    """Stores the schema nodes (idempotent; called on import of :mod:`airr.fit`)."""
+    cs = ConfigStore.instance()
+    cs.store(name="fit_schema", node=FitConfig)
+    cs.store(group="data", name="data_schema", node=DataConfig)
+    cs.store(group="retroreflector", name="retroreflector_schema", node=RetroreflectorConfig)
+    cs.store(group="mtf", name="mtf_schema", node=MTFConfig)
+    cs.store(group="optim", name="adam_schema", node=AdamConfig)
+    cs.store(group="optim", name="sgd_schema", node=SGDConfig)
+    cs.store(group="optim", name="lbfgs_schema", node=LBFGSConfig)
+    cs.store(group="optim", name="gauss_newton_schema", node=GaussNewtonConfig)
+    cs.store(group="stages", name="stages_schema", node=StagesConfig)
+
+
+register_configs()
+
+__all__ = [
+    "AdamConfig",
+    "AngleStageConfig",
+    "DataConfig",
+    "FitConfig",
+    "InlineDataConfig",
+    "GaussNewtonConfig",
+    "JointStageConfig",
+    "LBFGSConfig",
+    "MTFConfig",
+    "ReflectanceStageConfig",
+    "RenderConfig",
+    "RetroreflectorConfig",
+    "SGDConfig",
+    "SearchConfig",
+    "StagesConfig",
+    "register_configs",
+]

@@ -1,0 +1,114 @@
+"""What a fit leaves in its run folder: ``results.json`` and the plots (PNG).
+
+``results.json``: ``c_mm``; ``angles``, a list of ``{observation_angle_deg, a, mu}``; the
+final losses, timings, the resolved config and the curves behind the plots. Written
+atomically (a reader never sees half a file). Plots: measured against fitted MTF curves per
+floating distance and angle, mean MTF against floating distance with both fitted lines, the
+loss curves, and the fitted parameters against angle.
+"""
+from __future__ import annotations
+
+import io
+import json
+import pathlib
+from typing import Any
+
+import numpy as np
+
+from airr.fit.checkpoint import atomic_write_bytes, atomic_write_text
+
+__all__ = ["PLOT_NAMES", "write_plots", "write_results"]
+
+PLOT_NAMES = ("mtf_curves.png", "mean_mtf_vs_distance.png", "losses.png", "parameters_vs_angle.png")
+
+
+def write_results(folder: str | pathlib.Path, results: dict[str, Any]) -> pathlib.Path:
+    """Writes ``results.json`` atomically; returns its path."""
+    text = json.dumps(results, indent=2, sort_keys=False, default=_json_default)
+    return atomic_write_text(pathlib.Path(folder) / "results.json", text + "\n")
+
+
+def _json_default(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+def _save(fig: Any, path: pathlib.Path) -> None:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def write_plots(folder: str | pathlib.Path, results: dict[str, Any]) -> list[pathlib.Path]:
+    """The four PNG plots of :data:`PLOT_NAMES` from a results dict (its ``curves``)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    folder = pathlib.Path(folder)
+    out = []
+    curves = results["curves"]
+    freqs = np.asarray(curves["frequencies_lpmm"])
+
+    items = curves["items"]
+    n = len(items)
+    cols = min(n, 4)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
+    for ax, it in zip(axes.flat, items):
+        ax.plot(freqs, it["measured"], "k.-", label="measured")
+        ax.plot(freqs, it["fitted"], "r-", label="fitted")
+        ax.set_title(f"{it['observation_angle_deg']:g} deg, {it['floating_distance_mm']:g} mm", fontsize=9)
+        ax.set_ylim(0, 1.05)
+        ax.set_xlabel("f (lp/mm)")
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle("MTF: measured vs fitted")
+    _save(fig, folder / PLOT_NAMES[0])
+    plt.close(fig)
+    out.append(folder / PLOT_NAMES[0])
+
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    line = curves["mean_mtf_lines"]
+    d = np.asarray(line["floating_distances_mm"])
+    for key, style, label in (("measured", "ko", "measured"), ("fitted", "rs", "fitted")):
+        y = np.asarray(line[key])
+        ax.plot(d, y, style, label=label, mfc="none")
+        k, b = np.polyfit(d, y, 1)
+        ax.plot(d, k * d + b, style[0] + "-", lw=1, label=f"{label} line: {k * 100:.4f}/100 mm")
+    ax.set_xlabel("floating distance (mm)")
+    ax.set_ylabel("mean MTF (f <= f_max)")
+    ax.legend(fontsize=8)
+    _save(fig, folder / PLOT_NAMES[1])
+    plt.close(fig)
+    out.append(folder / PLOT_NAMES[1])
+
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    for name, hist in results["loss_history"].items():
+        if hist:
+            ax.semilogy(np.arange(1, len(hist) + 1), np.maximum(hist, 1e-30), ".-", label=name, lw=1)
+    ax.set_xlabel("evaluation")
+    ax.set_ylabel("loss")
+    ax.legend(fontsize=7)
+    _save(fig, folder / PLOT_NAMES[2])
+    plt.close(fig)
+    out.append(folder / PLOT_NAMES[2])
+
+    fig, ax1 = plt.subplots(figsize=(5, 3.6))
+    ang = [r["observation_angle_deg"] for r in results["angles"]]
+    ax1.plot(ang, [r["a"] for r in results["angles"]], "bo-", label="a")
+    ax1.set_xlabel("observation angle (deg)")
+    ax1.set_ylabel("a (1/rad)", color="b")
+    ax2 = ax1.twinx()
+    ax2.plot(ang, [r["mu"] for r in results["angles"]], "gs--", label="mu")
+    ax2.set_ylabel("mu", color="g")
+    ax1.set_title(f"c_mm = {results['c_mm']:.4g}")
+    _save(fig, folder / PLOT_NAMES[3])
+    plt.close(fig)
+    out.append(folder / PLOT_NAMES[3])
+    return out

@@ -1,0 +1,37 @@
+# Primary config of airr-fit (python -m airr.fit). Schema: airr/fit/config.py (FitConfig);
+# a misspelt key or a wrong type is a one-line error. Groups mirror the package.
+defaults:
+  - fit_schema               # the structured schema (dataclasses in the ConfigStore)
+  - data: bundled            # where the captures come from (data.root=DIR for a folder)
+  - retroreflector: default  # initial a, c_mm, mu
+  - mtf: surrogate           # surrogate (default) | exact (the paper's, with a search)
+  - optim: gauss_newton      # optimiser of stages 1-2: gauss_newton | lbfgs | adam | sgd
+  - stages: default          # iterations, loss weight, bounds of the three stages
+  - _self_
+  - experiment: null         # +experiment=NAME presets (conf/experiment/), applied last
+
+run_name: default            # the run folder is outputs/fit/${run_name}
+resume: true                 # continue from the run folder's checkpoint.json
+plots: true
+progress: true
+
+# The fit's own, cheaper render of the captures' scene (same field of view).
+render:
+  resolution: 64             # 0.2 mm pixels over 12.8 mm: Nyquist 2.5 lp/mm >= f_max
+  spp: 32                    # the optimiser's renders (common random numbers, seed below)
+  seed: 1
+  reference_spp: 1024        # control variate: MTF(1024 spp) - MTF(32 spp) at the estimate
+  correction_rounds: 1
+  source_spp: 64             # the direct source view (denominator of Eq. 8)
+  display_size_mm: null
+
+scene: {}                    # SceneConfig fields overriding the dataset's scene
+
+hydra:
+  run:
+    dir: outputs/fit/${run_name}
+  sweep:
+    dir: multirun/fit/${run_name}
+    subdir: ${hydra.job.num}
+  job:
+    name: airr-fit

@@ -1,0 +1,11 @@
+# Levenberg-Marquardt steps on the stages' least-squares losses (airr.fit.stages.GaussNewton).
+defaults:
+  - gauss_newton_schema
+_target_: airr.fit.stages.GaussNewton
+_partial_: true
+lr: 1.0
+max_step: 0.3         # largest change of log a or log c_mm per step
+fd_step: 0.02         # forward-difference step of J (log-parameter)
+xtol: 0.001
+damping: 0.001
+gradient: differences # or autograd: the loss gradient through render + surrogate MTF

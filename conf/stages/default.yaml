@@ -1,0 +1,17 @@
+# The paper's three stages (airr/fit/stages.py).
+defaults:
+  - stages_schema
+joint:                  # stage 1: a, c_mm at 0 deg over all floating distances
+  iterations: 8         # optimiser steps per round (rounds: 1 + render.correction_rounds)
+  lr: null              # null: optim.lr
+  slope_weight: 400.0   # lambda of Eq. 6 + lambda Eq. 7 (slopes per 100 mm)
+  a_bounds: [300.0, 3000.0]
+  c_bounds_mm: [0.05, 2.0]
+per_angle:              # stage 2: a per angle at the shortest distance, c_mm fixed
+  iterations: 5
+  lr: null
+  a_bounds: [300.0, 3000.0]
+reflectance:            # stage 3: mu per angle from the luminance ratio (Gauss-Newton)
+  max_iterations: 8
+  tol: 1.0e-07
+  margin_mm: 2.0        # bright-side pixels at least this far from the edge
