@@ -2,9 +2,8 @@
 diffraction lobe and the GGX rough-dielectric surface term (DESIGN.md section 2)."""
 from __future__ import annotations
 
-__all__: list[str] = []
-
-from airr.optics.diffraction import (  # noqa: E402  (sinc² diffraction lobe)
+from airr.optics.corner_cube import RayShiftResult, incident_direction, simulate_ray_shift
+from airr.optics.diffraction import (
     DEFAULT_K_LOBES,
     Sinc2Sampler,
     deviation_pdf,
@@ -15,20 +14,8 @@ from airr.optics.diffraction import (  # noqa: E402  (sinc² diffraction lobe)
     subaperture_orientation_drjit,
     subaperture_orientations_rad,
 )
-
-__all__ += [
-    "DEFAULT_K_LOBES",
-    "Sinc2Sampler",
-    "deviation_pdf",
-    "get_sampler",
-    "sample_deviation",
-    "sinc2_cdf",
-    "sinc2_pdf",
-    "subaperture_orientation_drjit",
-    "subaperture_orientations_rad",
-]
-
-from airr.optics.surface import (  # noqa: E402  (GGX rough-dielectric surface term f_R)
+from airr.optics.ray_shift_table import RayShiftTable, default_table_path
+from airr.optics.surface import (
     DEFAULT_ETA,
     eval_surface_reflection,
     fresnel_dielectric,
@@ -39,13 +26,27 @@ from airr.optics.surface import (  # noqa: E402  (GGX rough-dielectric surface t
     surface_reflection_numpy,
 )
 
-__all__ += [
+__all__ = [
     "DEFAULT_ETA",
+    "DEFAULT_K_LOBES",
+    "RayShiftResult",
+    "RayShiftTable",
+    "Sinc2Sampler",
+    "default_table_path",
+    "deviation_pdf",
     "eval_surface_reflection",
     "fresnel_dielectric",
     "fresnel_dielectric_numpy",
+    "get_sampler",
+    "incident_direction",
     "pdf_surface_reflection",
     "pdf_surface_reflection_numpy",
+    "sample_deviation",
     "sample_surface_reflection",
+    "simulate_ray_shift",
+    "sinc2_cdf",
+    "sinc2_pdf",
+    "subaperture_orientation_drjit",
+    "subaperture_orientations_rad",
     "surface_reflection_numpy",
 ]
