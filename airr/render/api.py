@@ -19,7 +19,7 @@ def _scalar(name: str, value: Any, low: float, high: float | None, low_open: boo
     t = value if isinstance(value, torch.Tensor) else torch.tensor(float(value))
     if t.numel() != 1:
         raise ValueError(f"airr.render_midair(): {name} must be a scalar, got shape {tuple(t.shape)}.")
-    x = float(t.detach().reshape(()))
+    x = float(t.detach().reshape(())) if isinstance(value, torch.Tensor) else float(value)
     bad = not math.isfinite(x) or x < low or (low_open and x == low) or (high is not None and x > high)
     if bad:
         rng = ("> " if low_open else ">= ") + f"{low:g}" + (f" and <= {high:g}" if high is not None else "")
@@ -85,11 +85,12 @@ def render_midair(
     mu_t = _scalar("mu", mu, 0.0, 1.0, False)
     spp = _positive_int(fn, "spp", scene.spp if spp is None else spp)
     seed = _positive_int(fn, "seed", scene.seed if seed is None else seed, minimum=0)
-    reach, margin = lobe_reach_mm(scene, float(a_t), float(c_t)), display_margin_mm(scene)
+    a_val, c_val = float(a_t.detach()), float(c_t.detach())
+    reach, margin = lobe_reach_mm(scene, a_val, c_val), display_margin_mm(scene)
     if reach > margin:
         warnings.warn(
             f"airr.render_midair(): the retro lobe reaches {reach:.1f} mm but the display edge is "
-            f"{margin:.1f} mm from the view (a={float(a_t):.4g}, K={scene.k_lobes:g}, "
+            f"{margin:.1f} mm from the view (a={a_val:.4g}, K={scene.k_lobes:g}, "
             f"display_size_mm={scene.display_size_mm:g}): gradients near that edge are biased; "
             "enlarge display_size_mm or lower k_lobes.",
             DisplayEdgeWarning,

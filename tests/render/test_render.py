@@ -26,14 +26,17 @@ def _mse_to(reference: torch.Tensor):
 # --- gradients -------------------------------------------------------------------------------
 #
 # Same seed for all renders, so finite differences see the same paths and only the parameter
-# moves; central differences with steps of 1% (a) and 5% (c_mm) keep the truncation error
-# below 1%. The tolerance, 5%, is the issue's; at 64 spp on 32 x 32 the gradients agree to
-# about 1% (a, mu) and 2% (c_mm).
+# moves; central differences with steps of 1% (a) and 2% (c_mm) keep the truncation error
+# below 1%. The tolerance, 5%, is the issue's. The documented spp is 256 on 32 x 32 pixels:
+# at 64 spp the finite differences themselves scatter by ~5% with the step size (the
+# bilinear edge texture is piecewise linear, and few paths feel c), at 256 spp by ~2%, and
+# AD agrees with them to ~1% (a, mu) and ~3% (c_mm).
+GRADIENT_SPP = 256
 
 
 @pytest.mark.parametrize("angle", [0.0, 25.0])
 def test_gradients_match_finite_differences(angle):
-    scene = SMALL.replace(observation_angle_deg=angle)
+    scene = SMALL.replace(observation_angle_deg=angle, spp=GRADIENT_SPP)
     reference = airr.render_midair(scene, 250.0, 0.6, 0.6, seed=7).detach()
     loss = _mse_to(reference)
 
@@ -43,7 +46,7 @@ def test_gradients_match_finite_differences(angle):
     loss(airr.render_midair(scene, a, c, mu)).backward()
 
     fd_a = central_difference(lambda x: float(loss(airr.render_midair(scene, x, C_MM, MU))), A, 0.01 * A)
-    fd_c = central_difference(lambda x: float(loss(airr.render_midair(scene, A, x, MU))), C_MM, 0.05 * C_MM)
+    fd_c = central_difference(lambda x: float(loss(airr.render_midair(scene, A, x, MU))), C_MM, 0.02 * C_MM)
     fd_mu = central_difference(lambda x: float(loss(airr.render_midair(scene, A, C_MM, x))), MU, 0.01)
     for name, ad, fd in (("a", a.grad, fd_a), ("c_mm", c.grad, fd_c), ("mu", mu.grad, fd_mu)):
         err = relative_error(float(ad), fd, floor=1e-3 * abs(fd) + 1e-12)
@@ -175,12 +178,12 @@ def test_new_parameter_values_compile_no_kernels():
 
 def test_module_matches_function_and_renders_batches():
     module = airr.AIRRRenderer(a=A, c_mm=C_MM, mu=MU, scene=SMALL)
-    assert float(module.a) == pytest.approx(A, rel=1e-6)
-    assert float(module.c_mm) == pytest.approx(C_MM, rel=1e-6)
-    assert float(module.mu) == pytest.approx(MU, rel=1e-6)
+    assert module.a.item() == pytest.approx(A, rel=1e-6)
+    assert module.c_mm.item() == pytest.approx(C_MM, rel=1e-6)
+    assert module.mu.item() == pytest.approx(MU, rel=1e-6)
     img = module()
-    ref = airr.render_midair(SMALL, A, C_MM, MU)
-    assert torch.allclose(img, ref, atol=1e-6)
+    ref = airr.render_midair(SMALL, module.a.detach(), module.c_mm.detach(), module.mu.detach())
+    assert torch.equal(img.detach(), ref)
     img.mean().backward()
     assert all(p.grad is not None and torch.isfinite(p.grad) for p in module.parameters())
     batch = module.render_batch([SMALL, SMALL.replace(floating_distance_mm=200.0)])
@@ -190,31 +193,26 @@ def test_module_matches_function_and_renders_batches():
 # --- the display edge: where attached gradients are wrong ------------------------------------
 
 
-def _mean_gradient_bias(scene: SceneConfig, a: float) -> float:
-    loss = lambda img: img.mean()  # noqa: E731
-    x = torch.tensor(a, requires_grad=True)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DisplayEdgeWarning)
-        loss(airr.render_midair(scene, x, C_MM, MU)).backward()
-        fd = central_difference(lambda v: float(loss(airr.render_midair(scene, v, C_MM, MU))), a, 0.01 * a)
-    return relative_error(float(x.grad), fd, floor=1e-12)
-
-
 def test_display_edge_biases_gradients_and_default_scene_stays_clear():
     """The display edge is a discontinuity reparameterised sampling does not differentiate.
 
     With a small display and a wide lobe the attached gradient misses the light that the
-    lobe carries past the edge (biased by far more than Monte Carlo noise); in the default
-    display (120 mm) the same lobe stays inside and the gradient is right. render_midair
-    warns in the first case.
+    lobe carries past the edge (benchmarks/bench_display_edge.py: 12% to 95% where
+    render_midair warns, at most 2% where it does not); in the default display (120 mm) the
+    same lobe stays inside and the gradient is right.
     """
+    from airr.render.diagnostics import display_edge_gradient_check
+
     scene = SMALL.replace(floating_distance_mm=250.0, spp=256)
     a = 300.0
-    narrow = scene.replace(display_size_mm=8.0)
+    narrow = scene.replace(display_size_mm=16.0)
     with pytest.warns(DisplayEdgeWarning, match="gradients near that edge are biased"):
         airr.render_midair(narrow, a, C_MM, MU)
-    assert _mean_gradient_bias(narrow, a) > 0.2
-    assert _mean_gradient_bias(scene, a) < 0.05
+    biased = display_edge_gradient_check(narrow, a)
+    clear = display_edge_gradient_check(scene, a)
+    assert biased.warned and not clear.warned
+    assert biased.bias > 0.2, biased
+    assert clear.bias < 0.05, clear
 
 
 # --- bad input -------------------------------------------------------------------------------
