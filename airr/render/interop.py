@@ -49,10 +49,15 @@ class CompiledScene:
         self.source_shape = tuple(self.params[_SOURCE_KEY].shape[:2])
         self._lock = threading.Lock()
 
-    def _set_parameters(self, a, c_mm, mu) -> None:
+    def _set_parameters(self, a, c_mm, mu, width: int) -> None:
         for name, value in (("a", a), ("c_mm", c_mm), ("mu", mu)):
             v = mi.Float(value.array) if isinstance(value, mi.TensorXf) else mi.Float(value)
             dr.make_opaque(v)
+            if dr.grad_enabled(v):
+                # One lane per path: the adjoint of a gather is a scatter-add, which Dr.Jit
+                # accumulates inside the backward kernel; a broadcast scalar would instead
+                # end the kernel with a reduction per parameter (one full recomputation each).
+                v = dr.gather(mi.Float, v, dr.zeros(mi.UInt32, width))
             setattr(self.bsdf, name, v)
 
     def _set_source(self, source) -> None:
@@ -61,7 +66,8 @@ class CompiledScene:
             self.params.update()
 
     def _render_dr(self, a, c_mm, mu, source, spp, seed):
-        self._set_parameters(a, c_mm, mu)
+        width = self.cfg.resolution * self.cfg.resolution * spp
+        self._set_parameters(a, c_mm, mu, width)
         self._set_source(source)
         img = self.integrator.render(
             self.scene, self.sensor, seed=seed, spp=spp, develop=True, evaluate=False
