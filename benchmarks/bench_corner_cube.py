@@ -1,0 +1,93 @@
+"""Throughput of the corner-cube ray simulation and of the ray-shift table lookups.
+
+Run from the repository root::
+
+    python benchmarks/bench_corner_cube.py                 # prints rays/s and samples/s
+    python benchmarks/bench_corner_cube.py --record out.json
+
+Each figure is the best of ``--repeat`` runs (wall clock, one process, NumPy's threads).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+from airr.optics import RayShiftTable, simulate_ray_shift  # noqa: E402
+from airr.optics.corner_cube import simulate_shift_magnitudes  # noqa: E402
+
+
+def _best(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n-rays", type=int, default=1_000_000)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--record", default=None, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    n = args.n_rays
+    results: dict[str, float] = {}
+
+    print(f"corner-cube simulation, {n:,} rays per call, best of {args.repeat}")
+    for theta, phi, orientation in [(0.0, 0.0, "up"), (20.0, 10.0, "up"), (40.0, 0.0, "both")]:
+        dt = _best(lambda: simulate_ray_shift(theta, phi, n_rays=n, seed=0, orientation=orientation), args.repeat)
+        key = f"simulate_ray_shift theta={theta:g} phi={phi:g} {orientation}"
+        results[key] = n / dt
+        print(f"  {key:<48} {n / dt / 1e6:6.2f} M rays/s")
+    rng = np.random.default_rng(0)
+    dt = _best(lambda: simulate_shift_magnitudes(20.0, 10.0, n, rng, "both"), args.repeat)
+    results["table path (|shift| only) theta=20 phi=10 both"] = n / dt
+    print(f"  {'table path (|shift| only) theta=20 phi=10 both':<48} {n / dt / 1e6:6.2f} M rays/s")
+
+    table = RayShiftTable.load()
+    m = 1_000_000
+    th, ph, u = rng.uniform(0, 50, m), rng.uniform(0, 360, m), rng.random(m)
+    dt = _best(lambda: table.sample(th, ph, u), args.repeat)
+    results["RayShiftTable.sample (NumPy)"] = m / dt
+    print(f"\nray-shift table lookups, {m:,} per call\n  {'RayShiftTable.sample (NumPy)':<48} {m / dt / 1e6:6.2f} M samples/s")
+    try:
+        import drjit as dr
+        import mitsuba as mi
+
+        from airr.render.variant import ensure_variant
+
+        ensure_variant()
+        a = [mi.Float(x.astype(np.float32)) + dr.opaque(mi.Float, 0.0) for x in (th, ph, u)]
+        dr.eval(*a)
+        dr.eval(table.sample_drjit(*a))  # compile once
+        def run() -> None:
+            out = table.sample_drjit(*a)
+            dr.eval(out)
+            dr.sync_thread()  # kernels launch asynchronously
+
+        dt = _best(run, args.repeat)
+        key = f"RayShiftTable.sample_drjit ({mi.variant()})"
+        results[key] = m / dt
+        print(f"  {key:<48} {m / dt / 1e6:6.2f} M samples/s")
+    except Exception as exc:  # a machine without a working Dr.Jit backend still gets the rest
+        print(f"  sample_drjit skipped: {exc}")
+
+    if args.record:
+        with open(args.record, "w", encoding="utf-8") as f:
+            json.dump({"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+                       "numpy": np.__version__, "per_second": results}, f, indent=2)
+        print(f"\nwrote {args.record}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
