@@ -58,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
     th, ph, u = rng.uniform(0, 50, m), rng.uniform(0, 360, m), rng.random(m)
     dt = _best(lambda: table.sample(th, ph, u), args.repeat)
     results["RayShiftTable.sample (NumPy)"] = m / dt
-    print(f"\nray-shift table lookups, {m:,} per call\n  {'RayShiftTable.sample (NumPy)':<48} {m / dt / 1e6:6.2f} M samples/s")
+    print(f"\nray-shift table lookups, {m:,} per call")
+    print(f"  {'RayShiftTable.sample (NumPy)':<48} {m / dt / 1e6:6.2f} M samples/s")
     try:
         import drjit as dr
         import mitsuba as mi

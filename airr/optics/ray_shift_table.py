@@ -142,6 +142,16 @@ def _json_text(meta: dict[str, Any]) -> str:
     return re.sub(r"\[\s+([^\[\]{}\"]*?)\s+\]", lambda m: "[" + re.sub(r"\s+", " ", m.group(1)) + "]", text) + "\n"
 
 
+def _as_drjit_float(value):
+    """A detached ``mi.Float``; a Python number becomes an opaque value, not a kernel literal."""
+    import drjit as dr
+    import mitsuba as mi
+
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return dr.opaque(mi.Float, float(value))
+    return dr.detach(mi.Float(value))
+
+
 # --------------------------------------------------------------------------------------------
 # the table
 # --------------------------------------------------------------------------------------------
@@ -397,6 +407,8 @@ class RayShiftTable:
             "n_retroreflected": self._count,
             "format_version": np.array(FORMAT_VERSION),
         }
+        if self.n_rays_per_cell is not None:
+            arrays["n_rays_per_cell"] = np.array(self.n_rays_per_cell, dtype=np.int64)
         meta = {
             "format_version": FORMAT_VERSION,
             "description": (
@@ -483,10 +495,25 @@ class RayShiftTable:
                     )
         for key in ("arrays", "description", "format_version"):
             meta.pop(key, None)
+        if "n_rays_per_cell" in data:
+            n_npz = int(data["n_rays_per_cell"])
+            if meta.setdefault("n_rays_per_cell", n_npz) != n_npz:
+                raise ValueError(
+                    f"{api}: sidecar '{side}' says n_rays_per_cell is {meta['n_rays_per_cell']!r}, "
+                    f"but '{path}' holds {n_npz}."
+                )
         try:
             table = cls(*(data[k] for k in _ARRAYS), metadata=meta)
         except ValueError as exc:
             raise ValueError(f"{api}: '{path}': {str(exc).removeprefix('RayShiftTable(): ')}") from None
+        n = table.n_rays_per_cell
+        if n is not None and np.all(table.n_retroreflected >= 0):
+            expected = table.n_retroreflected / float(n)
+            if np.max(np.abs(expected - table.efficiency)) > 1e-12:
+                raise ValueError(
+                    f"{api}: '{path}': efficiency disagrees with n_retroreflected / n_rays_per_cell "
+                    f"({n}) by up to {float(np.max(np.abs(expected - table.efficiency))):.3g}."
+                )
         table.path = path
         return table
 
@@ -604,8 +631,8 @@ class RayShiftTable:
         import mitsuba as mi
 
         n_t, n_p = self._theta.size, self._phi.size
-        theta = dr.detach(mi.Float(theta_deg))
-        phi = dr.detach(mi.Float(phi_deg))
+        theta = _as_drjit_float(theta_deg)
+        phi = _as_drjit_float(phi_deg)
         x = dr.clip((theta - float(self._theta[0])) * (1.0 / self._dtheta), 0.0, n_t - 1.0)
         i0 = dr.minimum(dr.floor(x), n_t - 2.0)
         wt = x - i0
@@ -638,7 +665,9 @@ class RayShiftTable:
         are made once and cached on the instance; new input values reuse the compiled kernel.
         Kernels cannot raise, so theta is **clamped** to the table's range and u to [0, 1]
         instead. Inputs may be AD variables: they are detached, the result carries no gradient
-        (differentiate through the scale c that multiplies it).
+        (differentiate through the scale c that multiplies it). Python numbers are made
+        opaque, so a new scalar value does not compile a new kernel either. Works inside
+        symbolic loops (the tables are gathered from evaluated arrays).
 
         Args:
             theta_deg: ``mi.Float``, internal incidence angle, degrees.
@@ -654,7 +683,7 @@ class RayShiftTable:
         flat_q, _, _ = self._drjit_arrays()
         n_p, n_q = self._phi.size, self._q.shape[2]
         i0, wt, j0, j1, wp = self._drjit_coords(theta_deg, phi_deg)
-        x = dr.clip(dr.detach(mi.Float(u)), 0.0, 1.0) * (n_q - 1.0)
+        x = dr.clip(_as_drjit_float(u), 0.0, 1.0) * (n_q - 1.0)
         k0f = dr.minimum(dr.floor(x), n_q - 2.0)
         wu = x - k0f
         k0 = mi.UInt32(k0f)

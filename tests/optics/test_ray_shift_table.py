@@ -226,6 +226,15 @@ def test_load_refuses_corrupt_or_mismatched_files(small, tmp_path):
     side.write_text(json.dumps(meta))
     with pytest.raises(ValueError, match=r"sidecar '.*t.json' says quantiles has shape \(5, 3, 65\), but"):
         RayShiftTable.load(p)
+    meta["arrays"]["quantiles"] = [5, 3, 129]
+    meta["n_rays_per_cell"] = 123
+    side.write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=r"sidecar '.*t.json' says n_rays_per_cell is 123, but '.*t.npz' holds 40000"):
+        RayShiftTable.load(p)
+    side.unlink()
+    _write_npz(p, small, efficiency=small.efficiency * 0.99, n_rays_per_cell=np.array(40_000))
+    with pytest.raises(ValueError, match=r"'.*t.npz': efficiency disagrees with n_retroreflected / n_rays_per_cell"):
+        RayShiftTable.load(p)
     side.write_text("{ not json")
     with pytest.raises(ValueError, match=r"sidecar '.*t.json' is not valid JSON metadata"):
         RayShiftTable.load(p)
@@ -252,9 +261,10 @@ def test_sample_interpolates_as_documented(bundled):
     u = (5 + 0.25) / 128
     assert bundled.sample(20.0, 15.0, u) == pytest.approx(0.75 * q[10, 3, 5] + 0.25 * q[10, 3, 6], abs=1e-14)
     # linear in theta between nodes, periodic in phi
-    assert bundled.sample(21.0, 15.0, u) == pytest.approx(0.5 * (bundled.sample(20.0, 15.0, u) + bundled.sample(22.0, 15.0, u)))
+    s = bundled.sample
+    assert s(21.0, 15.0, u) == pytest.approx(0.5 * (s(20.0, 15.0, u) + s(22.0, 15.0, u)))
     np.testing.assert_allclose(bundled.sample(21.0, [15.0 - 120, 75.0, 15.0 + 360], u), bundled.sample(21.0, 15.0, u))
-    assert bundled.sample(21.0, 57.5, u) == pytest.approx(0.5 * (bundled.sample(21.0, 55.0, u) + bundled.sample(21.0, 0.0, u)))
+    assert s(21.0, 57.5, u) == pytest.approx(0.5 * (s(21.0, 55.0, u) + s(21.0, 0.0, u)))
     # broadcasting and monotonicity in u
     out = bundled.sample(np.array([[10.0], [30.0]]), 7.0, np.linspace(0, 1, 50))
     assert out.shape == (2, 50) and np.all(np.diff(out, axis=1) >= 0)
@@ -276,7 +286,8 @@ def test_efficiency_off_the_grid_matches_simulation(bundled):
 @pytest.mark.parametrize("theta", [51.0, -1.0, float("nan")])
 def test_numpy_lookups_refuse_theta_outside_the_table(bundled, method, theta):
     args = (theta, 0.0, 0.5) if method == "sample" else (theta, 0.0)
-    with pytest.raises(ValueError, match=rf"RayShiftTable.{method}\(\): theta_deg must be within the table's range \[0, 50\] degrees, got"):
+    match = rf"RayShiftTable.{method}\(\): theta_deg must be within the table's range \[0, 50\] degrees, got"
+    with pytest.raises(ValueError, match=match):
         getattr(bundled, method)(*args)
 
 
@@ -352,6 +363,18 @@ def test_drjit_lookups_reuse_their_kernel_for_new_values(bundled, mi_variant):
         dr.set_flag(dr.JitFlag.KernelHistory, False)
     assert len(hits) == 3 and all(hits), hits
 
+    # Python numbers are made opaque: a new scalar value reuses the kernel too
+    u = inputs()[2]
+    dr.eval(bundled.sample_drjit(12.0, 7.0, u))
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        dr.kernel_history_clear()
+        dr.eval(bundled.sample_drjit(31.5, 44.0, u))
+        hits = [k["cache_hit"] for k in dr.kernel_history() if k.get("type") == dr.KernelType.JIT]
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+    assert hits and all(hits), hits
+
 
 def test_drjit_lookups_accept_ad_inputs(bundled, mi_variant):
     import drjit as dr
@@ -367,7 +390,8 @@ def test_drjit_lookups_accept_ad_inputs(bundled, mi_variant):
     dr.enable_grad(c)
     shift = c * s * bundled.efficiency_drjit(theta, phi)
     dr.backward(dr.sum(shift))
-    expected = np.sum(bundled.sample([10.0, 30.0], [5.0, 40.0], [0.3, 0.9]) * bundled.efficiency_at([10.0, 30.0], [5.0, 40.0]))
+    th, ph = [10.0, 30.0], [5.0, 40.0]
+    expected = np.sum(bundled.sample(th, ph, [0.3, 0.9]) * bundled.efficiency_at(th, ph))
     assert dr.grad(c)[0] == pytest.approx(expected, rel=1e-5)
 
 
