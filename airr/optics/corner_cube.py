@@ -52,6 +52,7 @@ __all__ = [
     "RayShiftResult",
     "incident_direction",
     "simulate_ray_shift",
+    "simulate_shift_magnitudes",
 ]
 
 SHEET_NORMAL = np.array([1.0, 1.0, 1.0]) / math.sqrt(3.0)

@@ -27,9 +27,11 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import math
+import multiprocessing
 import os
 import pathlib
 import re
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -357,7 +359,9 @@ class RayShiftTable:
                 if progress:
                     progress(k + 1, len(tasks))
         else:
-            with ProcessPoolExecutor(max_workers=int(jobs)) as pool:
+            # fork is cheap, but not after Dr.Jit started its thread pool in this process
+            ctx = multiprocessing.get_context("spawn" if "drjit" in sys.modules else "fork")
+            with ProcessPoolExecutor(max_workers=int(jobs), mp_context=ctx) as pool:
                 for k, row in enumerate(pool.map(_theta_row, tasks)):
                     rows.append(row)
                     if progress:

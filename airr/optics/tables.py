@@ -199,24 +199,25 @@ def format_report(table: RayShiftTable, report: CheckReport) -> str:
         "airr ray-shift table check",
         f"  table : {table.path or '(in memory)'}",
         f"          {n_t} x {n_p} cells (theta {table.theta_deg[0]:g}..{table.theta_deg[-1]:g} deg internal, "
-        f"phi {table.phi_deg[0]:g}..{table.phi_deg[-1]:g} deg), {n_q} quantiles, "
-        f"{n_table:,} rays/cell, seed {meta.get('seed', '?')}, made {meta.get('date', '?')}"
+        f"phi {table.phi_deg[0]:g}..{table.phi_deg[-1]:g} deg), {n_q} quantiles,\n"
+        f"          {n_table:,} rays/cell, seed {meta.get('seed', '?')}, made {str(meta.get('date', '?'))[:10]}"
         if n_table else f"          {n_t} x {n_p} cells, {n_q} quantiles",
         f"  fresh : {len(report.cells)} cells x {report.n_rays_per_cell:,} rays, seed {report.seed}, "
         f"{report.seconds:.1f} s",
         "",
     ]
     if report.normal_incidence:
-        lines.append("  normal incidence        table     exact     tol")
+        lines.append("  normal incidence      table     exact     tol")
         for name, value, exact, tol, ok in report.normal_incidence:
-            lines.append(f"    {name:<18} {value:8.5f}  {exact:8.5f}  {tol:6.4f}  {'ok' if ok else 'FAIL'}")
+            lines.append(f"  {name:<18} {value:8.5f}  {exact:8.5f}  {tol:6.4f}   {'ok' if ok else 'FAIL'}")
         lines.append("")
-    lines.append("  theta   phi   efficiency: table   fresh      z    |shift| KS: D     limit")
+    lines.append("  cell (deg)        efficiency               |shift| KS distance")
+    lines.append("  theta    phi    table    fresh      z       D      limit")
     for c in report.cells:
-        ks = "     -        -  " if math.isnan(c.ks_distance) else f"{c.ks_distance:8.4f}  {c.ks_limit:7.4f}"
+        ks = " no retro rays  " if math.isnan(c.ks_distance) else f"{c.ks_distance:7.4f}  {c.ks_limit:7.4f}"
         lines.append(
-            f"  {c.theta_deg:5.1f} {c.phi_deg:5.1f}          {c.efficiency_table:7.4f}  {c.efficiency_fresh:7.4f}"
-            f"  {c.z:+5.2f}       {ks}   {'ok' if c.ok else 'FAIL'}"
+            f"  {c.theta_deg:5.1f}  {c.phi_deg:5.1f}   {c.efficiency_table:6.4f}   {c.efficiency_fresh:6.4f}"
+            f"  {c.z:+5.2f}   {ks}   {'ok' if c.ok else 'FAIL'}"
         )
     lines.append("")
     n_bad = sum(not c.ok for c in report.cells) + sum(not r[-1] for r in report.normal_incidence)
