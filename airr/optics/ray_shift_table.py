@@ -50,6 +50,7 @@ __all__ = [
     "PHI_PERIOD_DEG",
     "RayShiftTable",
     "default_table_path",
+    "sidecar_path",
 ]
 
 FORMAT_VERSION = 1
@@ -62,6 +63,9 @@ DEFAULT_PHI_DEG = np.arange(0.0, 60.0 - 1e-9, 5.0)
 """Azimuths of the bundled table, degrees: 0, 5, ..., 55."""
 DEFAULT_N_QUANTILES = 129
 """Quantile levels per cell of the bundled table."""
+
+for _a in (DEFAULT_THETA_DEG, DEFAULT_PHI_DEG):
+    _a.setflags(write=False)
 
 _ARRAYS = ("theta_deg", "phi_deg", "quantiles", "mean_shift", "efficiency", "n_retroreflected")
 _ENV_PATH = "AIRR_RAY_SHIFT_TABLE"

@@ -243,13 +243,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--check", action="store_true",
                         help="check the table (default: the bundled one) against fresh rays instead")
-    parser.add_argument("--n-rays-per-cell", type=int, default=None,
+    parser.add_argument("--n-rays-per-cell", type=int, default=None, metavar="N",
                         help=f"rays per cell (default {DEFAULT_N_RAYS_PER_CELL:,}; with --check 200,000)")
-    parser.add_argument("--seed", type=int, default=None,
+    parser.add_argument("--seed", type=int, default=None, metavar="SEED",
                         help="random seed (default 0; with --check the table's seed + 1)")
-    parser.add_argument("--out", type=pathlib.Path, default=None,
+    parser.add_argument("--out", type=pathlib.Path, default=None, metavar="PATH",
                         help=f"table to write, or with --check to read (default {default_table_path()})")
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
                         help="worker processes for regeneration (default: all CPUs)")
     args = parser.parse_args(argv)
 

@@ -65,6 +65,18 @@ def test_bundled_table_has_the_sheet_symmetry(bundled):
     assert np.all((np.diff(eff, axis=0) < 0) | ((eff[1:] == 0) & (eff[:-1] == 0)))
 
 
+def test_bundled_table_is_what_its_command_makes(bundled):
+    # Each cell has its own random stream (seed, i_theta, i_phi): re-running two cells with
+    # the recorded seed and ray count must give the committed numbers bit for bit.
+    n, seed = bundled.n_rays_per_cell, bundled.metadata["seed"]
+    levels = bundled.levels
+    for i, j in [(0, 0), (17, 7)]:
+        s = rst._cell_samples(float(bundled.theta_deg[i]), float(bundled.phi_deg[j]), n, seed, i, j)
+        assert s.size == bundled.n_retroreflected[i, j]
+        np.testing.assert_array_equal(np.quantile(s, levels), bundled.quantiles[i, j])
+        assert s.mean() == bundled.mean_shift[i, j]
+
+
 def test_bundled_table_agrees_with_a_fresh_regeneration(capsys):
     assert tables.main(["--check"]) == 0
     out = capsys.readouterr().out
