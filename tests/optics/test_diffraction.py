@@ -167,7 +167,9 @@ def test_drjit_sampler_reuses_its_kernel(mi_variant, sampler):
     import mitsuba as mi
 
     def run(seed: int) -> list[str]:
-        u = mi.Float(np.random.default_rng(seed).random(1000).astype(np.float32))
+        # dr.copy: Dr.Jit-owned memory; an array wrapping NumPy's buffer compiles a kernel
+        # that depends on that buffer's alignment, which would make this test flaky
+        u = dr.copy(mi.Float(np.random.default_rng(seed).random(1000).astype(np.float32)))
         dr.eval(u)
         dr.kernel_history_clear()
         with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
