@@ -16,8 +16,13 @@ emitter with a bitmap texture). Paths are traced from the camera (DESIGN.md sect
   mid-air image plane (no beam splitter, no sheet), for the luminance ratio (Eq. 8).
 
 Loop state carries the paper's symbols: ``beta`` the path throughput, ``L`` the radiance.
-Every operation on attached quantities is differentiable: ray origins, directions,
-``scene.ray_intersect`` and the bilinear emitter texture (DESIGN.md section 7).
+
+Differentiation: Mitsuba's ``scene.ray_intersect`` finds which shape a ray hits on
+*detached* rays; the hit point is then re-projected, attached, onto that shape's plane
+(every shape here is a plane), and the source's uv follow from it. This keeps gradients
+exact for the reparameterised directions and shifted origins while the AD graph holds no
+virtual-call node: an attached ``ray_intersect`` records one, and a graph left without a
+backward pass then crashed Dr.Jit at interpreter exit.
 """
 from __future__ import annotations
 
@@ -32,6 +37,33 @@ ensure_variant()
 #: lengths are hundreds of mm, where float32 spacing is about 1e-5 mm.
 _EPS_MM = 1e-3
 _BS_NORMAL = (0.7071067811865476, 0.0, -0.7071067811865476)
+
+
+def _intersect(scene: mi.Scene, o: mi.Point3f, d: mi.Vector3f, active: mi.Bool):
+    """Hit of the ray o + t d: Mitsuba decides which shape (detached), the point is attached.
+
+    Returns:
+        (si, p): the detached interaction and the hit point, differentiable in ``o`` and
+        ``d`` (the intersection with the plane through ``si.p`` with normal ``si.n``).
+    """
+    with dr.suspend_grad():
+        si = scene.ray_intersect(mi.Ray3f(dr.detach(o), dr.detach(d)), active)
+    if not (dr.grad_enabled(o) or dr.grad_enabled(d)):
+        return si, mi.Point3f(si.p)
+    n = mi.Vector3f(si.n)
+    denom = dr.dot(d, n)
+    t = dr.dot(si.p - o, n) / dr.select(dr.abs(denom) > 0.0, denom, 1.0)
+    return si, o + t * d
+
+
+def _attach_uv(si: mi.SurfaceInteraction3f, p: mi.Point3f) -> None:
+    """Moves ``si.uv`` with the attached point ``p`` (rectangles: p = p0 + u dp_du + v dp_dv)."""
+    if dr.grad_enabled(p):
+        dp = p - si.p
+        du = dr.dot(dp, si.dp_du) / dr.squared_norm(si.dp_du)
+        dv = dr.dot(dp, si.dp_dv) / dr.squared_norm(si.dp_dv)
+        si.uv = si.uv + mi.Point2f(du, dv)
+        si.p = p
 
 
 def _reflect_bs(d: mi.Vector3f) -> mi.Vector3f:
@@ -85,35 +117,36 @@ class AIRRIntegrator(mi.SamplingIntegrator):
             L = self._image_forming_path(scene, sampler, ray, active)
         return mi.Spectrum(L), active, []
 
-    def _emitted(self, source_ptr, emitter, si, active):
+    def _emitted(self, source_ptr, emitter, si, p, active):
         front = active & (si.shape == source_ptr) & (mi.Frame3f.cos_theta(si.wi) > 0.0)
+        _attach_uv(si, p)
         return dr.select(front, emitter.eval(si, front).x, 0.0)
 
     def _image_forming_path(self, scene, sampler, ray, active):
         bs_ptr, sheet_ptr, source_ptr, bsdf, emitter = self.parts(scene)
         # camera -> beam splitter (transmit)
-        si = scene.ray_intersect(mi.Ray3f(ray), active)
+        si, p = _intersect(scene, ray.o, ray.d, active)
         ok = active & si.is_valid() & (si.shape == bs_ptr)
         beta = mi.Float(self.bs_transmittance)
         # -> sheet (retro component)
-        si = scene.ray_intersect(mi.Ray3f(si.p + _EPS_MM * ray.d, ray.d), ok)
+        si, p = _intersect(scene, p + _EPS_MM * ray.d, ray.d, ok)
         ok &= si.is_valid() & (si.shape == sheet_ptr)
         wo_local, weight, valid = bsdf.sample_retro(si, sampler.next_1d(ok), sampler.next_2d(ok), ok)
         shift_sample = sampler.next_2d(ok)
         ok &= valid
         beta *= weight
         wo = si.to_world(wo_local)
-        origin = si.p
+        origin = p + _EPS_MM * si.n
         if self.ray_shift:
             origin = origin + bsdf.sample_shift(si, shift_sample)
         # -> beam splitter (reflect)
-        si = scene.ray_intersect(mi.Ray3f(origin + _EPS_MM * si.n, wo), ok)
+        si, p = _intersect(scene, origin, wo, ok)
         ok &= si.is_valid() & (si.shape == bs_ptr)
         beta *= self.bs_reflectance
         d = _reflect_bs(wo)
         # -> source
-        si = scene.ray_intersect(mi.Ray3f(si.p + _EPS_MM * d, d), ok)
-        return dr.select(ok, beta * self._emitted(source_ptr, emitter, si, ok), 0.0)
+        si, p = _intersect(scene, p + _EPS_MM * d, d, ok)
+        return dr.select(ok, beta * self._emitted(source_ptr, emitter, si, p, ok), 0.0)
 
     def _all_paths(self, scene, sampler, ray, active):
         bs_ptr, sheet_ptr, source_ptr, bsdf, emitter = self.parts(scene)
@@ -125,10 +158,10 @@ class AIRRIntegrator(mi.SamplingIntegrator):
         origin, direction = mi.Point3f(ray.o), mi.Vector3f(ray.d)
         alive = mi.Bool(active)
         for _ in range(self.max_depth):
-            si = scene.ray_intersect(mi.Ray3f(origin, direction), alive)
+            si, p = _intersect(scene, origin, direction, alive)
             alive &= si.is_valid()
             on_source = alive & (si.shape == source_ptr)
-            L += dr.select(on_source, beta * self._emitted(source_ptr, emitter, si, on_source), 0.0)
+            L += dr.select(on_source, beta * self._emitted(source_ptr, emitter, si, p, on_source), 0.0)
             on_bs = alive & (si.shape == bs_ptr)
             on_sheet = alive & (si.shape == sheet_ptr)
             # beam splitter: reflect or transmit
@@ -139,15 +172,14 @@ class AIRRIntegrator(mi.SamplingIntegrator):
             bs, weight = bsdf.sample(ctx, si, sampler.next_1d(alive), sampler.next_2d(alive), on_sheet)
             shift_sample = sampler.next_2d(alive)
             wo = si.to_world(bs.wo)
-            o_sheet = si.p
+            o_sheet = p + _EPS_MM * si.n
             if self.ray_shift:
                 is_retro = bs.sampled_component == 1
                 o_sheet = o_sheet + dr.select(is_retro, bsdf.sample_shift(si, shift_sample), 0.0)
-            o_sheet = o_sheet + _EPS_MM * si.n
             on_sheet &= bs.pdf > 0.0
             beta = dr.select(on_bs, beta * (r_bs + t_bs), beta)
             beta = dr.select(on_sheet, beta * weight.x, beta)
-            origin = dr.select(on_sheet, o_sheet, si.p + _EPS_MM * d_bs)
+            origin = dr.select(on_sheet, o_sheet, p + _EPS_MM * d_bs)
             direction = dr.select(on_sheet, wo, d_bs)
             alive = on_bs | on_sheet
         return L
@@ -161,8 +193,8 @@ class AIRRIntegrator(mi.SamplingIntegrator):
         # its mirror image in the beam splitter (x <-> z) is (L, q_y, q_x) on the source;
         # read it with a ray arriving from the source's front (-x) side.
         o = mi.Point3f(L_mm - 1.0, q.y, q.x)
-        si = scene.ray_intersect(mi.Ray3f(o, mi.Vector3f(1.0, 0.0, 0.0)), active)
-        return self._emitted(source_ptr, emitter, si, active & si.is_valid())
+        si, p = _intersect(scene, o, mi.Vector3f(1.0, 0.0, 0.0), active)
+        return self._emitted(source_ptr, emitter, si, p, active & si.is_valid())
 
     def aov_names(self):
         return []

@@ -69,9 +69,18 @@ class CompiledScene:
         width = self.cfg.resolution * self.cfg.resolution * spp
         self._set_parameters(a, c_mm, mu, width)
         self._set_source(source)
-        img = self.integrator.render(
-            self.scene, self.sensor, seed=seed, spp=spp, develop=True, evaluate=False
-        )
+        try:
+            img = self.integrator.render(
+                self.scene, self.sensor, seed=seed, spp=spp, develop=True, evaluate=False
+            )
+        finally:
+            # The cached scene must not keep AD variables alive: the output holds what the
+            # backward pass needs, and an attached parameter left in the plugin would
+            # outlive Dr.Jit at interpreter exit (a segfault when no backward ran).
+            for name in ("a", "c_mm", "mu"):
+                v = mi.Float(dr.detach(getattr(self.bsdf, name))[0] if dr.width(getattr(self.bsdf, name)) > 1 else dr.detach(getattr(self.bsdf, name)))
+                dr.make_opaque(v)
+                setattr(self.bsdf, name, v)
         h, w = img.shape[0], img.shape[1]
         return mi.TensorXf(img.array, (h, w))
 

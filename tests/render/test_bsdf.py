@@ -110,3 +110,13 @@ def test_retro_weight_is_its_albedo():
     dev = np.degrees(np.arccos(np.clip(wo[2], -1, 1)))
     assert dev.max() < math.degrees(10 * math.pi / 600.0) * math.sqrt(2) + 1e-3
     assert np.median(dev) < math.degrees(math.pi / 600.0)
+
+
+def test_traverse_exposes_the_parameters():
+    scene = mi.load_dict({"type": "scene", "s": {"type": "rectangle", "bsdf": {"type": "airr_retroreflector"}}})
+    params = mi.traverse(scene)
+    for key in ("a", "mu", "c_mm"):
+        assert f"s.bsdf.{key}" in params
+        assert params.flags(f"s.bsdf.{key}") & mi.ParamFlags.NonDifferentiable.value == 0
+    for key in ("alpha", "eta", "lattice_azimuth_deg", "k_lobes"):
+        assert f"s.bsdf.{key}" in params

@@ -183,7 +183,9 @@ def test_module_matches_function_and_renders_batches():
     assert module.mu.item() == pytest.approx(MU, rel=1e-6)
     img = module()
     ref = airr.render_midair(SMALL, module.a.detach(), module.c_mm.detach(), module.mu.detach())
-    assert torch.equal(img.detach(), ref)
+    # attached renders re-project hit points (o + t d) where detached ones take Mitsuba's;
+    # the two agree to float32 rounding
+    assert torch.allclose(img.detach(), ref, rtol=1e-5, atol=1e-7)
     img.mean().backward()
     assert all(p.grad is not None and torch.isfinite(p.grad) for p in module.parameters())
     batch = module.render_batch([SMALL, SMALL.replace(floating_distance_mm=200.0)])
@@ -262,3 +264,22 @@ def test_unknown_scene_field_is_refused():
 
     with pytest.raises(ValueError, match=r"unknown field\(s\) floating_distance"):
         config_from_mapping({"floating_distance": 100.0})
+
+
+def test_source_image_file_replaces_the_edge(tmp_path):
+    """SceneConfig.source_image: a 16-bit PNG in mid-air-image layout covering the display."""
+    import cv2
+
+    n = 64
+    img = np.zeros((n, n), np.uint16)
+    img[: n // 2, :] = 65535  # bright top half (+y)
+    path = tmp_path / "source.png"
+    cv2.imwrite(str(path), img)
+    scene = SMALL.replace(source_image=str(path), display_size_mm=6.4, diffraction=False, ray_shift=False)
+    view = airr.render_source(scene).numpy()
+    assert view[:4].mean() == pytest.approx(1.0, rel=1e-3)
+    assert view[-4:].mean() == pytest.approx(0.0, abs=1e-3)
+    mid = airr.render_midair(scene, A, C_MM, MU).numpy()
+    assert mid[:4].mean() > 0.1 and mid[-4:].mean() < 1e-3  # same orientation through the optics
+    with pytest.raises(FileNotFoundError, match="source_image file .* does not exist"):
+        airr.render_midair(SMALL.replace(source_image=str(tmp_path / "missing.png")), A, C_MM, MU)
