@@ -183,9 +183,10 @@ def test_module_matches_function_and_renders_batches():
     assert module.mu.item() == pytest.approx(MU, rel=1e-6)
     img = module()
     ref = airr.render_midair(SMALL, module.a.detach(), module.c_mm.detach(), module.mu.detach())
-    # attached renders re-project hit points (o + t d) where detached ones take Mitsuba's;
-    # the two agree to float32 rounding
-    assert torch.allclose(img.detach(), ref, rtol=1e-5, atol=1e-7)
+    # attached renders re-project hit points (o + t d) where detached ones take Mitsuba's:
+    # float32 positions ~100 mm from the origin round at ~1e-5 mm, and the edge texture's
+    # ramp (15 per mm) turns that into ~1e-4 per sample, ~1e-5 per pixel
+    assert torch.allclose(img.detach(), ref, rtol=0.0, atol=5e-5)
     img.mean().backward()
     assert all(p.grad is not None and torch.isfinite(p.grad) for p in module.parameters())
     batch = module.render_batch([SMALL, SMALL.replace(floating_distance_mm=200.0)])
