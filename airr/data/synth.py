@@ -1,0 +1,586 @@
+"""Synthetic datasets: render captures from a ground truth, with camera effects.
+
+:func:`synthesize` renders every mid-air capture with the truth's parameters (the ``a`` and
+``mu`` of its observation angle, the common ``c_mm``) and every direct view of the source,
+at a higher fidelity than a fit uses (more samples per pixel, a finer source texture), then
+simulates a camera with one fixed exposure for the whole dataset:
+
+* electrons ``e = Poisson(photons_at_bright * L / bright_level) + Normal(0, read_noise_e)``
+  (L the rendered linear luminance; ``shot_noise=False`` uses the mean);
+* counts ``black_level + gain * e``, rounded and clipped to ``[0, 2**bits - 1]``, with the gain
+  set so that the brightest pixel of any clean render (a source view's bright side) sits at
+  ``headroom`` of the range above the black level;
+* 16-bit PNGs (8-bit for ``bits=8``), with the ``black_level`` and the ``scale`` that decode
+  the codes back to the renderer's units (:mod:`airr.data.manifest`): the decoded images
+  keep absolute luminance ratios.
+
+The dataset is written to a temporary folder beside ``out``, loaded back with
+:func:`airr.data.load_dataset` and only then moved into place: ``out`` never holds a
+half-written dataset. A non-empty ``out`` is refused unless ``overwrite=True``, and even
+then only when it is a dataset (holds ``manifest.yaml``).
+
+The ground truth has the schema of the fit's ``results.json``::
+
+    c_mm: 0.5
+    angles:
+      - {observation_angle_deg: 0, a: 700, mu: 0.85}
+      - {observation_angle_deg: 10, a: 680, mu: 0.84}
+
+YAML truth files are checked strictly (unknown keys refused); JSON files (a fit's
+``results.json``) may carry other keys, which are ignored.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import cv2
+import numpy as np
+import yaml
+
+from airr.data.manifest import MANIFEST_NAME, Dataset, load_dataset
+from airr.render.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig
+
+__all__ = [
+    "LAYOUTS",
+    "AngleTruth",
+    "GroundTruth",
+    "NoiseConfig",
+    "SynthError",
+    "blocked_view",
+    "capture_plan",
+    "load_truth",
+    "synthesize",
+]
+
+_API = "airr.data.synthesize()"
+#: ``stages``: every distance at 0 degrees plus every angle at the shortest distance (what the
+#: fit's stages use); ``grid``: every (distance, angle).
+LAYOUTS = ("stages", "grid")
+#: Scene fields that a capture or the fit's fidelity sets, left out of the manifest's scene.
+_NOT_SHARED = ("floating_distance_mm", "observation_angle_deg", "spp", "seed", "source_texture_resolution")
+TRUTH_NAME = "ground_truth.yaml"
+
+
+class SynthError(ValueError):
+    """Bad input to :func:`synthesize` or :func:`load_truth`; the message names it."""
+
+
+# --- ground truth ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AngleTruth:
+    """The per-angle parameters: lobe width ``a`` (1/rad) and reflectance ``mu``."""
+
+    observation_angle_deg: float
+    a: float
+    mu: float
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """The retroreflector's parameters: the corner size ``c_mm`` and per-angle ``a``, ``mu``."""
+
+    c_mm: float
+    angles: tuple[AngleTruth, ...]
+
+    def at(self, angle_deg: float) -> AngleTruth:
+        """The entry at an observation angle (degrees).
+
+        Raises:
+            SynthError: the truth has no entry at that angle.
+        """
+        for t in self.angles:
+            if abs(t.observation_angle_deg - float(angle_deg)) <= 1e-6:
+                return t
+        have = ", ".join(f"{t.observation_angle_deg:g}" for t in self.angles)
+        raise SynthError(
+            f"ground truth has no entry at observation_angle_deg={float(angle_deg):g}; it has: {have}"
+        )
+
+    def to_mapping(self, angles: Iterable[float] | None = None) -> dict[str, Any]:
+        """The results.json schema as plain data (only the given angles, if any)."""
+        keep = self.angles if angles is None else [self.at(x) for x in angles]
+        return {
+            "c_mm": float(self.c_mm),
+            "angles": [
+                {"observation_angle_deg": float(t.observation_angle_deg), "a": float(t.a), "mu": float(t.mu)}
+                for t in keep
+            ],
+        }
+
+    @classmethod
+    def from_mapping(cls, mapping: Any, *, source: str = "ground truth", strict: bool = True) -> "GroundTruth":
+        """Checks and converts the results.json schema (``strict``: unknown keys refused)."""
+
+        def num(where: str, value: Any, low: float, high: float | None, low_open: bool) -> float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise SynthError(f"{source}: {where}={value!r} must be a finite number")
+            bad = value < low or (low_open and value == low) or (high is not None and value > high)
+            if bad:
+                rng = ("> " if low_open else ">= ") + f"{low:g}" + (f" and <= {high:g}" if high is not None else "")
+                raise SynthError(f"{source}: {where}={value!r} out of range; allowed: {rng}")
+            return float(value)
+
+        if not isinstance(mapping, dict):
+            raise SynthError(f"{source}: must be a mapping with keys c_mm and angles")
+        if strict:
+            unknown = sorted(set(map(str, mapping)) - {"c_mm", "angles"})
+            if unknown:
+                raise SynthError(f"{source}: unknown key(s) {', '.join(unknown)}; allowed: c_mm, angles")
+        for key in ("c_mm", "angles"):
+            if key not in mapping:
+                raise SynthError(f"{source}: {key} is missing")
+        c_mm = num("c_mm", mapping["c_mm"], 0.0, None, True)
+        rows = mapping["angles"]
+        if not isinstance(rows, list) or not rows:
+            raise SynthError(f"{source}: angles={rows!r} must be a non-empty list")
+        out: list[AngleTruth] = []
+        for i, row in enumerate(rows):
+            where = f"angles[{i}]"
+            if not isinstance(row, dict):
+                raise SynthError(f"{source}: {where} must be a mapping with observation_angle_deg, a, mu")
+            if strict:
+                unknown = sorted(set(map(str, row)) - {"observation_angle_deg", "a", "mu"})
+                if unknown:
+                    raise SynthError(
+                        f"{source}: {where}: unknown key(s) {', '.join(unknown)}; allowed: "
+                        "observation_angle_deg, a, mu"
+                    )
+            for key in ("observation_angle_deg", "a", "mu"):
+                if key not in row:
+                    raise SynthError(f"{source}: {where}.{key} is missing")
+            m = MAX_OBSERVATION_ANGLE_DEG
+            angle = num(f"{where}.observation_angle_deg", row["observation_angle_deg"], -m, m, False)
+            if any(abs(angle - t.observation_angle_deg) <= 1e-6 for t in out):
+                raise SynthError(f"{source}: {where}.observation_angle_deg={angle:g} appears twice")
+            out.append(
+                AngleTruth(
+                    observation_angle_deg=angle,
+                    a=num(f"{where}.a", row["a"], 0.0, None, True),
+                    mu=num(f"{where}.mu", row["mu"], 0.0, 1.0, False),
+                )
+            )
+        return cls(c_mm=c_mm, angles=tuple(sorted(out, key=lambda t: t.observation_angle_deg)))
+
+
+def load_truth(path: str | os.PathLike) -> GroundTruth:
+    """Reads a ground truth (YAML, strict; or JSON, e.g. a fit's results.json, lenient).
+
+    Raises:
+        SynthError: the file is missing, unreadable or invalid (the message names it).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise SynthError(f"truth file {str(p)!r} does not exist")
+    try:
+        text = p.read_text()
+        is_json = p.suffix.lower() == ".json"
+        doc = json.loads(text) if is_json else yaml.safe_load(text)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, yaml.YAMLError) as exc:
+        raise SynthError(f"truth file {str(p)!r} cannot be parsed: {' '.join(str(exc).split())}") from None
+    return GroundTruth.from_mapping(doc, source=str(p), strict=not is_json)
+
+
+# --- camera ------------------------------------------------------------------------------------
+
+
+@dataclass
+class NoiseConfig:
+    """Camera effects (also the Hydra schema of ``noise``)."""
+
+    photons_at_bright: float = 20000.0  #: mean photoelectrons of a pixel at the bright level
+    read_noise_e: float = 3.0  #: Gaussian read noise (electrons, standard deviation)
+    bits: int = 16  #: quantisation depth, 8..16 (8: 8-bit PNG, else 16-bit PNG)
+    black_level: int = 64  #: code offset (keeps read noise on dark pixels unclipped)
+    headroom: float = 0.8  #: fraction of the range above black the brightest clean pixel reaches
+    shot_noise: bool = True  #: Poisson shot noise (off: the mean electron count)
+
+    def validate(self) -> "NoiseConfig":
+        def bad(name: str, allowed: str) -> SynthError:
+            return SynthError(f"{_API}: noise.{name}={getattr(self, name)!r} out of range; allowed: {allowed}")
+
+        if not _finite(self.photons_at_bright) or self.photons_at_bright <= 0:
+            raise bad("photons_at_bright", "> 0")
+        if not _finite(self.read_noise_e) or self.read_noise_e < 0:
+            raise bad("read_noise_e", ">= 0")
+        if not _is_int(self.bits) or not 8 <= self.bits <= 16:
+            raise bad("bits", "an integer in 8..16")
+        if not _is_int(self.black_level) or not 0 <= self.black_level < 2 ** self.bits // 2:
+            raise bad("black_level", f"an integer in 0..{2 ** self.bits // 2 - 1}")
+        if not _finite(self.headroom) or not 0 < self.headroom <= 1:
+            raise bad("headroom", "> 0 and <= 1")
+        if not isinstance(self.shot_noise, bool):
+            raise bad("shot_noise", "true or false")
+        return self
+
+
+def _finite(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
+
+
+def expose(
+    clean: np.ndarray, noise: NoiseConfig, gain: float, bright_level: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Camera codes (uint16 or uint8) of a clean linear render (the module's model)."""
+    mean_e = np.clip(clean.astype(np.float64), 0.0, None) * (noise.photons_at_bright / bright_level)
+    e = rng.poisson(mean_e).astype(np.float64) if noise.shot_noise else mean_e
+    if noise.read_noise_e > 0:
+        e = e + rng.normal(0.0, noise.read_noise_e, size=e.shape)
+    top = 2 ** noise.bits - 1
+    codes = np.clip(np.rint(noise.black_level + gain * e), 0, top)
+    return codes.astype(np.uint8 if noise.bits == 8 else np.uint16)
+
+
+# --- the dataset -------------------------------------------------------------------------------
+
+
+def capture_plan(distances: Sequence[float], angles: Sequence[float], layout: str = "stages") -> list[tuple[float, float]]:
+    """The (floating distance, angle) pairs of the mid-air captures, sorted by (angle, distance)."""
+    if layout not in LAYOUTS:
+        raise SynthError(f"{_API}: layout={layout!r} is unknown; allowed: {', '.join(LAYOUTS)}")
+    ds, ang = sorted(set(distances)), sorted(set(angles))
+    if layout == "grid":
+        pairs = [(d, a) for a in ang for d in ds]
+    else:
+        pairs = [(d, 0.0) for d in ds] + [(ds[0], a) for a in ang if abs(a) > 1e-9]
+    return sorted(pairs, key=lambda p: (p[1], p[0]))
+
+
+def blocked_view(scene: SceneConfig) -> str | None:
+    """Why the scene forms no mid-air image in (part of) the view, or None if it does.
+
+    Pure geometry of :mod:`airr.render.scene` (infinite planes): the camera's rays through
+    the left edge, centre and right edge of the view (y = 0), followed past the image plane,
+    must cross the beam splitter (z = x) before they reach the sheet (z = -d_rr), and must not
+    meet the source display (x = L, |z| <= display_size / 2) on the way. At positive angles a
+    steep view passes beside the beam splitter and sees the sheet directly (at L = 50 mm and
+    d_rr = 150 mm beyond about 36.9 degrees, since tan(angle) must stay below
+    d_rr / (L + d_rr)); at negative angles the display hides the sheet. The renderer then
+    returns a black mid-air image without complaint, so the synthesiser refuses such scenes.
+    """
+    from airr.render.scene import camera_frame
+
+    origin, target, _ = camera_frame(scene)
+    L, d_rr = scene.floating_distance_mm, scene.retroreflector_distance_mm
+    half_display = 0.5 * scene.display_size_mm
+    for label, offset in (("left edge", -1.0), ("centre", 0.0), ("right edge", 1.0)):
+        point = np.array([0.0, 0.0, L]) + offset * 0.5 * scene.image_size_mm * np.array([1.0, 0.0, 0.0])
+        d = point - origin
+        d = d / np.linalg.norm(d)
+        if d[2] >= 0:
+            return f"the camera ray through the view's {label} never reaches the sheet"
+        t_sheet = (point[2] + d_rr) / -d[2]
+        rate = d[2] - d[0]  # d(z - x)/dt along the ray
+        gap = point[2] - point[0]
+        t_bs = gap / -rate if rate < 0 else math.inf
+        if not t_bs < t_sheet:
+            return (
+                f"the camera ray through the view's {label} reaches the sheet before the beam "
+                "splitter (it sees the sheet directly)"
+            )
+        if abs(d[0]) > 1e-12:
+            t_display = (L - point[0]) / d[0]
+            z = point[2] + t_display * d[2]
+            if 0 < t_display < t_sheet and abs(z) <= half_display:
+                return f"the source display hides the sheet from the camera ray through the view's {label}"
+    return None
+
+
+def _tag(x: float) -> str:
+    return f"{x:g}".replace("-", "m").replace(".", "p")
+
+
+def _midair_name(d: float, a: float) -> str:
+    return f"midair_L{_tag(d).zfill(3)}_a{_tag(a).zfill(2)}.png"
+
+
+def _source_name(a: float) -> str:
+    return f"source_a{_tag(a).zfill(2)}.png"
+
+
+def _check_numbers(name: str, values: Any, low: float, high: float | None, low_open: bool) -> list[float]:
+    if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
+        raise SynthError(f"{_API}: {name}={values!r} must be a list of numbers")
+    out = []
+    for v in values:
+        ok = _finite(v) and not (v < low or (low_open and v == low) or (high is not None and v > high))
+        if not ok:
+            rng = ("> " if low_open else ">= ") + f"{low:g}" + (f" and <= {high:g}" if high is not None else "")
+            raise SynthError(f"{_API}: {name} has {v!r}; every value must be a number {rng}")
+        out.append(float(v))
+    if not out:
+        raise SynthError(f"{_API}: {name} is empty")
+    return out
+
+
+def check_out(out: str | os.PathLike, overwrite: bool) -> Path:
+    """The resolved output folder, after refusing a file or a non-empty folder (unless
+    ``overwrite`` and it is a dataset)."""
+    path = Path(out).expanduser().absolute()
+    if path.exists() and not path.is_dir():
+        raise SynthError(f"{_API}: out={str(path)!r} exists and is not a folder")
+    if path.is_dir() and any(path.iterdir()):
+        if not overwrite:
+            raise SynthError(f"{_API}: out={str(path)!r} is not empty; pass overwrite=true to replace it")
+        if not (path / MANIFEST_NAME).is_file():
+            raise SynthError(
+                f"{_API}: out={str(path)!r} is not empty and is not a dataset (no {MANIFEST_NAME}); "
+                "refusing to replace it"
+            )
+    return path
+
+
+def _scene_block(scene: SceneConfig) -> dict[str, Any]:
+    block = {}
+    for f in dataclasses.fields(SceneConfig):
+        if f.name in _NOT_SHARED:
+            continue
+        value = getattr(scene, f.name)
+        if value is None:
+            continue
+        block[f.name] = value
+    return block
+
+
+def _readme(command: str, truth: GroundTruth, angles: list[float], pairs, scene: SceneConfig, settings: dict) -> str:
+    rows = "\n".join(
+        f"| {t.observation_angle_deg:g} | {t.a:g} | {t.mu:g} |" for t in (truth.at(a) for a in angles)
+    )
+    dists = sorted({d for d, _ in pairs})
+    noise = settings["noise"]
+    return f"""# Synthetic AIRR dataset
+
+Rendered by `airr-synth` from the ground truth in `ground_truth.yaml` (the schema of the fit's
+`results.json`); `manifest.yaml` describes the captures in the format of
+`airr.data.manifest` and loads with `airr.data.load_dataset(folder)`.
+
+Regenerate it (from the repository root; takes minutes on a CPU):
+
+```bash
+{command}
+```
+
+## Ground truth
+
+c_mm = {truth.c_mm:g} (corner size, mm).
+
+| observation_angle_deg | a (1/rad) | mu |
+|---|---|---|
+{rows}
+
+## Captures
+
+- mid-air images: {len(pairs)}, at floating distances {', '.join(f'{d:g}' for d in dists)} mm
+  (layout `{settings['layout']}`: {'every distance at 0 degrees and every angle at the shortest distance' if settings['layout'] == 'stages' else 'every distance at every angle'});
+- source views (the luminance ratio's denominator): one per observation angle
+  ({', '.join(f'{a:g}' for a in angles)} deg), with no floating distance (a direct view of the
+  display does not depend on L);
+- {scene.resolution}x{scene.resolution} pixels of {scene.pixel_pitch_mm:g} mm
+  ({scene.image_size_mm:g} mm square of the mid-air image plane), slanted edge at
+  {scene.edge_angle_deg:g} deg, dark/bright levels {scene.dark_level:g}/{scene.bright_level:g}.
+
+## Fidelity and camera
+
+Rendered at {settings['spp']} spp with a {settings['texture_resolution']}² source texture (a fit uses
+fewer). Camera: Poisson shot noise with {noise['photons_at_bright']:g} photoelectrons at the bright
+level ({'on' if noise['shot_noise'] else 'off'}), {noise['read_noise_e']:g} e- read noise,
+{noise['bits']}-bit quantisation above a black level of {noise['black_level']} codes, one exposure
+for all images (the brightest clean pixel at {noise['headroom']:g} of the range). Each entry's
+`black_level` and `scale` decode the codes to the renderer's linear units (bright level =
+{scene.bright_level:g}), so luminance ratios are absolute. Seed {settings['seed']}.
+"""
+
+
+def synthesize(
+    truth: GroundTruth,
+    scene: SceneConfig,
+    distances: Sequence[float],
+    angles: Sequence[float],
+    out: str | os.PathLike,
+    *,
+    spp: int = 256,
+    texture_resolution: int = 4096,
+    noise: NoiseConfig | dict[str, Any] | None = None,
+    seed: int = 0,
+    layout: str = "stages",
+    overwrite: bool = False,
+    command: str | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Dataset:
+    """Renders a dataset from a ground truth and writes it to ``out`` atomically.
+
+    Args:
+        truth: the parameters to render with (an entry for every angle is required).
+        scene: the shared scene (geometry, source, sheet's fixed properties); its
+            ``floating_distance_mm``, ``observation_angle_deg``, ``spp``, ``seed`` and
+            ``source_texture_resolution`` are replaced per capture / by the arguments here.
+        distances: floating distances (mm, > 0).
+        angles: observation angles (deg, within +-40); must include 0.
+        out: the dataset folder (created; its parent too).
+        spp: samples per pixel of every render.
+        texture_resolution: texels per side of the source's edge texture.
+        noise: camera effects (:class:`NoiseConfig` or a dict of its fields).
+        seed: seeds the Monte Carlo renders (image i uses ``seed * 1000 + i``) and the camera
+            noise (``numpy.random.default_rng(seed)``): the same seed, the same dataset.
+        layout: which (distance, angle) pairs to render (:data:`LAYOUTS`).
+        overwrite: replace an existing dataset at ``out``.
+        command: the command line that regenerates the dataset (for its README).
+        progress: called with a short line per rendered image.
+
+    Returns:
+        the written dataset, loaded back from ``out``.
+
+    Raises:
+        SynthError: bad input, before anything is rendered or written.
+        DatasetError: the written dataset does not load (a bug; ``out`` is left untouched).
+    """
+    import airr  # the renderer (imported here: it sets up Mitsuba)
+
+    if not isinstance(truth, GroundTruth):
+        raise SynthError(f"{_API}: truth must be a GroundTruth (see load_truth), got {type(truth).__name__}")
+    if not isinstance(scene, SceneConfig):
+        raise SynthError(f"{_API}: scene must be a SceneConfig, got {type(scene).__name__}")
+    noise = NoiseConfig(**noise) if isinstance(noise, dict) else (noise or NoiseConfig())
+    noise.validate()
+    dists = _check_numbers("distances", distances, 0.0, None, True)
+    m = MAX_OBSERVATION_ANGLE_DEG
+    angs = _check_numbers("angles", angles, -m, m, False)
+    if not any(abs(a) <= 1e-9 for a in angs):
+        raise SynthError(f"{_API}: angles={angs} must include 0 (stage 1 fits a and c there)")
+    for name, value, low in (("spp", spp, 1), ("texture_resolution", texture_resolution, 2), ("seed", seed, 0)):
+        if not _is_int(value) or value < low:
+            raise SynthError(f"{_API}: {name}={value!r} must be an integer >= {low}")
+    pairs = capture_plan(dists, angs, layout)
+    angs = sorted({a for _, a in pairs} | {0.0})
+    per_angle = {a: truth.at(a) for a in angs}  # fails early on a missing angle
+    try:
+        base = scene.replace(spp=int(spp), source_texture_resolution=int(texture_resolution)).validate()
+        for d, a in pairs:
+            base.replace(floating_distance_mm=d, observation_angle_deg=a).validate()
+    except ValueError as exc:
+        raise SynthError(f"{_API}: scene: {exc}") from None
+    for d, a in pairs:
+        why = blocked_view(base.replace(floating_distance_mm=d, observation_angle_deg=a))
+        if why:
+            raise SynthError(
+                f"{_API}: no mid-air image at floating_distance_mm={d:g}, observation_angle_deg="
+                f"{a:g}: {why}; use a smaller angle or a larger scene.retroreflector_distance_mm"
+            )
+    if not base.bright_level > 0:
+        raise SynthError(f"{_API}: scene.bright_level={base.bright_level!r} must be > 0")
+    if base.source_image is not None and not Path(base.source_image).is_file():
+        raise SynthError(f"{_API}: scene.source_image {base.source_image!r} does not exist")
+    out_path = check_out(out, overwrite)
+    say = progress or (lambda line: None)
+
+    # --- render (nothing written yet) ----------------------------------------------------------
+    clean: list[tuple[str, dict[str, Any], np.ndarray]] = []
+    index = 0
+    for a in angs:
+        sc = base.replace(floating_distance_mm=dists[0], observation_angle_deg=a)
+        img = airr.render_source(sc, spp=int(spp), seed=int(seed) * 1000 + index).numpy()
+        entry = {"file": _source_name(a), "kind": "source", "observation_angle_deg": a}
+        clean.append((entry["file"], entry, img))
+        say(f"rendered {entry['file']} ({index + 1}/{len(angs) + len(pairs)})")
+        index += 1
+    for d, a in pairs:
+        t = per_angle[a]
+        sc = base.replace(floating_distance_mm=d, observation_angle_deg=a)
+        img = airr.render_midair(sc, t.a, truth.c_mm, t.mu, spp=int(spp), seed=int(seed) * 1000 + index).numpy()
+        entry = {"file": _midair_name(d, a), "kind": "midair", "floating_distance_mm": d, "observation_angle_deg": a}
+        clean.append((entry["file"], entry, img))
+        say(f"rendered {entry['file']} ({index + 1}/{len(angs) + len(pairs)})")
+        index += 1
+
+    # --- camera: one exposure for all --------------------------------------------------------
+    peak = max(float(img.max()) for _, _, img in clean) / base.bright_level
+    top = 2 ** noise.bits - 1
+    gain = noise.headroom * (top - noise.black_level) / (noise.photons_at_bright * max(peak, 1e-12))
+    file_full = 255 if noise.bits == 8 else 65535
+    # luminance = scale * (code - black) / (file_full - black) and code - black = gain * e
+    scale = (file_full - noise.black_level) * base.bright_level / (gain * noise.photons_at_bright)
+    rng = np.random.default_rng(int(seed))
+    settings = {
+        "tool": "airr-synth",
+        "spp": int(spp),
+        "texture_resolution": int(texture_resolution),
+        "layout": layout,
+        "seed": int(seed),
+        "noise": dataclasses.asdict(noise),
+        "gain_counts_per_electron": float(gain),
+    }
+
+    # --- write into a temporary folder, check, move into place ---------------------------------
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_path.name}.partial-", dir=out_path.parent))
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp's 0700 would stick to the dataset
+        entries = []
+        for name, entry, img in clean:
+            codes = expose(img, noise, gain, base.bright_level, rng)
+            if not cv2.imwrite(str(tmp / name), codes):
+                raise OSError(f"{_API}: cannot write {str(tmp / name)!r}")
+            entry = {**entry, "pixel_pitch_mm": base.pixel_pitch_mm, "encoding": "linear",
+                     "black_level": int(noise.black_level), "scale": float(scale)}
+            entries.append(entry)
+        block = _scene_block(base)
+        if base.source_image is not None:
+            src = Path(base.source_image)
+            shutil.copyfile(src, tmp / f"source_image{src.suffix}")
+            block["source_image"] = f"source_image{src.suffix}"
+        manifest = {
+            "version": 1,
+            "description": "synthetic AIRR captures rendered by airr-synth; see README.md",
+            "scene": block,
+            "images": entries,
+            "generator": settings,
+        }
+        header = "# AIRR capture manifest (format: airr/data/manifest.py). Written by airr-synth.\n"
+        (tmp / MANIFEST_NAME).write_text(header + yaml.safe_dump(manifest, sort_keys=False))
+        (tmp / TRUTH_NAME).write_text(
+            "# Ground truth of this dataset (schema of the fit's results.json).\n"
+            + yaml.safe_dump(truth.to_mapping(angs), sort_keys=False)
+        )
+        cmd = command or f"python -m airr.synth out={out_path.name}"
+        (tmp / "README.md").write_text(_readme(cmd, truth, angs, pairs, base, settings))
+        load_dataset(tmp)  # never move a dataset into place that does not load
+        _move_into_place(tmp, out_path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return load_dataset(out_path)
+
+
+def _move_into_place(tmp: Path, out: Path) -> None:
+    """Renames ``tmp`` to ``out``, replacing an existing (checked) ``out``."""
+    if not out.exists():
+        os.rename(tmp, out)
+        return
+    if not any(out.iterdir()):
+        out.rmdir()
+        os.rename(tmp, out)
+        return
+    trash = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+    trash.rmdir()
+    os.rename(out, trash)
+    try:
+        os.rename(tmp, out)
+    except BaseException:
+        os.rename(trash, out)
+        raise
+    shutil.rmtree(trash, ignore_errors=True)

@@ -1,0 +1,189 @@
+"""``airr-synth`` (``python -m airr.synth``): render a synthetic dataset from a ground truth.
+
+A Hydra app over :func:`airr.data.synth.synthesize`; the config is ``conf/synth.yaml`` with
+the schema :class:`SynthConfig` (registered as ``synth_schema``), so an unknown key or a wrong
+type is refused. Examples::
+
+    python -m airr.synth                                  # the bundled data/synthetic
+    python -m airr.synth out=/tmp/ds spp=64 scene.resolution=64 distances_mm=[50,250]
+    python -m airr.synth truth_file=my_truth.yaml out=ds overwrite=true
+
+Paths: ``out`` is relative to the directory the app was started in; a relative
+``truth_file`` is looked up there first, then in the repository root (so the default
+``conf/truth/default.yaml`` works from any directory). The dataset's README records the
+command line.
+
+Bad input (a config typo or wrong type, a missing or invalid truth file, a non-empty ``out``,
+a bad scene) exits with status 2 and one line on stderr that names the problem; no
+traceback, and nothing is written. Other failures exit with status 1, also one line
+(``AIRR_DEBUG=1`` re-raises them with the traceback).
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import hydra
+from hydra.core.config_store import ConfigStore
+from omegaconf import DictConfig, OmegaConf
+
+from airr.data.synth import LAYOUTS, NoiseConfig
+from airr.render.scene import SceneConfig
+
+__all__ = ["CONF_DIR", "REPO_ROOT", "SynthConfig", "main", "resolve_truth_file", "run"]
+
+PROG = "airr-synth"
+#: The repository root (the parent of the ``airr`` package) and its ``conf`` folder.
+REPO_ROOT = Path(__file__).resolve().parents[1]
+CONF_DIR = REPO_ROOT / "conf"
+
+
+@dataclass
+class SynthConfig:
+    """The schema of ``conf/synth.yaml`` (see there for each field's meaning)."""
+
+    truth_file: str = "conf/truth/default.yaml"
+    out: str = "data/synthetic"
+    overwrite: bool = False
+    distances_mm: list[float] = field(default_factory=lambda: [50.0, 100.0, 150.0, 200.0, 250.0])
+    angles_deg: list[float] = field(default_factory=lambda: [0.0, 10.0, 20.0, 30.0, 40.0])
+    layout: str = "stages"
+    spp: int = 256
+    texture_resolution: int = 4096
+    seed: int = 0
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    scene: SceneConfig = field(default_factory=SceneConfig)
+
+
+ConfigStore.instance().store(name="synth_schema", node=SynthConfig)
+
+
+class _BadInput(Exception):
+    """An error to report as one line with exit status 2."""
+
+
+def _one_line(exc: BaseException) -> str:
+    """One line from an exception (and an OmegaConf cause): newlines and indents collapsed."""
+    parts = [str(exc)]
+    cause = exc.__cause__
+    if cause is not None and str(cause) and str(cause) not in parts[0]:
+        parts.append(str(cause))
+    lines = [" ".join(line.split()) for p in parts for line in p.splitlines()]
+    noise = ("To append to your config use", "object_type=", "reference_type=")
+    lines = [ln for ln in lines if ln and not ln.startswith(noise)]
+    return "; ".join(lines) or type(exc).__name__
+
+
+def resolve_truth_file(path: str, cwd: str | os.PathLike) -> Path:
+    """An absolute truth file path: as given, else under ``cwd``, else under the repo root.
+
+    Raises:
+        SynthError: it is in neither place.
+    """
+    p = Path(path).expanduser()
+    if p.is_absolute():
+        return p
+    for base in (Path(cwd), REPO_ROOT):
+        if (base / p).is_file():
+            return (base / p).resolve()
+    from airr.data.synth import SynthError
+
+    raise SynthError(f"truth_file={path!r} does not exist (looked in {str(cwd)!r} and {str(REPO_ROOT)!r})")
+
+
+def run(cfg: SynthConfig | DictConfig, *, cwd: str | os.PathLike | None = None, command: str | None = None):
+    """Runs the app's job on a composed config; returns the written :class:`~airr.data.Dataset`.
+
+    Raises:
+        SynthError, DatasetError: bad input (nothing written).
+    """
+    from airr.data.synth import SynthError, load_truth, synthesize
+
+    if isinstance(cfg, DictConfig):
+        cfg = OmegaConf.to_object(cfg)
+    cwd = Path(cwd or os.getcwd())
+    if cfg.layout not in LAYOUTS:
+        raise SynthError(f"{PROG}: layout={cfg.layout!r} is unknown; allowed: {', '.join(LAYOUTS)}")
+    truth = load_truth(resolve_truth_file(cfg.truth_file, cwd))
+    out = Path(cfg.out).expanduser()
+    out = out if out.is_absolute() else cwd / out
+    t0 = time.perf_counter()
+    ds = synthesize(
+        truth,
+        cfg.scene,
+        list(cfg.distances_mm),
+        list(cfg.angles_deg),
+        out,
+        spp=cfg.spp,
+        texture_resolution=cfg.texture_resolution,
+        noise=cfg.noise,
+        seed=cfg.seed,
+        layout=cfg.layout,
+        overwrite=cfg.overwrite,
+        command=command,
+        progress=lambda line: print(f"{PROG}: {line}", flush=True),
+    )
+    print(f"{PROG}: wrote {len(ds.captures)} images to {out} in {time.perf_counter() - t0:.1f} s", flush=True)
+    return ds
+
+
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="synth")
+def _app(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.utils import get_original_cwd
+
+    from airr.data.manifest import DatasetError
+    from airr.data.synth import SynthError
+
+    overrides = list(HydraConfig.get().overrides.task)
+    command = " ".join(["python -m airr.synth", *map(shlex.quote, overrides)])
+    try:
+        run(cfg, cwd=get_original_cwd(), command=command)
+    except (SynthError, DatasetError) as exc:
+        _fail(str(exc), 2)
+    except Exception as exc:  # a failure that is not bad input: still one line
+        if os.environ.get("AIRR_DEBUG"):
+            raise
+        _fail(f"{type(exc).__name__}: {_one_line(exc)} (AIRR_DEBUG=1 shows the traceback)", 1)
+
+
+def _fail(message: str, status: int) -> None:
+    text = message if message.startswith(PROG) else f"{PROG}: {message}"
+    print(" ".join(text.split()), file=sys.stderr, flush=True)
+    sys.exit(status)
+
+
+def _precheck(argv: list[str]) -> None:
+    """Composes the config the way the app will, so a typo or wrong type is one line."""
+    from hydra import compose, initialize_config_dir
+    from hydra._internal.utils import get_args_parser
+
+    args, _ = get_args_parser().parse_known_args(argv)
+    if args.multirun or args.help or args.hydra_help or args.info or args.shell_completion:
+        return  # sweeps and Hydra's own commands: Hydra reports (and composes per job)
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="synth"):
+            cfg = compose(config_name="synth", overrides=list(args.overrides))
+            OmegaConf.to_object(cfg)  # type checks of every node
+    except Exception as exc:
+        raise _BadInput(f"bad config: {_one_line(exc)}") from None
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of ``airr-synth`` (``python -m airr.synth``); ``argv`` defaults to
+    ``sys.argv[1:]``."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        _precheck(argv)
+    except _BadInput as exc:
+        _fail(str(exc), 2)
+    sys.argv = [sys.argv[0], *argv]
+    _app()
+
+
+if __name__ == "__main__":
+    main()
