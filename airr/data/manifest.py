@@ -44,6 +44,9 @@ Per image (``image_defaults`` supplies any of these except ``file``):
   (``distance_mm``: lens to the mid-air image plane, > ``focal_length_mm``). Exactly one.
   It must match the scene's ``image_size_mm / resolution`` within :data:`PITCH_RTOL`
   (the fit renders that pitch; MTFs in lp/mm and ROIs must be compared like with like).
+  As in the renderer, the pitch is measured across the line of sight at the image centre:
+  at an observation angle theta a pixel covers pitch / cos(theta) of the image plane
+  horizontally.
 * ``roi`` (optional): ``[x, y, w, h]`` in pixels (x = column, y = row of the top-left
   corner), inside the image. After the ROI the image must be ``resolution``² pixels.
 * ``encoding`` (``linear`` default for 16-bit and float files), ``gamma`` (the exponent for

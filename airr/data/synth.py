@@ -355,7 +355,9 @@ def _scene_block(scene: SceneConfig) -> dict[str, Any]:
     return block
 
 
-def _readme(command: str, truth: GroundTruth, angles: list[float], pairs, scene: SceneConfig, settings: dict) -> str:
+def _readme(
+    command: str, out_name: str, truth: GroundTruth, angles: list[float], pairs, scene: SceneConfig, settings: dict
+) -> str:
     rows = "\n".join(
         f"| {t.observation_angle_deg:g} | {t.a:g} | {t.mu:g} |" for t in (truth.at(a) for a in angles)
     )
@@ -367,11 +369,25 @@ Rendered by `airr-synth` from the ground truth in `ground_truth.yaml` (the schem
 `results.json`); `manifest.yaml` describes the captures in the format of
 `airr.data.manifest` and loads with `airr.data.load_dataset(folder)`.
 
-Regenerate it (from the repository root; takes minutes on a CPU):
+Regenerate it from the repository root (about a minute on two CPU cores at the defaults;
+the same command and seed give the same dataset; `overwrite=true` replaces an existing
+copy, and only a dataset folder):
 
 ```bash
 {command}
 ```
+
+Load it with:
+
+```python
+from airr.data import load_dataset
+from airr.data.synth import load_truth
+ds = load_dataset("{out_name}")   # ds.midair(angle=0), ds.source_for(capture), ds.scene_for(capture)
+truth = load_truth("{out_name}/ground_truth.yaml")
+```
+
+Files: `source_a<angle>.png` (direct views of the source) and `midair_L<distance>_a<angle>.png`
+(distances in mm, angles in degrees; `m` marks a minus sign, `p` a decimal point).
 
 ## Ground truth
 
@@ -390,7 +406,10 @@ c_mm = {truth.c_mm:g} (corner size, mm).
   display does not depend on L);
 - {scene.resolution}x{scene.resolution} pixels of {scene.pixel_pitch_mm:g} mm
   ({scene.image_size_mm:g} mm square of the mid-air image plane), slanted edge at
-  {scene.edge_angle_deg:g} deg, dark/bright levels {scene.dark_level:g}/{scene.bright_level:g}.
+  {scene.edge_angle_deg:g} deg, dark/bright levels {scene.dark_level:g}/{scene.bright_level:g};
+- the scene (`manifest.yaml`, `scene:`): retroreflector_distance_mm = {scene.retroreflector_distance_mm:g},
+  camera_distance_mm = {scene.camera_distance_mm:g}, display_size_mm = {scene.display_size_mm:g},
+  full model (diffraction {scene.diffraction}, ray_shift {scene.ray_shift}, effective_area {scene.effective_area}).
 
 ## Fidelity and camera
 
@@ -557,7 +576,8 @@ def synthesize(
             + yaml.safe_dump(truth.to_mapping(angs), sort_keys=False)
         )
         cmd = command or f"python -m airr.synth out={out_path.name}"
-        (tmp / "README.md").write_text(_readme(cmd, truth, angs, pairs, base, settings))
+        out_name = os.path.relpath(out_path, Path.cwd()) if out_path.is_relative_to(Path.cwd()) else str(out_path)
+        (tmp / "README.md").write_text(_readme(cmd, out_name, truth, angs, pairs, base, settings))
         load_dataset(tmp)  # never move a dataset into place that does not load
         _move_into_place(tmp, out_path)
     except BaseException:
