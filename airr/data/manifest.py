@@ -29,7 +29,9 @@ refused). ``floating_distance_mm`` and ``observation_angle_deg`` are per image a
 there. ``source_image``, if given, is relative to the dataset folder. The fit renders every
 capture with :meth:`Dataset.scene_for`, i.e. this scene with the capture's distance and angle.
 
-Per image (``image_defaults`` supplies any of these except ``file``):
+Per image (``image_defaults`` supplies any of these except ``file``; an entry's own
+``pixel_pitch_mm`` or ``camera`` replaces the default's, its own ``encoding`` drops the
+default's ``gamma``):
 
 * ``file``: path relative to the dataset folder: a 16-bit PNG/TIFF (linear), an 8-bit
   PNG/TIFF/JPEG (needs an explicit ``encoding``: ``srgb`` or ``gamma``, or ``linear`` if it
@@ -347,7 +349,14 @@ def _capture(manifest: str, root: Path, index: int, entry: Any, defaults: dict, 
         raise where.error("file", f"={file!r} must be a non-empty path string")
     where.file = file
     _unknown_keys(where, entry, _IMAGE_KEYS, "key")
-    merged = {**defaults, **entry}
+    # An entry's own pitch (or camera) replaces the default's alternative; likewise its own
+    # encoding replaces the default's gamma.
+    shadowed: set[str] = set()
+    if "pixel_pitch_mm" in entry or "camera" in entry:
+        shadowed |= {"pixel_pitch_mm", "camera"}
+    if "encoding" in entry:
+        shadowed.add("gamma")
+    merged = {**{k: v for k, v in defaults.items() if k not in shadowed}, **entry}
 
     kind = merged.get("kind")
     if kind is None:

@@ -63,6 +63,36 @@ def test_decoding_scale_black_level_roi_camera(tmp_path):
     assert float(other.image[0, 0]) == pytest.approx(3.0 * 6000 / 65535, rel=1e-6)
 
 
+def test_entry_keys_replace_image_defaults(tmp_path):
+    camera = {"focal_length_mm": 50, "sensor_pixel_um": 10, "distance_mm": 550}
+    entries = [{k: v for k, v in e.items() if k != "pixel_pitch_mm"} for e in tiny_entries()]
+    entries[3]["pixel_pitch_mm"] = 0.1005  # its own pitch wins over the default camera
+    entries[4]["encoding"] = "linear"  # its own encoding drops the default gamma
+    write_png(tmp_path / "mid_050_10.png", edge_codes())
+    root = write_dataset(
+        tmp_path, entries, image_defaults={"camera": camera, "encoding": "gamma", "gamma": 2.0}
+    )
+    ds = load_dataset(root)
+    assert ds.midair(angle=0, distance=100)[0].pixel_pitch_mm == pytest.approx(0.1005)
+    assert float(ds.midair(angle=10)[0].image[0, -1]) == pytest.approx(60000 / 65535, rel=1e-6)
+    assert float(ds.midair(angle=0, distance=50)[0].image[0, -1]) == pytest.approx((60000 / 65535) ** 2, rel=1e-6)
+
+
+def test_tiff_and_colour_files(tmp_path):
+    import cv2
+
+    grey = edge_codes()
+    assert cv2.imwrite(str(tmp_path / "mid_050_00.tif"), grey)
+    colour = np.stack([edge_codes(dtype=np.uint16)] * 3, axis=-1)  # equal channels: grey
+    write_png(tmp_path / "mid_100_00.png", colour)
+    entries = tiny_entries()
+    entries[2]["file"] = "mid_050_00.tif"
+    ds = load_dataset(write_dataset(tmp_path, entries))
+    for cap in ds.midair(angle=0):
+        assert cap.image.shape == (8, 8)
+        assert float(cap.image[0, -1]) == pytest.approx(60000 / 65535, rel=1e-5)
+
+
 def test_8bit_needs_an_encoding_and_srgb_decodes(tmp_path):
     write_png(tmp_path / "mid_050_00.png", edge_codes(dark=20, bright=200, dtype=np.uint8))
     root = write_dataset(tmp_path)
