@@ -50,12 +50,15 @@ from airr.render.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig
 
 __all__ = [
     "LAYOUTS",
+    "TRUTH_NAME",
     "AngleTruth",
     "GroundTruth",
     "NoiseConfig",
     "SynthError",
     "blocked_view",
     "capture_plan",
+    "check_out",
+    "expose",
     "load_truth",
     "synthesize",
 ]
