@@ -46,7 +46,7 @@ import numpy as np
 import yaml
 
 from airr.data.manifest import MANIFEST_NAME, Dataset, load_dataset
-from airr.render.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig
+from airr.render.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig, blocked_view  # noqa: F401 (re-export)
 
 __all__ = [
     "LAYOUTS",
@@ -262,46 +262,6 @@ def capture_plan(distances: Sequence[float], angles: Sequence[float], layout: st
     return sorted(pairs, key=lambda p: (p[1], p[0]))
 
 
-def blocked_view(scene: SceneConfig) -> str | None:
-    """Why the scene forms no mid-air image in (part of) the view, or None if it does.
-
-    Pure geometry of :mod:`airr.render.scene` (infinite planes): the camera's rays through
-    the left edge, centre and right edge of the view (y = 0), followed past the image plane,
-    must cross the beam splitter (z = x) before they reach the sheet (z = -d_rr), and must not
-    meet the source display (x = L, |z| <= display_size / 2) on the way. At positive angles a
-    steep view passes beside the beam splitter and sees the sheet directly (at L = 50 mm and
-    d_rr = 150 mm beyond about 36.9 degrees, since tan(angle) must stay below
-    d_rr / (L + d_rr)); at negative angles the display hides the sheet. The renderer then
-    returns a black mid-air image without complaint, so the synthesiser refuses such scenes.
-    """
-    from airr.render.scene import camera_frame
-
-    origin, target, _ = camera_frame(scene)
-    L, d_rr = scene.floating_distance_mm, scene.retroreflector_distance_mm
-    half_display = 0.5 * scene.display_size_mm
-    for label, offset in (("left edge", -1.0), ("centre", 0.0), ("right edge", 1.0)):
-        point = np.array([0.0, 0.0, L]) + offset * 0.5 * scene.image_size_mm * np.array([1.0, 0.0, 0.0])
-        d = point - origin
-        d = d / np.linalg.norm(d)
-        if d[2] >= 0:
-            return f"the camera ray through the view's {label} never reaches the sheet"
-        t_sheet = (point[2] + d_rr) / -d[2]
-        rate = d[2] - d[0]  # d(z - x)/dt along the ray
-        gap = point[2] - point[0]
-        t_bs = gap / -rate if rate < 0 else math.inf
-        if not t_bs < t_sheet:
-            return (
-                f"the camera ray through the view's {label} reaches the sheet before the beam "
-                "splitter (it sees the sheet directly)"
-            )
-        if abs(d[0]) > 1e-12:
-            t_display = (L - point[0]) / d[0]
-            z = point[2] + t_display * d[2]
-            if 0 < t_display < t_sheet and abs(z) <= half_display:
-                return f"the source display hides the sheet from the camera ray through the view's {label}"
-    return None
-
-
 def _tag(x: float) -> str:
     return f"{x:g}".replace("-", "m").replace(".", "p")
 
@@ -494,13 +454,6 @@ def synthesize(
             base.replace(floating_distance_mm=d, observation_angle_deg=a).validate()
     except ValueError as exc:
         raise SynthError(f"{_API}: scene: {exc}") from None
-    for d, a in pairs:
-        why = blocked_view(base.replace(floating_distance_mm=d, observation_angle_deg=a))
-        if why:
-            raise SynthError(
-                f"{_API}: no mid-air image at floating_distance_mm={d:g}, observation_angle_deg="
-                f"{a:g}: {why}; use a smaller angle or a larger scene.retroreflector_distance_mm"
-            )
     if not base.bright_level > 0:
         raise SynthError(f"{_API}: scene.bright_level={base.bright_level!r} must be > 0")
     if base.source_image is not None and not Path(base.source_image).is_file():

@@ -136,6 +136,14 @@ class SceneConfig:
                 f"SceneConfig: display_size_mm={self.display_size_mm!r} must exceed "
                 f"image_size_mm={self.image_size_mm!r} (the display must fill the view)."
             )
+        why = blocked_view(self)
+        if why is not None:
+            raise ValueError(
+                f"SceneConfig: no mid-air image at observation_angle_deg={self.observation_angle_deg!r} "
+                f"with floating_distance_mm={self.floating_distance_mm!r} and "
+                f"retroreflector_distance_mm={self.retroreflector_distance_mm!r}: {why}; use a "
+                "smaller angle or a larger retroreflector_distance_mm."
+            )
         return self
 
     # --- derived quantities -------------------------------------------------------------
@@ -239,6 +247,45 @@ def edge_source_image(cfg: SceneConfig, resolution: int | None = None) -> np.nda
     return img.astype(np.float32)
 
 
+def blocked_view(scene: "SceneConfig") -> str | None:
+    """Why the scene forms no mid-air image in (part of) the view, or None if it does.
+
+    Pure geometry of :mod:`airr.render.scene` (infinite planes): the camera's rays through
+    the left edge, centre and right edge of the view (y = 0), followed past the image plane,
+    must cross the beam splitter (z = x) before they reach the sheet (z = -d_rr), and must not
+    meet the source display (x = L, |z| <= display_size / 2) on the way. At positive angles a
+    steep view passes beside the beam splitter and sees the sheet directly (at L = 50 mm and
+    d_rr = 150 mm beyond about 36.9 degrees, since tan(angle) must stay below
+    d_rr / (L + d_rr)); at negative angles the display hides the sheet. A render of such a scene would be black;
+    :meth:`SceneConfig.validate` refuses it with this sentence.
+    """
+    origin, target, _ = camera_frame(scene)
+    L, d_rr = scene.floating_distance_mm, scene.retroreflector_distance_mm
+    half_display = 0.5 * scene.display_size_mm
+    for label, offset in (("left edge", -1.0), ("centre", 0.0), ("right edge", 1.0)):
+        point = np.array([0.0, 0.0, L]) + offset * 0.5 * scene.image_size_mm * np.array([1.0, 0.0, 0.0])
+        d = point - origin
+        d = d / np.linalg.norm(d)
+        if d[2] >= 0:
+            return f"the camera ray through the view's {label} never reaches the sheet"
+        t_sheet = (point[2] + d_rr) / -d[2]
+        rate = d[2] - d[0]  # d(z - x)/dt along the ray
+        gap = point[2] - point[0]
+        t_bs = gap / -rate if rate < 0 else math.inf
+        if not t_bs < t_sheet:
+            return (
+                f"the camera ray through the view's {label} reaches the sheet before the beam "
+                "splitter (it sees the sheet directly)"
+            )
+        if abs(d[0]) > 1e-12:
+            t_display = (L - point[0]) / d[0]
+            z = point[2] + t_display * d[2]
+            if 0 < t_display < t_sheet and abs(z) <= half_display:
+                return f"the source display hides the sheet from the camera ray through the view's {label}"
+    return None
+
+
+
 class DisplayEdgeWarning(UserWarning):
     """The retro lobe reaches past the source display's edge: gradients there are biased.
 
@@ -280,6 +327,7 @@ def midair_pixel_centres_mm(cfg: SceneConfig) -> tuple[np.ndarray, np.ndarray]:
 __all__ = [
     "MAX_OBSERVATION_ANGLE_DEG",
     "DisplayEdgeWarning",
+    "blocked_view",
     "SceneConfig",
     "camera_fov_deg",
     "camera_frame",

@@ -154,8 +154,8 @@ def test_out_is_protected(tiny_dataset, tmp_path):
         ({"noise": {"bits": 20}}, r"noise\.bits=20 out of range"),
         ({"layout": "diag"}, r"layout='diag' is unknown; allowed: stages, grid"),
         ({"scene": TINY.replace(retroreflector_distance_mm=150.0), "angles": [0, 30], "distances": [250]},
-         r"no mid-air image at floating_distance_mm=250, observation_angle_deg=30: the camera ray .* "
-         r"reaches the sheet before the beam splitter"),
+         r"no mid-air image at observation_angle_deg=30.0 with floating_distance_mm=250.0 and "
+         r"retroreflector_distance_mm=150.0: the camera ray .* reaches the sheet before the beam splitter"),
     ],
 )
 def test_bad_input_writes_nothing(tmp_path, kwargs, pattern):

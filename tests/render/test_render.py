@@ -284,3 +284,12 @@ def test_source_image_file_replaces_the_edge(tmp_path):
     assert mid[:4].mean() > 0.1 and mid[-4:].mean() < 1e-3  # same orientation through the optics
     with pytest.raises(FileNotFoundError, match="source_image file .* does not exist"):
         airr.render_midair(SMALL.replace(source_image=str(tmp_path / "missing.png")), A, C_MM, MU)
+
+
+def test_a_view_without_mid_air_image_is_refused():
+    """Steep views pass beside the beam splitter (or behind the display): no silent black image."""
+    with pytest.raises(ValueError, match=r"no mid-air image at observation_angle_deg=40.0 .* sees the sheet directly"):
+        airr.render_midair(SceneConfig(floating_distance_mm=50.0, observation_angle_deg=40.0), A, C_MM, MU)
+    with pytest.raises(ValueError, match=r"display hides the sheet"):
+        airr.render_midair(SceneConfig(floating_distance_mm=50.0, observation_angle_deg=-30.0), A, C_MM, MU)
+    SceneConfig(floating_distance_mm=50.0, observation_angle_deg=40.0, retroreflector_distance_mm=400.0).validate()
