@@ -1,0 +1,238 @@
+"""The reduced (analytic) mid-air image at observation angle 0 (DESIGN.md section 4).
+
+At 0 degrees the mid-air image is the source pattern S (image-plane coordinates, see
+:mod:`airr.render.scene`) convolved with one PSF (diffraction x ray shift, conventions in
+:mod:`airr.reduced.otf`), averaged over square pixels of pitch p = image_size_mm / resolution
+and scaled by the luminance factor R_bs T_bs mu A0 (1 - F0)²
+(:func:`airr.reduced.otf.luminance_factor`). The result covers the render's ROI: a square
+of ``image_size_mm`` centred on the image-plane origin, ``resolution``² pixels, row 0 at the
+top (+y), column 0 at the left (-x): the same layout as ``airr.render_midair``.
+
+How it is computed (all of it a torch expression, so differentiable in a, c_mm, mu and the
+source texels):
+
+1. A square grid of cells of side q = p / ``oversample`` tiles the ROI exactly and extends
+   it by n_pad cells on every side, n_pad = ceil(reach / q) + 1, with
+   reach = R tan(K pi / a) max_k(|cos beta_k| + |sin beta_k|) + c * 2 sqrt(2) / 3 the PSF's
+   largest extent along x or y (only the terms that are switched on). The grid size is
+   rounded up to a fast FFT length; the extra cells go to the bottom and right.
+2. The source's exact average over every cell (:mod:`airr.reduced.source`: the bilinear,
+   border-clamped texture, zero outside the display) gives g. No sampling error here.
+3. g is convolved with the PSF by one real FFT: G(f) T_psf(f) with the analytic transfer
+   T_psf = T_diff T_shift at the grid's frequencies (row frequency f_v = -f_y, since rows run
+   along -y). Since the PSF's support is within the padding, the circular convolution does
+   not wrap into the ROI. This step is exact for a band-limited g; its error is the alias of
+   g's content above the cell Nyquist 1 / (2q), which the cell average itself suppresses
+   near the aliasing frequencies k / q (sinc(f q) zeros), and which T_psf damps.
+4. The ROI's cells are averaged ``oversample`` x ``oversample`` into pixels. A pixel is
+   exactly tiled by its cells, so this is the exact box filter of the blurred image.
+
+Measured error of the default ``oversample=2`` (default scene, a = 600, c = 0.2 mm, against
+``oversample=8``): see :data:`DEFAULT_OVERSAMPLE` and the report of issue 6.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+from airr.reduced._common import (
+    as_tensor,
+    check_diffraction_a,
+    check_positive,
+    check_scene,
+    check_unit_interval,
+    fast_fft_length,
+    pick_dtype_device,
+)
+from airr.reduced.otf import MAX_SHIFT, _lattice_betas, _psf_transfer, luminance_factor
+from airr.reduced.source import box_average_bilinear, default_source
+from airr.render.scene import SceneConfig
+
+#: Cells per pixel side used by default (see the module docstring for its error).
+DEFAULT_OVERSAMPLE = 2
+#: Largest FFT grid side accepted (cells); beyond it the PSF reach is unreasonable.
+MAX_GRID_CELLS = 4096
+
+
+def psf_reach_mm(scene: SceneConfig, a: float, c_mm: float, k_lobes: float | None = None) -> float:
+    """Largest |x| or |y| extent of the PSF (mm): diffraction box plus the longest shift."""
+    k = scene.k_lobes if k_lobes is None else k_lobes
+    reach = 0.0
+    if scene.diffraction:
+        h = scene.path_length_mm * math.tan(k * math.pi / a)
+        spread = max(abs(math.cos(b)) + abs(math.sin(b)) for b in _lattice_betas(scene.lattice_azimuth_deg))
+        reach += h * spread
+    if scene.ray_shift:
+        reach += c_mm * MAX_SHIFT
+    return reach
+
+
+def render_midair_analytic(
+    scene: SceneConfig,
+    a: float | torch.Tensor,
+    c_mm: float | torch.Tensor,
+    mu: float | torch.Tensor,
+    *,
+    source: torch.Tensor | None = None,
+    oversample: int = DEFAULT_OVERSAMPLE,
+) -> torch.Tensor:
+    """The mid-air image at observation angle 0 by the reduced (analytic) model.
+
+    Call with gradients enabled on the tensors you need derivatives for; nothing is detached
+    except the sampling geometry (grid size, padding), which is chosen from the values.
+
+    Args:
+        scene: a :class:`~airr.render.scene.SceneConfig` with ``observation_angle_deg == 0``;
+            its switches ``diffraction``, ``ray_shift`` and ``effective_area`` are honoured.
+        a: diffraction parameter (1/rad), > 0 (and > 2 * k_lobes with diffraction on);
+            a float or a one-element tensor.
+        c_mm: corner size c (mm), > 0; float or one-element tensor.
+        mu: retroreflectance in [0, 1]; float or one-element tensor.
+        source: optional (H, W) source texels (luminance, linear) over the whole display
+            square, row 0 at +y, column 0 at -x (the layout of
+            :func:`airr.render.scene.edge_source_image`), read as a bilinear, border-clamped
+            texture. Default: ``edge_source_image(scene)``.
+        oversample: cells per pixel side of the convolution grid (>= 1).
+
+    Returns:
+        (resolution, resolution) tensor, luminance relative to the source's units; dtype and
+        device of the first floating tensor among a, c_mm, mu, source (float32 on the CPU
+        if none is a tensor).
+
+    Raises:
+        ValueError: for NaN or non-positive a or c_mm, mu outside [0, 1], a source that is
+            not 2-D, an oblique scene (use the renderer, ``airr.render_midair``), a scene
+            with ``source_image`` set and no ``source`` given, or a PSF too wide to grid.
+    """
+    api = "airr.reduced.render_midair_analytic()"
+    check_scene(api, scene)
+    a_val = check_positive(api, "a", a)
+    c_val = check_positive(api, "c_mm", c_mm)
+    check_unit_interval(api, "mu", mu)
+    if scene.diffraction:
+        check_diffraction_a(api, a_val, scene.k_lobes)
+    if isinstance(oversample, bool) or not isinstance(oversample, int) or oversample < 1:
+        raise ValueError(f"{api}: oversample={oversample!r} out of range; allowed: an integer >= 1.")
+    if source is not None:
+        if not isinstance(source, torch.Tensor):
+            raise ValueError(f"{api}: source must be a torch.Tensor; got {type(source).__name__}.")
+        if source.dim() != 2 or min(source.shape) < 1:
+            raise ValueError(
+                f"{api}: source of shape {tuple(source.shape)} is not allowed; allowed: a "
+                "2-D (H, W) tensor of texels covering the display."
+            )
+    elif scene.source_image is not None:
+        raise ValueError(
+            f"{api}: scene.source_image={scene.source_image!r} is set; pass its texels as "
+            "source= (the reduced model only builds the slanted edge itself)."
+        )
+    dtype, device = pick_dtype_device(a, c_mm, mu, source)
+    if source is None:
+        src = default_source(scene, dtype, device)
+    else:
+        src = source.to(dtype=dtype, device=device)
+
+    res = scene.resolution
+    q = scene.pixel_pitch_mm / oversample
+    n_roi = res * oversample
+    reach = psf_reach_mm(scene, a_val, c_val)
+    n_pad = int(math.ceil(reach / q)) + 1 if reach > 0 else 0
+    n = fast_fft_length(n_roi + 2 * n_pad)
+    if n > MAX_GRID_CELLS:
+        raise ValueError(
+            f"{api}: the PSF reaches {reach:.4g} mm (a={a_val!r}, c_mm={c_val!r}, "
+            f"R={scene.path_length_mm!r} mm), which needs a {n}² grid at oversample="
+            f"{oversample}; allowed: at most {MAX_GRID_CELLS} cells per side (raise a, lower "
+            "k_lobes or oversample)."
+        )
+    lo = -0.5 * scene.image_size_mm - n_pad * q
+    g = box_average_bilinear(src, scene.display_size_mm, lo, q, n)
+
+    if scene.diffraction or scene.ray_shift:
+        a_t = as_tensor(a, dtype, device).reshape(())
+        c_t = as_tensor(c_mm, dtype, device).reshape(())
+        fx = torch.fft.rfftfreq(n, d=q, dtype=dtype, device=device)[None, :]
+        fy = -torch.fft.fftfreq(n, d=q, dtype=dtype, device=device)[:, None]
+        transfer = _psf_transfer(fx, fy, a_t, c_t, scene, scene.k_lobes)
+        g = torch.fft.irfft2(torch.fft.rfft2(g) * transfer, s=(n, n))
+    roi = g[n_pad : n_pad + n_roi, n_pad : n_pad + n_roi]
+    pixels = roi.reshape(res, oversample, res, oversample).mean(dim=(1, 3))
+    mu_t = as_tensor(mu, dtype, device).reshape(())
+    return pixels * luminance_factor(scene, mu_t)
+
+
+class AnalyticRenderer(nn.Module):
+    """The reduced model as a module holding (a, c_mm, mu) as positive parameters.
+
+    Parametrisation: ``log_a`` and ``log_c_mm`` (a, c > 0), ``logit_mu`` (0 < mu < 1). The
+    plain values are the properties :attr:`a`, :attr:`c_mm`, :attr:`mu` (differentiable
+    tensors). ``forward`` is :func:`render_midair_analytic` with them.
+
+    Args:
+        a: initial diffraction parameter (1/rad), > 0.
+        c_mm: initial corner size (mm), > 0.
+        mu: initial retroreflectance, 0 < mu < 1 (the logit needs an open interval).
+        oversample: cells per pixel side (see :func:`render_midair_analytic`).
+        dtype: parameter dtype (the render follows it).
+    """
+
+    def __init__(
+        self,
+        a: float,
+        c_mm: float,
+        mu: float,
+        *,
+        oversample: int = DEFAULT_OVERSAMPLE,
+        dtype: torch.dtype = torch.float32,
+    ) -> None:
+        super().__init__()
+        api = "airr.reduced.AnalyticRenderer()"
+        a_val = check_positive(api, "a", a)
+        c_val = check_positive(api, "c_mm", c_mm)
+        mu_val = check_unit_interval(api, "mu", mu)
+        if not 0.0 < mu_val < 1.0:
+            raise ValueError(
+                f"{api}: mu={mu_val!r} out of range; allowed: 0 < mu < 1 (it is stored as a logit)."
+            )
+        self.oversample = int(oversample)
+        self.log_a = nn.Parameter(torch.tensor(math.log(a_val), dtype=dtype))
+        self.log_c_mm = nn.Parameter(torch.tensor(math.log(c_val), dtype=dtype))
+        self.logit_mu = nn.Parameter(torch.tensor(math.log(mu_val / (1.0 - mu_val)), dtype=dtype))
+
+    @property
+    def a(self) -> torch.Tensor:
+        """Diffraction parameter a (1/rad), 0-d tensor."""
+        return self.log_a.exp()
+
+    @property
+    def c_mm(self) -> torch.Tensor:
+        """Corner size c (mm), 0-d tensor."""
+        return self.log_c_mm.exp()
+
+    @property
+    def mu(self) -> torch.Tensor:
+        """Retroreflectance mu, 0-d tensor in (0, 1)."""
+        return torch.sigmoid(self.logit_mu)
+
+    def forward(self, scene: SceneConfig, source: torch.Tensor | None = None) -> torch.Tensor:
+        """(resolution, resolution) mid-air image; see :func:`render_midair_analytic`."""
+        return render_midair_analytic(
+            scene, self.a, self.c_mm, self.mu, source=source, oversample=self.oversample
+        )
+
+    def extra_repr(self) -> str:
+        return (
+            f"a={float(self.a):.6g}, c_mm={float(self.c_mm):.6g}, mu={float(self.mu):.6g}, "
+            f"oversample={self.oversample}"
+        )
+
+
+__all__ = [
+    "DEFAULT_OVERSAMPLE",
+    "MAX_GRID_CELLS",
+    "AnalyticRenderer",
+    "psf_reach_mm",
+    "render_midair_analytic",
+]
