@@ -9,8 +9,8 @@ and scaled by the luminance factor. Conventions are written once, in
 from __future__ import annotations
 
 from airr.reduced.analytic import (
-    DEFAULT_OVERSAMPLE,
     AnalyticRenderer,
+    auto_oversample,
     psf_reach_mm,
     render_midair_analytic,
 )
@@ -32,13 +32,13 @@ from airr.reduced.otf import (
 )
 
 __all__ = [
-    "DEFAULT_OVERSAMPLE",
     "MAX_SHIFT",
     "MEAN_SHIFT",
     "AnalyticRenderer",
     "ShiftDistribution",
     "analytic_mtf",
     "analytic_otf",
+    "auto_oversample",
     "diffraction_cf",
     "diffraction_transfer",
     "edge_normal_angle_deg",

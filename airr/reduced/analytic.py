@@ -11,7 +11,7 @@ top (+y), column 0 at the left (-x): the same layout as ``airr.render_midair``.
 How it is computed (all of it a torch expression, so differentiable in a, c_mm, mu and the
 source texels):
 
-1. A square grid of cells of side q = p / ``oversample`` tiles the ROI exactly and extends
+1. A square grid of cells of side q = p / oversample tiles the ROI exactly and extends
    it by n_pad cells on every side, n_pad = ceil(reach / q) + 1, with
    reach = R tan(K pi / a) max_k(|cos beta_k| + |sin beta_k|) + c * 2 sqrt(2) / 3 the PSF's
    largest extent along x or y (only the terms that are switched on). The grid size is
@@ -22,13 +22,29 @@ source texels):
    T_psf = T_diff T_shift at the grid's frequencies (row frequency f_v = -f_y, since rows run
    along -y). Since the PSF's support is within the padding, the circular convolution does
    not wrap into the ROI. This step is exact for a band-limited g; its error is the alias of
-   g's content above the cell Nyquist 1 / (2q), which the cell average itself suppresses
-   near the aliasing frequencies k / q (sinc(f q) zeros), and which T_psf damps.
+   g's content above the cell Nyquist 1 / (2q) (the sharp edge), which the cell average
+   suppresses near the aliasing frequencies k / q (sinc(f q) zeros) and which T_psf damps:
+   it is largest when the PSF is sharp (diffraction off, small c).
 4. The ROI's cells are averaged ``oversample`` x ``oversample`` into pixels. A pixel is
    exactly tiled by its cells, so this is the exact box filter of the blurred image.
 
-Measured error of the default ``oversample=2`` (default scene, a = 600, c = 0.2 mm, against
-``oversample=8``): see :data:`DEFAULT_OVERSAMPLE` and the report of issue 6.
+The default ``oversample=None`` picks the largest oversampling in [2, 8] whose grid stays
+within :data:`AUTO_GRID_CELLS` cells per side: a wide (diffraction) PSF needs a wide
+padding but little oversampling, a sharp one the reverse, at about the same cost. Measured
+error, max |error| / max of the image against oversample 8 (default scene) or 16 (others),
+float64 (``python benchmarks/bench_reduced.py --accuracy``; float32 adds < 7e-7):
+
+=====================================  =====  ========  ======  ======
+case (default scene otherwise)         auto   auto err  os 1    os 2
+=====================================  =====  ========  ======  ======
+a = 600, c = 0.2 mm (R = 250 mm)       2      1.0e-5    2.7e-5  1.0e-5
+a = 3000, c = 0.2 mm                   4      2.9e-5    1.9e-3  1.7e-4
+diffraction off, c = 0.2 mm            7      7.3e-6    4.3e-3  4.2e-4
+diffraction off, c = 1.0 mm            6      1.1e-6    3.2e-4  2.8e-5
+=====================================  =====  ========  ======  ======
+
+An independent Monte Carlo of the same physics agrees within its noise (tests/reduced).
+
 """
 from __future__ import annotations
 
@@ -50,8 +66,10 @@ from airr.reduced.otf import MAX_SHIFT, _lattice_betas, _psf_transfer, luminance
 from airr.reduced.source import box_average_bilinear, default_source
 from airr.render.scene import SceneConfig
 
-#: Cells per pixel side used by default (see the module docstring for its error).
-DEFAULT_OVERSAMPLE = 2
+#: Grid side (cells) the automatic oversampling aims to stay within.
+AUTO_GRID_CELLS = 1024
+#: Range of the automatic oversampling (cells per pixel side).
+AUTO_OVERSAMPLE_RANGE = (2, 8)
 #: Largest FFT grid side accepted (cells); beyond it the PSF reach is unreasonable.
 MAX_GRID_CELLS = 4096
 
@@ -69,6 +87,13 @@ def psf_reach_mm(scene: SceneConfig, a: float, c_mm: float, k_lobes: float | Non
     return reach
 
 
+def auto_oversample(scene: SceneConfig, reach_mm: float) -> int:
+    """Cells per pixel side for a PSF of the given reach (module docstring, "default")."""
+    lo, hi = AUTO_OVERSAMPLE_RANGE
+    pad_pixels = 2 * math.ceil(reach_mm / scene.pixel_pitch_mm) + 2
+    return max(lo, min(hi, AUTO_GRID_CELLS // (scene.resolution + pad_pixels)))
+
+
 def render_midair_analytic(
     scene: SceneConfig,
     a: float | torch.Tensor,
@@ -76,7 +101,7 @@ def render_midair_analytic(
     mu: float | torch.Tensor,
     *,
     source: torch.Tensor | None = None,
-    oversample: int = DEFAULT_OVERSAMPLE,
+    oversample: int | None = None,
 ) -> torch.Tensor:
     """The mid-air image at observation angle 0 by the reduced (analytic) model.
 
@@ -94,7 +119,8 @@ def render_midair_analytic(
             square, row 0 at +y, column 0 at -x (the layout of
             :func:`airr.render.scene.edge_source_image`), read as a bilinear, border-clamped
             texture. Default: ``edge_source_image(scene)``.
-        oversample: cells per pixel side of the convolution grid (>= 1).
+        oversample: cells per pixel side of the convolution grid (>= 1); ``None`` picks it
+            from the PSF's reach (:func:`auto_oversample`).
 
     Returns:
         (resolution, resolution) tensor, luminance relative to the source's units; dtype and
@@ -113,7 +139,9 @@ def render_midair_analytic(
     check_unit_interval(api, "mu", mu)
     if scene.diffraction:
         check_diffraction_a(api, a_val, scene.k_lobes)
-    if isinstance(oversample, bool) or not isinstance(oversample, int) or oversample < 1:
+    if oversample is not None and (
+        isinstance(oversample, bool) or not isinstance(oversample, int) or oversample < 1
+    ):
         raise ValueError(f"{api}: oversample={oversample!r} out of range; allowed: an integer >= 1.")
     if source is not None:
         if not isinstance(source, torch.Tensor):
@@ -135,9 +163,11 @@ def render_midair_analytic(
         src = source.to(dtype=dtype, device=device)
 
     res = scene.resolution
+    reach = psf_reach_mm(scene, a_val, c_val)
+    if oversample is None:
+        oversample = auto_oversample(scene, reach)
     q = scene.pixel_pitch_mm / oversample
     n_roi = res * oversample
-    reach = psf_reach_mm(scene, a_val, c_val)
     n_pad = int(math.ceil(reach / q)) + 1 if reach > 0 else 0
     n = fast_fft_length(n_roi + 2 * n_pad)
     if n > MAX_GRID_CELLS:
@@ -184,7 +214,7 @@ class AnalyticRenderer(nn.Module):
         c_mm: float,
         mu: float,
         *,
-        oversample: int = DEFAULT_OVERSAMPLE,
+        oversample: int | None = None,
         dtype: torch.dtype = torch.float32,
     ) -> None:
         super().__init__()
@@ -196,7 +226,7 @@ class AnalyticRenderer(nn.Module):
             raise ValueError(
                 f"{api}: mu={mu_val!r} out of range; allowed: 0 < mu < 1 (it is stored as a logit)."
             )
-        self.oversample = int(oversample)
+        self.oversample = None if oversample is None else int(oversample)
         self.log_a = nn.Parameter(torch.tensor(math.log(a_val), dtype=dtype))
         self.log_c_mm = nn.Parameter(torch.tensor(math.log(c_val), dtype=dtype))
         self.logit_mu = nn.Parameter(torch.tensor(math.log(mu_val / (1.0 - mu_val)), dtype=dtype))
@@ -225,14 +255,16 @@ class AnalyticRenderer(nn.Module):
     def extra_repr(self) -> str:
         return (
             f"a={float(self.a):.6g}, c_mm={float(self.c_mm):.6g}, mu={float(self.mu):.6g}, "
-            f"oversample={self.oversample}"
+            f"oversample={self.oversample or 'auto'}"
         )
 
 
 __all__ = [
-    "DEFAULT_OVERSAMPLE",
+    "AUTO_GRID_CELLS",
+    "AUTO_OVERSAMPLE_RANGE",
     "MAX_GRID_CELLS",
     "AnalyticRenderer",
+    "auto_oversample",
     "psf_reach_mm",
     "render_midair_analytic",
 ]

@@ -176,7 +176,7 @@ def _shift_table(w_max_bucket: int) -> tuple[np.ndarray, np.ndarray, float]:
     w_max = float(w_max_bucket)
     n_nodes = max(64, int(math.ceil(4.0 * MAX_SHIFT * w_max)) + 48)
     dist = shift_distribution_normal_incidence(n_nodes)
-    step = 1.0 / (32.0 * MAX_SHIFT)
+    step = 1.0 / (64.0 * MAX_SHIFT)
     n = int(math.ceil(w_max / step)) + 3
     w = torch.arange(n, dtype=torch.float64) * step
     s = torch.from_numpy(dist.s)

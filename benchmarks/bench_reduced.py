@@ -1,0 +1,96 @@
+"""Timing (and, with --accuracy, sampling error) of the reduced model at the default scene.
+
+Run from the repository root:
+
+    python benchmarks/bench_reduced.py              # forward, forward+backward (128x128)
+    python benchmarks/bench_reduced.py --accuracy   # error of the automatic oversampling
+
+Prints the figures; nothing is asserted (tests/reduced does that).
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import torch
+
+from airr.reduced import auto_oversample, psf_reach_mm, render_midair_analytic
+from airr.render.scene import SceneConfig
+
+
+def _best_of(fn, repeats: int) -> float:
+    fn()  # warm-up: caches (source texture, shift table), thread pools
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def bench_timing(repeats: int) -> None:
+    scene = SceneConfig()
+    a0, c0, mu0 = 600.0, 0.2, 0.8
+    os_auto = auto_oversample(scene, psf_reach_mm(scene, a0, c0))
+    print(
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads, {platform.processor() or platform.machine()}"
+    )
+    print(
+        f"default scene: {scene.resolution}x{scene.resolution}, R = {scene.path_length_mm} mm, "
+        f"a = {a0}, c = {c0} mm, mu = {mu0}, oversample (auto) = {os_auto}"
+    )
+
+    def forward() -> None:
+        with torch.no_grad():
+            render_midair_analytic(scene, a0, c0, mu0)
+
+    a = torch.tensor(a0, requires_grad=True)
+    c = torch.tensor(c0, requires_grad=True)
+    mu = torch.tensor(mu0, requires_grad=True)
+
+    def forward_backward() -> None:
+        img = render_midair_analytic(scene, a, c, mu)
+        img.square().mean().backward()
+
+    print(f"forward:          {1e3 * _best_of(forward, repeats):8.1f} ms (best of {repeats})")
+    print(f"forward+backward: {1e3 * _best_of(forward_backward, repeats):8.1f} ms (best of {repeats})")
+
+
+def bench_accuracy() -> None:
+    f64 = torch.float64
+    cases = {
+        "default (a=600, c=0.2)": (SceneConfig(), 600.0, 0.2, 8),
+        "a=3000, c=0.2": (SceneConfig(), 3000.0, 0.2, 16),
+        "diffraction off, c=0.2": (SceneConfig(diffraction=False), 600.0, 0.2, 16),
+        "diffraction off, c=1.0": (SceneConfig(diffraction=False), 600.0, 1.0, 16),
+    }
+    print("max|err| / max(image) and rms / max against the reference oversampling (float64)")
+    for name, (scene, a, c, os_ref) in cases.items():
+        ref = render_midair_analytic(scene, torch.tensor(a, dtype=f64), c, 1.0, oversample=os_ref)
+        auto = auto_oversample(scene, psf_reach_mm(scene, a, c))
+        for os_ in sorted({1, 2, 4, auto}):
+            img = render_midair_analytic(scene, torch.tensor(a, dtype=f64), c, 1.0, oversample=os_)
+            err = (img - ref).abs()
+            tag = " (auto)" if os_ == auto else ""
+            print(
+                f"  {name:24s} os={os_}{tag:7s} vs os={os_ref}: max {float(err.max() / ref.max()):.1e}"
+                f"  rms {float(err.square().mean().sqrt() / ref.max()):.1e}"
+            )
+        img32 = render_midair_analytic(scene, torch.tensor(a), c, 1.0)
+        img64 = render_midair_analytic(scene, torch.tensor(a, dtype=f64), c, 1.0)
+        print(f"  {name:24s} float32 vs float64 (auto): max {float((img32 - img64).abs().max() / img64.max()):.1e}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--accuracy", action="store_true", help="also print the sampling error")
+    args = parser.parse_args()
+    bench_timing(args.repeats)
+    if args.accuracy:
+        bench_accuracy()
+
+
+if __name__ == "__main__":
+    main()
