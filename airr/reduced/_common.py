@@ -64,10 +64,10 @@ def check_scene(api: str, scene: Any) -> SceneConfig:
 
 def check_diffraction_a(api: str, a_val: float, k_lobes: float) -> None:
     """The lobe's truncation angle K pi / a must stay below 90 degrees (tan is finite)."""
-    if k_lobes * math.pi / a_val >= 0.5 * math.pi * 0.999:
+    if a_val <= 2.0 * k_lobes:
         raise ValueError(
             f"{api}: a={a_val!r} out of range for k_lobes={k_lobes!r}; allowed: "
-            f"a > 2 * k_lobes (= {2.0 * k_lobes / 0.999:.6g}), so that the truncated lobe "
+            f"a > 2 * k_lobes (= {2.0 * k_lobes:.6g}), so that the truncated lobe "
             "|a u| <= k_lobes * pi stays below 90 degrees."
         )
 

@@ -446,9 +446,14 @@ def analytic_otf(
     Raises:
         ValueError: for a bad a, c_mm, k_lobes or scene (message names the field).
     """
-    api = "airr.reduced.analytic_otf()"
+    return _otf(
+        "airr.reduced.analytic_otf()", fx, fy, a, c_mm, scene, k_lobes, dtype_from=(fx, fy, a, c_mm)
+    )
+
+
+def _otf(api, fx, fy, a, c_mm, scene, k_lobes, dtype_from) -> torch.Tensor:
     k_val = _check_otf_args(api, a, c_mm, scene, k_lobes)
-    dtype, device = pick_dtype_device(fx, fy, a, c_mm)
+    dtype, device = pick_dtype_device(*dtype_from)
     fx_t = as_tensor(fx, dtype, device)
     fy_t = as_tensor(fy, dtype, device)
     a_t = as_tensor(a, dtype, device).reshape(())
@@ -498,11 +503,8 @@ def analytic_mtf(
         phi = math.radians(phi_deg)
     dtype, device = pick_dtype_device(frequencies, a, c_mm)
     f = as_tensor(frequencies, dtype, device)
-    try:
-        otf = analytic_otf(f * math.cos(phi), f * math.sin(phi), a, c_mm, scene)
-    except ValueError as err:
-        raise ValueError(str(err).replace("analytic_otf()", "analytic_mtf()")) from None
-    return otf.abs()
+    fx, fy = f * math.cos(phi), f * math.sin(phi)
+    return _otf(api, fx, fy, a, c_mm, scene, None, dtype_from=(f, a, c_mm)).abs()
 
 
 __all__ = [

@@ -439,7 +439,7 @@ def test_auto_oversample_follows_the_psf_reach():
     [
         (dict(a=float("nan")), r"a=nan out of range; allowed: a finite number > 0"),
         (dict(a=-3.0), r"a=-3.0 out of range; allowed: a finite number > 0"),
-        (dict(a=15.0), r"a=15.0 out of range for k_lobes=10.0; allowed: a > 2 \* k_lobes"),
+        (dict(a=20.0), r"a=20.0 out of range for k_lobes=10.0; allowed: a > 2 \* k_lobes \(= 20\)"),
         (dict(c_mm=0.0), r"c_mm=0.0 out of range; allowed: a finite number > 0"),
         (dict(c_mm=torch.tensor(float("nan"))), r"c_mm=nan out of range"),
         (dict(mu=1.5), r"mu=1.5 out of range; allowed: 0 <= mu <= 1"),
