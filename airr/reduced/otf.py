@@ -170,29 +170,45 @@ def shift_distribution_normal_incidence(n_per_panel: int = 128) -> ShiftDistribu
     return ShiftDistribution(s=s, weights=weights)
 
 
-@functools.lru_cache(maxsize=32)
-def _shift_table(w_max_bucket: int) -> tuple[np.ndarray, np.ndarray, float]:
+def _tabulate_shift_transfer(
+    dist: ShiftDistribution, w_max: float
+) -> tuple[np.ndarray, np.ndarray, float]:
     """tau(w) = E_s[J0(2 pi w s)] and tau'(w) on [0, w_max] (float64 numpy), and the step."""
-    w_max = float(w_max_bucket)
-    n_nodes = max(64, int(math.ceil(4.0 * MAX_SHIFT * w_max)) + 48)
-    dist = shift_distribution_normal_incidence(n_nodes)
-    step = 1.0 / (64.0 * MAX_SHIFT)
+    s_max = float(np.max(dist.s)) if len(dist.s) else 0.0
+    step = 1.0 / (64.0 * max(s_max, 1e-3))
     n = int(math.ceil(w_max / step)) + 3
     w = torch.arange(n, dtype=torch.float64) * step
-    s = torch.from_numpy(dist.s)
-    p = torch.from_numpy(dist.weights)
+    s = torch.as_tensor(dist.s, dtype=torch.float64)
+    p = torch.as_tensor(dist.weights, dtype=torch.float64)
     arg = 2.0 * math.pi * w[:, None] * s[None, :]
     tau = (torch.special.bessel_j0(arg) * p).sum(1)
     dtau = -(2.0 * math.pi * s * p * torch.special.bessel_j1(arg)).sum(1)
     return tau.numpy(), dtau.numpy(), step
 
 
-def shift_transfer(f_radial: torch.Tensor, c_mm: float | torch.Tensor) -> torch.Tensor:
+@functools.lru_cache(maxsize=32)
+def _shift_table(w_max_bucket: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """The default law's table on [0, w_max_bucket], with enough nodes for that range."""
+    w_max = float(w_max_bucket)
+    n_nodes = max(64, int(math.ceil(4.0 * MAX_SHIFT * w_max)) + 48)
+    return _tabulate_shift_transfer(shift_distribution_normal_incidence(n_nodes), w_max)
+
+
+def shift_transfer(
+    f_radial: torch.Tensor,
+    c_mm: float | torch.Tensor,
+    *,
+    distribution: ShiftDistribution | None = None,
+) -> torch.Tensor:
     """Ray-shift transfer function at normal incidence, E_s[J0(2 pi f c s)].
 
     Args:
         f_radial: (...) radial frequencies |f| (lp/mm at the image plane), float tensor.
         c_mm: corner size c (mm), > 0; a float or a one-element tensor (differentiable).
+        distribution: the law of s (units of c); default
+            :func:`shift_distribution_normal_incidence` with as many nodes as the
+            frequency range needs. A custom one (e.g. a ray-shift table's theta = 0
+            histogram) must resolve J0(2 pi f c s) itself.
 
     Returns:
         Tensor of ``f_radial``'s shape, dtype and device (dimensionless, 1 at f = 0).
@@ -203,7 +219,11 @@ def shift_transfer(f_radial: torch.Tensor, c_mm: float | torch.Tensor) -> torch.
     c = as_tensor(c_mm, f.dtype, f.device).reshape(())
     w = f * c
     w_max = float(w.detach().max()) if w.numel() else 0.0
-    tau, dtau, step = _shift_table(max(1, int(math.ceil(w_max * 1.05 + 1e-12))))
+    bucket = max(1, int(math.ceil(w_max * 1.05 + 1e-12)))
+    if distribution is None:
+        tau, dtau, step = _shift_table(bucket)
+    else:
+        tau, dtau, step = _tabulate_shift_transfer(distribution, float(bucket))
     return hermite_lookup(
         w,
         step,

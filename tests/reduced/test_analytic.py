@@ -21,6 +21,7 @@ from airr.reduced import (
     MAX_SHIFT,
     MEAN_SHIFT,
     AnalyticRenderer,
+    ShiftDistribution,
     analytic_mtf,
     analytic_otf,
     auto_oversample,
@@ -243,6 +244,14 @@ def test_shift_transfer_matches_quadrature_and_curvature():
     for c_mm in (1.0, 0.2):
         got = shift_transfer(torch.tensor(w / c_mm, dtype=F64), c_mm).numpy()
         np.testing.assert_allclose(got, [ref(x) for x in w], atol=1e-7, rtol=0)
+    # an explicit law (the hook for a ray-shift table) goes through the same path
+    dist = shift_distribution_normal_incidence(256)
+    got = shift_transfer(torch.tensor(w, dtype=F64), 1.0, distribution=dist).numpy()
+    np.testing.assert_allclose(got, [ref(x) for x in w], atol=1e-7, rtol=0)
+    # a point mass at s0 gives J0(2 pi w s0) exactly (up to the Hermite lookup)
+    point = ShiftDistribution(s=np.array([0.5]), weights=np.array([1.0]))
+    got = shift_transfer(torch.tensor(w, dtype=F64), 1.0, distribution=point).numpy()
+    np.testing.assert_allclose(got, j0(2 * np.pi * w * 0.5), atol=1e-7, rtol=0)
     # small f: 1 - tau ≈ (pi w)² E[s²]  (J0(x) = 1 - x²/4 + ...; the next term is 1e-4 here)
     small = 1e-2
     tau = float(shift_transfer(torch.tensor([small], dtype=F64), 1.0))
