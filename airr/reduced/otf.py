@@ -22,20 +22,23 @@ transfer function (OTF) is the product of three factors, each computed here:
 * **Pixel.** A box of side p = image_size_mm / resolution: sinc(fx p) sinc(fy p) (numpy's
   sinc, sin(pi x) / (pi x)).
 
-Numerics (errors measured in ``tests/reduced`` and stated in the report of issue 6):
+Numerics (errors measured against scipy quadrature in ``tests/reduced``):
 
 * Phi is the Fourier transform of the density of y = a tan(t / a) (dimensionless; the
-  displacement is y R / a), which is compactly supported on |y| <= a tan(K pi / a) and
-  vanishes there to second order. It is sampled on a uniform y grid (step <= pi/32 and
-  <= 1/(4 nu_max)) and transformed by one zero-padded FFT (trapezoid rule; its error is the
-  alias Phi(1/dy - nu), below 1e-9 here), giving Phi and dPhi/dnu at the frequency step
-  1 / (32 y_max) in nu = f R / a. Other frequencies come from cubic Hermite interpolation
-  (error ~ (2 pi y_max dnu)^4 / 384 * |ripple| < 1e-7). Everything is a torch expression of
-  ``a``, so gradients flow through both the table values and the lookup positions.
-* T_shift is tabulated once per size in w = |f| c (it does not depend on c otherwise) with
-  Gauss-Legendre quadrature over the exact radial density of the hexagon (two panels, the
-  second one with a square-root substitution that removes the density's kink), again with
-  analytic derivatives for a C1 Hermite lookup; gradients w.r.t. c flow through w.
+  displacement is y R / a), supported on |y| <= y_max = a tan(K pi / a), where it vanishes
+  to second order for integer K. It is sampled on the uniform grid y_j = j y_max / n
+  (step <= pi/32 and <= 1/(4 nu_max); 4x finer for non-integer K, where the density jumps
+  at the cut) with trapezoid weights, and transformed by one zero-padded FFT, giving Phi and
+  dPhi/dnu at the step 1 / (32 y_max) in nu = f R / a; other frequencies come from cubic
+  Hermite interpolation. Measured error <= 4e-9 (integer K, with or without a strong tan
+  effect), <= 4e-7 (K = 3.5). Everything is a torch expression of ``a`` (nodes scale with
+  y_max(a), so the moving cut carries its gradient too): gradients flow through the table
+  values and the lookup positions and match finite differences of the quadrature to 1e-6.
+* T_shift is tabulated in w = |f| c (it does not depend on c otherwise), step
+  1 / (64 s_max), by Gauss-Legendre quadrature over the exact radial density of the hexagon
+  (two panels, the second with a square-root substitution that removes the density's kink;
+  as many nodes as the w range needs), with analytic derivatives for a C1 Hermite lookup;
+  gradients w.r.t. c flow through w. Measured error <= 3e-8.
 """
 from __future__ import annotations
 
