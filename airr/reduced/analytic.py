@@ -63,7 +63,7 @@ from airr.reduced._common import (
     pick_dtype_device,
 )
 from airr.reduced.otf import MAX_SHIFT, _lattice_betas, _psf_transfer, luminance_factor
-from airr.reduced.source import box_average_bilinear, default_source
+from airr.reduced.source import _default_source_cached, _edge_key, box_average_bilinear
 from airr.render.scene import SceneConfig
 
 #: Grid side (cells) the automatic oversampling aims to stay within.
@@ -158,7 +158,7 @@ def render_midair_analytic(
         )
     dtype, device = pick_dtype_device(a, c_mm, mu, source)
     if source is None:
-        src = default_source(scene, dtype, device)
+        src = _default_source_cached(*_edge_key(scene), dtype, device)  # read only
     else:
         src = source.to(dtype=dtype, device=device)
 

@@ -133,18 +133,30 @@ def _edge_image(
 
 
 def default_source(scene: SceneConfig, dtype: torch.dtype, device: torch.device) -> torch.Tensor:
-    """The renderer's own source texture, ``edge_source_image(scene)``, as a tensor.
+    """The renderer's own source texture, ``edge_source_image(scene)``, as a new tensor.
 
     Returns:
-        (n, n) tensor, n = ``scene.source_texture_resolution`` (luminance, linear), cached.
+        (n, n) tensor, n = ``scene.source_texture_resolution`` (luminance, linear).
     """
-    img = _edge_image(
+    return _default_source_cached(*_edge_key(scene), dtype, device).clone()
+
+
+def _edge_key(scene: SceneConfig) -> tuple:
+    return (
         float(scene.display_size_mm),
         int(scene.source_texture_resolution),
         float(scene.edge_angle_deg),
         float(scene.dark_level),
         float(scene.bright_level),
     )
+
+
+@functools.lru_cache(maxsize=4)
+def _default_source_cached(
+    display_size_mm, resolution, edge_angle_deg, dark, bright, dtype, device
+) -> torch.Tensor:
+    """Shared, read-only use only (the renderer path never writes to it)."""
+    img = _edge_image(display_size_mm, resolution, edge_angle_deg, dark, bright)
     return torch.as_tensor(np.array(img), dtype=dtype, device=device)
 
 
