@@ -106,7 +106,10 @@ def render_midair_analytic(
     """The mid-air image at observation angle 0 by the reduced (analytic) model.
 
     Call with gradients enabled on the tensors you need derivatives for; nothing is detached
-    except the sampling geometry (grid size, padding), which is chosen from the values.
+    except the sampling geometry (grid size, padding, oversampling), which is chosen from the
+    values. It changes in steps as a or c_mm move, and the image with it by up to the
+    sampling error (~1e-5 of the image, module docstring); pass a fixed ``oversample``
+    in a fit to keep only the padding steps (below 1e-8 of the image, measured).
 
     Args:
         scene: a :class:`~airr.render.scene.SceneConfig` with ``observation_angle_deg == 0``;
