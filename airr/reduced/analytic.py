@@ -80,7 +80,8 @@ def psf_reach_mm(scene: SceneConfig, a: float, c_mm: float, k_lobes: float | Non
     reach = 0.0
     if scene.diffraction:
         h = scene.path_length_mm * math.tan(k * math.pi / a)
-        spread = max(abs(math.cos(b)) + abs(math.sin(b)) for b in _lattice_betas(scene.lattice_azimuth_deg))
+        betas = _lattice_betas(scene.lattice_azimuth_deg)
+        spread = max(abs(math.cos(b)) + abs(math.sin(b)) for b in betas)
         reach += h * spread
     if scene.ray_shift:
         reach += c_mm * MAX_SHIFT
@@ -145,7 +146,9 @@ def render_midair_analytic(
     if oversample is not None and (
         isinstance(oversample, bool) or not isinstance(oversample, int) or oversample < 1
     ):
-        raise ValueError(f"{api}: oversample={oversample!r} out of range; allowed: an integer >= 1.")
+        raise ValueError(
+            f"{api}: oversample={oversample!r} out of range; allowed: an integer >= 1."
+        )
     if source is not None:
         if not isinstance(source, torch.Tensor):
             raise ValueError(f"{api}: source must be a torch.Tensor; got {type(source).__name__}.")

@@ -62,7 +62,10 @@ def axis_weights(
     first = np.floor((lo + half) / t - 0.5).astype(np.int64)  # texel centre <= lo (>= -1)
     j = first[:, None] + np.arange(m)[None, :]  # unpadded texel index, -1..n_texels
     centre = -half + t * (j + 0.5)
-    w = t * (_hat_antiderivative((hi[:, None] - centre) / t) - _hat_antiderivative((lo[:, None] - centre) / t))
+    w = t * (
+        _hat_antiderivative((hi[:, None] - centre) / t)
+        - _hat_antiderivative((lo[:, None] - centre) / t)
+    )
     w /= cell_mm
     valid = (j >= -1) & (j <= n_texels)
     w = np.where(valid, w, 0.0)
