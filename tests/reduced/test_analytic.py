@@ -429,6 +429,17 @@ def test_module_agrees_with_function():
         assert p.grad is not None and torch.isfinite(p.grad) and p.grad != 0
 
 
+def test_dtype_follows_the_inputs():
+    scene = _small_scene(resolution=8, image_size_mm=1.6)
+    assert render_midair_analytic(scene, 600.0, 0.2, 0.8).dtype == torch.float32
+    img64 = render_midair_analytic(scene, _t(600.0), 0.2, 0.8)
+    assert img64.dtype == F64 and img64.shape == (8, 8)
+    src64 = torch.as_tensor(edge_source_image(scene), dtype=F64)
+    assert render_midair_analytic(scene, 600.0, 0.2, 0.8, source=src64).dtype == F64
+    img32 = render_midair_analytic(scene, 600.0, 0.2, 0.8)
+    torch.testing.assert_close(img32.double(), img64, rtol=0, atol=1e-6)
+
+
 def test_auto_oversample_follows_the_psf_reach():
     scene = SceneConfig()
     assert auto_oversample(scene, psf_reach_mm(scene, 600.0, 0.2)) == 2
