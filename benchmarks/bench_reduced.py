@@ -10,6 +10,7 @@ Prints the figures; nothing is asserted (tests/reduced does that).
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import time
 
@@ -19,14 +20,19 @@ from airr.reduced import auto_oversample, psf_reach_mm, render_midair_analytic
 from airr.render.scene import SceneConfig
 
 
-def _best_of(fn, repeats: int) -> float:
+def _best_of(fn, repeats: int) -> tuple[float, float]:
+    """Best wall time and best process CPU time (all threads) of ``fn``, in seconds.
+
+    On a shared machine the wall time includes waiting for the CPU; the CPU time does not.
+    """
     fn()  # warm-up: caches (source texture, shift table), thread pools
-    best = float("inf")
+    wall = cpu = float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        w0, c0 = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = min(wall, time.perf_counter() - w0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
 
 
 def bench_timing(repeats: int) -> None:
@@ -53,8 +59,13 @@ def bench_timing(repeats: int) -> None:
         img = render_midair_analytic(scene, a, c, mu)
         img.square().mean().backward()
 
-    print(f"forward:          {1e3 * _best_of(forward, repeats):8.1f} ms (best of {repeats})")
-    print(f"forward+backward: {1e3 * _best_of(forward_backward, repeats):8.1f} ms (best of {repeats})")
+    if hasattr(os, "getloadavg"):
+        print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    for name, fn in (("forward", forward), ("forward+backward", forward_backward)):
+        wall, cpu = _best_of(fn, repeats)
+        print(
+            f"{name + ':':18s} {1e3 * wall:8.1f} ms wall, {1e3 * cpu:8.1f} ms CPU (best of {repeats})"
+        )
 
 
 def bench_accuracy() -> None:
@@ -86,7 +97,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--accuracy", action="store_true", help="also print the sampling error")
+    parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads")
     args = parser.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
     bench_timing(args.repeats)
     if args.accuracy:
         bench_accuracy()
