@@ -107,13 +107,13 @@ def hermite_lookup(
 
     Args:
         x: query points (any shape), >= 0, at most ``(len(values) - 1) * step``.
-        step: table spacing (same unit as ``x``).
+        step: table spacing (same unit as ``x``); a float or a 0-d tensor (differentiable).
         values: (n,) table of the function.
         slopes: (n,) table of its derivative (per unit of ``x``).
 
     Returns:
-        Tensor of ``x``'s shape. C1 in ``x``; differentiable in ``x``, ``values`` and
-        ``slopes``. The error is O(step^4 f'''') for the value, O(step^3) for the slope.
+        Tensor of ``x``'s shape. C1 in ``x``; differentiable in ``x``, ``step``, ``values``
+        and ``slopes``. The error is O(step^4 f'''') for the value, O(step^3) for the slope.
     """
     n = values.shape[0]
     u = x / step
