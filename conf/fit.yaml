@@ -21,11 +21,12 @@ render:
   spp: 32                    # the optimiser's renders (common random numbers, seed below)
   seed: 1
   reference_spp: 1024        # control variate: MTF(1024 spp) - MTF(32 spp) at the estimate
-  correction_rounds: 1
+  correction_rounds: 2        # each: a new correction at the estimate, then a short round
   source_spp: 64             # the direct source view (denominator of Eq. 8)
   display_size_mm: null
 
-scene: {}                    # SceneConfig fields overriding the dataset's scene
+scene:                       # SceneConfig fields overriding the dataset's scene
+  source_texture_resolution: 4096   # the texel of airr-synth's captures (0.03 mm)
 
 hydra:
   run:

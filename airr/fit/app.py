@@ -184,7 +184,8 @@ def _fit_all(problem: Any, cfg: DictConfig, ckpt: Checkpoint) -> dict[str, Any]:
 
     # Stage 2 -----------------------------------------------------------------------------
     per_angle: dict[float, StageResult] = {}
-    for angle in angles:
+    a_prev = a0  # warm start: each angle from the nearest one fitted before it
+    for angle in sorted(angles, key=abs):
         if abs(angle) < 1e-9:
             per_angle[angle] = StageResult(
                 params={"a": a0}, loss=joint.components.get("eq6", math.nan), method="stage 1"
@@ -193,13 +194,14 @@ def _fit_all(problem: Any, cfg: DictConfig, ckpt: Checkpoint) -> dict[str, Any]:
         rec = ckpt.get("per_angle", angle)
         if rec is None:
             inner, progress = bar(f"stage 2: a at {angle:g} deg")
-            r2 = fit_angle(problem, cfg, angle, a0, c_mm, progress)
+            r2 = fit_angle(problem, cfg, angle, a_prev, c_mm, progress)
             inner.close()
             ckpt.put("per_angle", r2.to_dict(), angle)
             log.info("stage 2 (%g deg): a=%.5g loss=%.3e (%.1f s)", angle, r2.params["a"], r2.loss, r2.seconds)
         else:
             r2 = StageResult.from_dict(rec)
         per_angle[angle] = r2
+        a_prev = r2.params["a"]
         outer.update(1)
 
     # Stage 3 -----------------------------------------------------------------------------

@@ -29,9 +29,9 @@ from omegaconf import MISSING
 class RetroreflectorConfig:
     """Initial values of the fitted parameters (DESIGN.md section 2 for their meaning)."""
 
-    a: float = 550.0  #: diffraction lobe parameter (1/rad), larger is narrower
+    a: float = 1000.0  #: diffraction lobe parameter (1/rad), larger is narrower
     c_mm: float = 0.4  #: corner size (mm)
-    mu: float = 0.6  #: retroreflectance in (0, 1)
+    mu: float = 0.7  #: retroreflectance in (0, 1)
 
 
 @dataclass
@@ -51,7 +51,7 @@ class RenderConfig:
     #: spp of the control-variate reference renders (0: off): after each optimisation round the
     #: MTF difference reference - fit spp at the estimate corrects the cheap renders
     reference_spp: int = 1024
-    correction_rounds: int = 1  #: optimisation rounds after the first, each with a new correction
+    correction_rounds: int = 2  #: optimisation rounds after the first, each with a new correction
     source_spp: int = 64  #: samples per pixel of the rendered source view (Eq. 8 denominator)
     display_size_mm: Optional[float] = None  #: override of the display size (None: the data's)
 
@@ -129,7 +129,7 @@ class JointStageConfig:
     iterations: int = 8  #: optimiser steps (LBFGS: iterations) per round
     lr: Optional[float] = None  #: learning rate on (log a, log c_mm); None: optim.lr
     slope_weight: float = 400.0  #: lambda of Eq. 7 (slope in mean-MTF per 100 mm)
-    a_bounds: List[float] = field(default_factory=lambda: [300.0, 3000.0])
+    a_bounds: List[float] = field(default_factory=lambda: [600.0, 5000.0])
     c_bounds_mm: List[float] = field(default_factory=lambda: [0.05, 2.0])
 
 
@@ -139,7 +139,7 @@ class AngleStageConfig:
 
     iterations: int = 5  #: optimiser steps (LBFGS: iterations) per round
     lr: Optional[float] = None  #: learning rate on log a; None: optim.lr
-    a_bounds: List[float] = field(default_factory=lambda: [300.0, 3000.0])
+    a_bounds: List[float] = field(default_factory=lambda: [600.0, 5000.0])
 
 
 @dataclass

@@ -5,12 +5,12 @@ joint:                  # stage 1: a, c_mm at 0 deg over all floating distances
   iterations: 8         # optimiser steps per round (rounds: 1 + render.correction_rounds)
   lr: null              # null: optim.lr
   slope_weight: 400.0   # lambda of Eq. 6 + lambda Eq. 7 (slopes per 100 mm)
-  a_bounds: [300.0, 3000.0]
+  a_bounds: [600.0, 5000.0]
   c_bounds_mm: [0.05, 2.0]
 per_angle:              # stage 2: a per angle at the shortest distance, c_mm fixed
   iterations: 5
   lr: null
-  a_bounds: [300.0, 3000.0]
+  a_bounds: [600.0, 5000.0]
 reflectance:            # stage 3: mu per angle from the luminance ratio (Gauss-Newton)
   max_iterations: 8
   tol: 1.0e-07
