@@ -57,9 +57,9 @@ def one_line(err: BaseException) -> str:
     while e is not None and id(e) not in seen:
         seen.add(id(e))
         lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
-        if lines and lines[0] not in parts:
+        if lines and "$VALUE" not in lines[0] and not any(lines[0] in p for p in parts):
             parts.append(lines[0])
-        e = e.__cause__ or e.__context__
+        e = e.__cause__ if e.__cause__ is not None else (None if e.__suppress_context__ else e.__context__)
     return " - ".join(parts) or type(err).__name__
 
 
@@ -352,7 +352,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         _hydra_app()
     except FitAbort as err:
-        print(f"{APP}: error: {err}", file=sys.stderr)
+        msg = str(err)
+        msg = msg[len(APP) + 2 :] if msg.startswith(f"{APP}: ") else msg
+        print(f"{APP}: error: {msg}", file=sys.stderr)
         return 2
     finally:
         sys.argv = old
