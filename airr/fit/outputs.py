@@ -58,7 +58,7 @@ def write_plots(folder: str | pathlib.Path, results: dict[str, Any]) -> list[pat
     n = len(items)
     cols = min(n, 4)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.8 * rows), squeeze=False, constrained_layout=True)
     for ax, it in zip(axes.flat, items):
         ax.plot(freqs, it["measured"], "k.-", label="measured")
         ax.plot(freqs, it["fitted"], "r-", label="fitted")

@@ -1,0 +1,118 @@
+"""Benchmark of ``airr-fit``: wall time of the default run and its accuracy against the truth.
+
+    python benchmarks/bench_fit.py                      # default airr-fit on data/synthetic
+    python benchmarks/bench_fit.py --synth              # + a fresh airr-synth dataset, other truth
+    python benchmarks/bench_fit.py --mtf exact          # the paper's MTF path (search) instead
+    python benchmarks/bench_fit.py --record out.json    # also write the figures as JSON
+
+Each fit runs as the user would (``python -m airr.fit``, a fresh process, no checkpoint to
+resume). Prints the wall time, the load average (the machine may be shared: timings are
+noisy then) and per-parameter errors against the ground truth with the acceptance
+tolerances (a within 3 %, c_mm within 5 %, mu within 0.01).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+import time
+
+import yaml
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+OTHER_TRUTH = """# A ground truth unlike the bundled one (benchmark of issue 5's acceptance).
+c_mm: 0.38
+angles:
+  - {observation_angle_deg: 0, a: 1150, mu: 0.78}
+  - {observation_angle_deg: 10, a: 1120, mu: 0.77}
+  - {observation_angle_deg: 20, a: 1050, mu: 0.74}
+  - {observation_angle_deg: 30, a: 960, mu: 0.70}
+  - {observation_angle_deg: 40, a: 860, mu: 0.64}
+"""
+TOL = {"a_rel": 0.03, "c_rel": 0.05, "mu_abs": 0.01}
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def fit(root: pathlib.Path | None, out: pathlib.Path, extra: list[str]) -> tuple[float, dict]:
+    args = [sys.executable, "-m", "airr.fit", f"hydra.run.dir={out}", "resume=false", "progress=false", *extra]
+    if root is not None:
+        args.append(f"data.root={root}")
+    t0 = time.perf_counter()
+    proc = subprocess.run(args, cwd=REPO, env=_env(), capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        sys.exit(f"bench_fit: airr-fit failed ({proc.returncode}): {proc.stderr.strip().splitlines()[-1:]}")
+    return wall, json.loads((out / "results.json").read_text())
+
+
+def compare(res: dict, truth: dict) -> dict:
+    rows, ok = [], True
+    c_err = res["c_mm"] / truth["c_mm"] - 1.0
+    ok &= abs(c_err) <= TOL["c_rel"]
+    by_angle = {float(t["observation_angle_deg"]): t for t in truth["angles"]}
+    for e in res["angles"]:
+        t = by_angle[float(e["observation_angle_deg"])]
+        a_err = e["a"] / t["a"] - 1.0
+        mu_err = e["mu"] - t["mu"]
+        ok &= abs(a_err) <= TOL["a_rel"] and abs(mu_err) <= TOL["mu_abs"]
+        rows.append({"observation_angle_deg": e["observation_angle_deg"], "a": e["a"], "a_true": t["a"],
+                     "a_rel_err": a_err, "mu": e["mu"], "mu_true": t["mu"], "mu_abs_err": mu_err})
+    return {"c_mm": res["c_mm"], "c_true": truth["c_mm"], "c_rel_err": c_err, "angles": rows, "pass": bool(ok)}
+
+
+def report(name: str, wall: float, cmp: dict, res: dict) -> None:
+    print(f"\n== {name}: wall {wall:.1f} s (fit stages {res['timings_s']['total_this_process']:.1f} s in-process), "
+          f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"c_mm {cmp['c_mm']:.4f} (truth {cmp['c_true']:.4f}, {100 * cmp['c_rel_err']:+.2f} %)")
+    for r in cmp["angles"]:
+        print(f"  {r['observation_angle_deg']:5.1f} deg  a {r['a']:8.1f} (truth {r['a_true']:7.1f}, "
+              f"{100 * r['a_rel_err']:+.2f} %)   mu {r['mu']:.4f} (truth {r['mu_true']:.3f}, {r['mu_abs_err']:+.4f})")
+    print("within tolerance" if cmp["pass"] else "OUT OF TOLERANCE", "(a 3 %, c 5 %, mu 0.01)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--synth", action="store_true", help="also fit a fresh airr-synth dataset (other truth)")
+    ap.add_argument("--mtf", default="surrogate", choices=["surrogate", "exact"])
+    ap.add_argument("--record", help="write the figures to this JSON file")
+    ns = ap.parse_args()
+    extra = [f"mtf={ns.mtf}"]
+    figures = {"date": time.strftime("%Y-%m-%dT%H:%M:%S"), "cpu_count": os.cpu_count(), "mtf": ns.mtf, "runs": {}}
+    with tempfile.TemporaryDirectory(prefix="bench_fit_") as tmp:
+        tmp = pathlib.Path(tmp)
+        truth = yaml.safe_load((REPO / "data" / "synthetic" / "ground_truth.yaml").read_text())
+        load0 = os.getloadavg()[0]
+        wall, res = fit(None, tmp / "bundled", extra)
+        cmp = compare(res, truth)
+        report("bundled data/synthetic", wall, cmp, res)
+        figures["runs"]["bundled"] = {"wall_s": wall, "load_average_before": load0, **cmp}
+        if ns.synth:
+            (tmp / "truth.yaml").write_text(OTHER_TRUTH)
+            t0 = time.perf_counter()
+            syn = subprocess.run([sys.executable, "-m", "airr.synth", f"out={tmp / 'ds'}",
+                                  f"truth_file={tmp / 'truth.yaml'}", "seed=7"],
+                                 cwd=REPO, env=_env(), capture_output=True, text=True)
+            if syn.returncode != 0:
+                sys.exit(f"bench_fit: airr-synth failed: {syn.stderr.strip().splitlines()[-1:]}")
+            print(f"\n(airr-synth: {time.perf_counter() - t0:.0f} s)")
+            load0 = os.getloadavg()[0]
+            wall, res = fit(tmp / "ds", tmp / "synth_fit", extra)
+            cmp = compare(res, yaml.safe_load(OTHER_TRUTH))
+            report("fresh airr-synth dataset", wall, cmp, res)
+            figures["runs"]["fresh_synth"] = {"wall_s": wall, "load_average_before": load0, **cmp}
+    if ns.record:
+        pathlib.Path(ns.record).write_text(json.dumps(figures, indent=2) + "\n")
+        print(f"recorded {ns.record}")
+
+
+if __name__ == "__main__":
+    main()
