@@ -73,6 +73,9 @@ class MTFConfig:
     f_max_lpmm: float = 1.0  #: highest frequency of Eq. 6 and of the mean MTF (lp/mm)
     n_frequencies: int = 20  #: frequencies of the curve, evenly spaced in (0, f_max]
     oversampling: int = 4  #: ESF bins per pixel (ISO 12233)
+    #: draws of the captures' own camera noise used to remove its bias from their MTF
+    #: (noise adds power where the MTF is small); 0 switches the correction off
+    noise_realizations: int = 32
     search: SearchConfig = field(default_factory=SearchConfig)
 
 

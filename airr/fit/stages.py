@@ -104,6 +104,7 @@ class FitProblem:
     angles_deg: list[float]  #: 0 first
     mu_render: float = 0.8  #: mu of the MTF stages' renders (the MTF does not depend on it)
     reference_spp: int = 0  #: spp of the control-variate reference renders (0: none)
+    noise_realizations: int = 0  #: draws of the camera-noise bias estimate (0: no correction)
     #: (angle, distance) -> (K + 1,) detached MTF(reference spp) - MTF(fit spp) at the last
     #: corrected point; added to the fit's rendered curves (see :func:`update_corrections`).
     corrections: dict[tuple[float, float], torch.Tensor] = field(default_factory=dict)
@@ -197,6 +198,7 @@ def build_problem(data: FitData, cfg: Any) -> FitProblem:
         angles_deg=data.angles(),
         mu_render=float(cfg.retroreflector.mu),
         reference_spp=int(cfg.render.reference_spp),
+        noise_realizations=int(cfg.mtf.noise_realizations),
     )
     needed = [(0.0, d) for d in problem.distances_mm] + [(t, problem.shortest_mm) for t in problem.angles_deg]
     margin = float(cfg.stages.reflectance.margin_mm)
@@ -258,6 +260,8 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
     else:
         curve = _interp_curve(res, problem.frequencies)
         geometry = None
+    if problem.noise_realizations > 0:
+        curve = _remove_noise_bias(img, curve, pitch, problem.frequencies, res.geometry, problem.noise_realizations)
     t = Target(
         floating_distance_mm=o.floating_distance_mm,
         observation_angle_deg=o.observation_angle_deg,
@@ -272,6 +276,56 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
         t.mask = bright_mask(src, pitch, margin_mm)
         t.ratio = float(img[t.mask].mean() / src[t.mask].mean())
     return t
+
+
+def camera_noise_variance(img: np.ndarray, pitch: float, margin_mm: float = 2.0) -> np.ndarray:
+    """Per-pixel variance of a capture's camera noise, ``alpha I + beta`` (shot + read noise).
+
+    Measured on the two plateaus (pixels ``margin_mm`` from the edge on either side) from
+    differences of vertical neighbours, which cancel the near-vertical edge's horizontal
+    gradients (and of horizontal neighbours for a near-horizontal edge); the line through
+    the two (level, variance) points gives alpha, beta (both clamped at 0). The renders'
+    Monte Carlo noise is small on the plateaus.
+    """
+    bright = bright_mask(img, pitch, margin_mm)
+    dark = bright_mask(img.max() + img.min() - img, pitch, margin_mm)
+    gy, gx = np.abs(np.diff(img, axis=0)).mean(), np.abs(np.diff(img, axis=1)).mean()
+    axis = 0 if gy < gx else 1
+    diff = np.diff(img, axis=axis)
+    pts = []
+    for m in (dark, bright):
+        both = m[1:, :] & m[:-1, :] if axis == 0 else m[:, 1:] & m[:, :-1]
+        if both.sum() < 8:
+            return np.zeros_like(img)
+        pts.append((float(img[m].mean()), 0.5 * float(np.var(diff[both]))))
+    (i0, v0), (i1, v1) = pts
+    alpha = max((v1 - v0) / (i1 - i0), 0.0) if i1 > i0 else 0.0
+    beta = max(v0 - alpha * i0, 0.0)
+    return alpha * np.clip(img, 0.0, None) + beta
+
+
+def _remove_noise_bias(
+    img: np.ndarray, curve: np.ndarray, pitch: float, freqs: torch.Tensor, geometry: Any, realizations: int
+) -> np.ndarray:
+    """The capture's MTF without the camera noise's bias: sqrt(MTF^2 - E|noise term|^2).
+
+    Noise adds power to the DFT of the LSF, so a noisy capture's MTF is biased high where
+    the MTF is small. The bias is estimated by adding ``realizations`` draws of the
+    capture's own noise (:func:`camera_noise_variance`, fixed seed) and measuring how much
+    the mean squared MTF grows. The fit's renders have the control variate's (much smaller)
+    Monte Carlo noise, so without this the capture looks sharper than any render.
+    """
+    var = camera_noise_variance(img, pitch)
+    if not np.any(var > 0):
+        return curve
+    rng = np.random.default_rng(0)
+    sd = np.sqrt(var)
+    noisy = torch.from_numpy(img[None] + sd[None] * rng.standard_normal((realizations, *img.shape)))
+    base = _surrogate_curve(torch.from_numpy(img), pitch, freqs, geometry).numpy()
+    m = _surrogate_curve(noisy, pitch, freqs, [geometry]).numpy()
+    bias = np.maximum((m * m).mean(axis=0) - base * base, 0.0)
+    bias[0] = 0.0
+    return np.sqrt(np.maximum(curve * curve - bias, 0.0))
 
 
 def _surrogate_curve(img: torch.Tensor, pitch: float, freqs: torch.Tensor, geometry: Any) -> torch.Tensor:

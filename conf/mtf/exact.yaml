@@ -6,6 +6,7 @@ kind: exact
 f_max_lpmm: 1.0
 n_frequencies: 20
 oversampling: 4
+noise_realizations: 32   # remove the camera noise's bias from the captures' MTF (0: off)
 search:
   max_evals: 40
   xatol: 0.002

@@ -6,3 +6,4 @@ kind: surrogate
 f_max_lpmm: 1.0     # Eq. 6 frequencies and the mean MTF: 0 < f <= 1 lp/mm
 n_frequencies: 20
 oversampling: 4
+noise_realizations: 32   # remove the camera noise's bias from the captures' MTF (0: off)
