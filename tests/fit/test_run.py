@@ -123,10 +123,10 @@ def test_multirun_two_jobs(tmp_path, launcher):
     assert sorted(seeds) == [1, 2]
 
 
-TRUTH = """c_mm: 0.35
+TRUTH = """c_mm: 0.42
 angles:
-  - {observation_angle_deg: 0, a: 1700, mu: 0.75}
-  - {observation_angle_deg: 20, a: 1500, mu: 0.7}
+  - {observation_angle_deg: 0, a: 1250, mu: 0.8}
+  - {observation_angle_deg: 20, a: 1120, mu: 0.72}
 """
 
 
@@ -147,7 +147,7 @@ def test_recovers_a_fresh_airr_synth_dataset(tmp_path):
     proc = run_fit([f"data.root={ds}", f"hydra.run.dir={out}", "progress=false"], tmp_path, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     res = read_results(out)
-    assert res["c_mm"] == pytest.approx(0.35, rel=0.05)
-    for entry, (a, mu) in zip(res["angles"], [(1700, 0.75), (1500, 0.7)]):
+    assert res["c_mm"] == pytest.approx(0.42, rel=0.05)
+    for entry, (a, mu) in zip(res["angles"], [(1250, 0.8), (1120, 0.72)]):
         assert entry["a"] == pytest.approx(a, rel=0.03), entry
         assert entry["mu"] == pytest.approx(mu, abs=0.01), entry
