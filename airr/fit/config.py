@@ -132,6 +132,7 @@ class JointStageConfig:
     iterations: int = 8  #: optimiser steps (LBFGS: iterations) per round
     lr: Optional[float] = None  #: learning rate on (log a, log c_mm); None: optim.lr
     slope_weight: float = 400.0  #: lambda of Eq. 7 (slope in mean-MTF per 100 mm)
+    eq6_all_distances: bool = False  #: Eq. 6 over every distance (beyond the paper) instead of the shortest
     a_bounds: List[float] = field(default_factory=lambda: [600.0, 5000.0])
     c_bounds_mm: List[float] = field(default_factory=lambda: [0.05, 2.0])
 
@@ -142,6 +143,8 @@ class AngleStageConfig:
 
     iterations: int = 5  #: optimiser steps (LBFGS: iterations) per round
     lr: Optional[float] = None  #: learning rate on log a; None: optim.lr
+    scan_points: int = 7  #: coarse scan of log a around the start before the rounds (1: none)
+    scan_step: float = 0.07  #: its spacing in log a (7 points: +-21 %)
     a_bounds: List[float] = field(default_factory=lambda: [600.0, 5000.0])
 
 

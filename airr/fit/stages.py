@@ -666,17 +666,29 @@ def _rounds(
 # ---------------------------------------------------------------------------------------------
 
 
-def joint_residuals(problem: FitProblem, a: Any, c_mm: Any, slope_weight: float) -> torch.Tensor:
+def joint_residuals(
+    problem: FitProblem, a: Any, c_mm: Any, slope_weight: float, all_distances: bool = False
+) -> torch.Tensor:
     """Residuals whose squares sum to Eq. 6 (shortest distance) + ``slope_weight`` x Eq. 7.
 
+    With ``all_distances``, Eq. 6 is the mean over every floating distance instead (an
+    option beyond the paper: more data for the weakly identified c_mm).
+
     Returns:
-        ``(K + 1,)``: ``(y_i - t_i) / sqrt(K)`` for the K frequencies above 0, then
-        ``sqrt(slope_weight) (d_cg - d_real)`` (slopes per 100 mm, :data:`SLOPE_UNIT_MM`).
+        ``(K + 1,)`` (or ``(N K + 1,)``): ``(y_i - t_i) / sqrt(K)`` for the K frequencies
+        above 0, then ``sqrt(slope_weight) (d_cg - d_real)`` (slopes per 100 mm).
     """
     curves = [rendered_curve(problem, 0.0, d, a, c_mm) for d in problem.distances_mm]
     target0 = torch.from_numpy(problem.target(0.0, problem.shortest_mm).mtf)
     k = target0.numel() - 1
-    r6 = (curves[0][1:] - target0[1:]) / math.sqrt(k)
+    if all_distances:
+        n = len(curves)
+        r6 = torch.cat(
+            [(cu[1:] - torch.from_numpy(problem.target(0.0, d).mtf)[1:]) / math.sqrt(k * n)
+             for cu, d in zip(curves, problem.distances_mm)]
+        )
+    else:
+        r6 = (curves[0][1:] - target0[1:]) / math.sqrt(k)
     means = torch.stack([mean_mtf(problem.frequencies, cu) for cu in curves])
     dist = torch.tensor(problem.distances_mm, dtype=torch.float64)
     d_cg = fitted_slope(dist, means) * SLOPE_UNIT_MM
@@ -685,9 +697,11 @@ def joint_residuals(problem: FitProblem, a: Any, c_mm: Any, slope_weight: float)
     return torch.cat([r6, r7.reshape(1)])
 
 
-def joint_loss(problem: FitProblem, a: Any, c_mm: Any, slope_weight: float) -> tuple[torch.Tensor, dict[str, float]]:
+def joint_loss(
+    problem: FitProblem, a: Any, c_mm: Any, slope_weight: float, all_distances: bool = False
+) -> tuple[torch.Tensor, dict[str, float]]:
     """Eq. 6 at the shortest distance + ``slope_weight`` x Eq. 7 over all distances (0 deg)."""
-    r = joint_residuals(problem, a, c_mm, slope_weight)
+    r = joint_residuals(problem, a, c_mm, slope_weight, all_distances)
     eq6 = (r[:-1] ** 2).sum()
     eq7 = r[-1] ** 2 / slope_weight if slope_weight > 0 else r[-1] * 0
     return eq6 + slope_weight * eq7, {"eq6": float(eq6), "eq7": float(eq7)}
@@ -701,8 +715,10 @@ def fit_joint(problem: FitProblem, cfg: Any, a0: float, c0: float, progress: Pro
     lo_c, hi_c = _bounds_log(st.c_bounds_mm, "stages.joint.c_bounds_mm")
     lam = float(st.slope_weight)
 
+    every = bool(st.eq6_all_distances)
+
     def loss_fn(x: torch.Tensor) -> torch.Tensor:
-        return joint_residuals(problem, x[0].exp().float(), x[1].exp().float(), lam)
+        return joint_residuals(problem, x[0].exp().float(), x[1].exp().float(), lam, every)
 
     x, history = _rounds(
         problem,
@@ -718,7 +734,7 @@ def fit_joint(problem: FitProblem, cfg: Any, a0: float, c0: float, progress: Pro
     )
     a, c = math.exp(x[0]), math.exp(x[1])
     with torch.no_grad():
-        loss, comp = joint_loss(problem, a, c, lam)
+        loss, comp = joint_loss(problem, a, c, lam, every)
     return StageResult(
         params={"a": a, "c_mm": c},
         loss=float(loss),
@@ -759,6 +775,15 @@ def fit_angle(
 
     def loss_fn(x: torch.Tensor) -> torch.Tensor:
         return angle_residuals(problem, angle, x[0].exp().float(), c_mm)
+
+    # Coarse scan first: oblique MTF curves have notches, so Eq. 6 can have side minima
+    # that a local step from the previous angle's a would fall into.
+    n, step = int(st.scan_points), float(st.scan_step)
+    if n > 1:
+        grid = [min(max(math.log(a0) + step * (k - (n - 1) / 2), lo), hi) for k in range(n)]
+        with torch.no_grad():
+            scan = [float((loss_fn(torch.tensor([x], dtype=torch.float64)) ** 2).sum()) for x in grid]
+        a0 = math.exp(grid[int(np.argmin(scan))])
 
     x, history = _rounds(
         problem,
