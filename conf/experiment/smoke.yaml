@@ -7,7 +7,7 @@ data:
   root: null
   inline:
     c_mm: 0.5
-    a: [600.0, 560.0]
+    a: [1200.0, 1100.0]
     mu: [0.8, 0.75]
     floating_distances_mm: [50.0, 250.0]
     observation_angles_deg: [0.0, 20.0]
