@@ -62,3 +62,14 @@ def test_typo_and_wrong_type_fail_at_composition():
 def test_sweeps_and_hydra_overrides_are_checked_by_their_first_value():
     cfg = check_config(["-m", "render.seed=1,2", "hydra/launcher=submitit_local", "mtf=surrogate,exact"])
     assert cfg.render.seed == 1 and cfg.mtf.kind == "surrogate"
+
+
+@pytest.mark.parametrize(
+    "launcher, target",
+    [("local", "LocalLauncher"), ("slurm", "SlurmLauncher"), ("submitit_local", "LocalLauncher"), ("joblib", "JoblibLauncher")],
+)
+def test_launcher_configs_compose(launcher, target):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="fit", overrides=[f"hydra/launcher={launcher}"], return_hydra_config=True)
+    assert cfg.hydra.launcher._target_.endswith(target)
+    assert cfg.hydra.run.dir == "outputs/fit/${run_name}"
