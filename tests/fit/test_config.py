@@ -72,4 +72,4 @@ def test_launcher_configs_compose(launcher, target):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="fit", overrides=[f"hydra/launcher={launcher}"], return_hydra_config=True)
     assert cfg.hydra.launcher._target_.endswith(target)
-    assert cfg.hydra.run.dir == "outputs/fit/${run_name}"
+    assert cfg.hydra.run.dir == "outputs/fit/default"
