@@ -92,7 +92,7 @@ def test_luminance_ratio_and_eq8():
     r = luminance_ratio(mid, src, mask)
     assert float(r.detach()) == pytest.approx(0.2)
     loss = reflectance_loss(r, 0.25)
-    assert float(loss) == pytest.approx(0.0025)
+    assert float(loss.detach()) == pytest.approx(0.0025)
     loss.backward()
     assert mid.grad[~mask].abs().sum() == 0 and mid.grad[mask].abs().sum() > 0
 
