@@ -1,4 +1,33 @@
-"""MTF estimators: exact ISO 12233 slanted edge and a differentiable torch surrogate."""
+"""MTF estimators: exact ISO 12233 slanted edge and a differentiable torch surrogate.
+
+* :func:`slanted_edge_mtf` -> :class:`MTFResult`: the exact e-SFR (NumPy/OpenCV).
+* :func:`surrogate_mtf` -> :class:`SurrogateMTF` (and :class:`SurrogateMTFModule`): the same
+  estimator in torch, differentiable with respect to the pixels.
+* :func:`read_image` (16-bit PNG/TIFF, 8-bit with linearisation) and :func:`find_edge_roi`
+  for real photographs.
+* :func:`edge_image` / :func:`edge_mtf_truth`: analytic slanted edges (the tests' truth).
+"""
 from __future__ import annotations
 
-__all__: list[str] = []
+from airr.mtf.geometry import EdgeGeometry, fit_edge_geometry
+from airr.mtf.io import read_image
+from airr.mtf.roi import EdgeROI, find_edge_roi
+from airr.mtf.slanted_edge import MTFResult, mean_mtf, slanted_edge_mtf
+from airr.mtf.surrogate import SurrogateMTF, SurrogateMTFModule, surrogate_mtf
+from airr.mtf.synthetic import edge_image, edge_mtf_truth
+
+__all__ = [
+    "EdgeGeometry",
+    "EdgeROI",
+    "MTFResult",
+    "SurrogateMTF",
+    "SurrogateMTFModule",
+    "edge_image",
+    "edge_mtf_truth",
+    "find_edge_roi",
+    "fit_edge_geometry",
+    "mean_mtf",
+    "read_image",
+    "slanted_edge_mtf",
+    "surrogate_mtf",
+]
