@@ -110,6 +110,9 @@ class BinPlan:
         fill_left, fill_right: ``(n_bins,)`` non-empty bins that an empty bin interpolates
             between (a non-empty bin names itself twice).
         fill_weight: ``(n_bins,)`` weight of ``fill_left`` (linear interpolation).
+        slope_shift: ``(n_bins,)`` ``(centre - mean position) / (mean position span of the
+            two neighbours)``: the ESF at a bin centre is the bin mean plus this times the
+            neighbours' difference (first-order correction of uneven phases in a bin).
         empty_fraction: fraction of empty bins in the well-covered central part.
     """
 
@@ -118,6 +121,7 @@ class BinPlan:
     fill_left: np.ndarray
     fill_right: np.ndarray
     fill_weight: np.ndarray
+    slope_shift: np.ndarray
     empty_fraction: float
 
 
@@ -145,7 +149,10 @@ def esf_from_plan(values: np.ndarray, plan: BinPlan) -> np.ndarray:
     """``(n_bins,)`` binned ESF of the analysed-frame ``values`` (empty bins interpolated)."""
     sums = np.bincount(plan.index, weights=values.ravel(), minlength=plan.counts.size)
     raw = sums / np.maximum(plan.counts, 1)
-    return plan.fill_weight * raw[plan.fill_left] + (1.0 - plan.fill_weight) * raw[plan.fill_right]
+    e = plan.fill_weight * raw[plan.fill_left] + (1.0 - plan.fill_weight) * raw[plan.fill_right]
+    out = e.copy()
+    out[1:-1] += plan.slope_shift[1:-1] * (e[2:] - e[:-2])
+    return out
 
 
 def window_weights(geom: EdgeGeometry, positions_px: np.ndarray) -> np.ndarray:
@@ -184,9 +191,16 @@ def _build_plan(geom: EdgeGeometry, d: np.ndarray) -> BinPlan:
     ends = np.sort(np.stack([dd[:, 0], dd[:, -1]]), axis=0)
     core = (centres >= ends[0].max()) & (centres <= ends[1].min())
     empty = float(np.mean(counts[core] == 0)) if core.any() else 0.0
-    for a in (idx, counts, left, right, wl):
+    # Mean sample position of each bin (empty bins: their centre). The binned value belongs
+    # there, not at the centre; a first-order step along the local ESF slope moves it back.
+    sums = np.bincount(idx, weights=d, minlength=geom.n_bins)
+    mean_pos = np.where(counts > 0, sums / np.maximum(counts, 1), centres)
+    shift = np.zeros(geom.n_bins)
+    span = mean_pos[2:] - mean_pos[:-2]
+    shift[1:-1] = (centres[1:-1] - mean_pos[1:-1]) / span
+    for a in (idx, counts, left, right, wl, shift):
         a.setflags(write=False)
-    plan = BinPlan(idx, counts, left, right, wl, empty)
+    plan = BinPlan(idx, counts, left, right, wl, shift, empty)
     if len(_PLANS) >= _PLANS_MAX:
         _PLANS.pop(next(iter(_PLANS)))
     _PLANS[_sampling_key(geom)] = plan
@@ -327,7 +341,9 @@ def fit_edge_geometry(
     kk = np.clip(k, 1, sd.shape[1] - 2)
     a, b, c = sd[rows.astype(int), kk - 1], sd[rows.astype(int), kk], sd[rows.astype(int), kk + 1]
     den = a - 2 * b + c
-    sub = np.where(np.isfinite(den) & (den < 0), 0.5 * (a - c) / np.where(den < 0, den, -1.0), 0.0)
+    ok = np.isfinite(den) & (den < 0)
+    sub = np.zeros(h)
+    sub[ok] = 0.5 * (a[ok] - c[ok]) / den[ok]
     peak = xs[kk] + np.clip(sub, -1, 1)
     row_center = (h - 1) / 2.0
     row_scale = max((h - 1) / 2.0, 1.0)

@@ -6,7 +6,8 @@ exact estimator's own fit) or supplied by the caller. Everything after it is lin
 pixels up to the final magnitude: scatter-add into the normal-distance bins, interpolation
 of empty bins, central difference, window, a DFT at any frequencies, normalisation by the
 DC value and the exact derivative and bin-width corrections. On the same image and geometry
-it reproduces :func:`airr.mtf.slanted_edge_mtf` to rounding.
+it reproduces :func:`airr.mtf.slanted_edge_mtf` to rounding (the same bins, empty-bin
+interpolation, in-bin phase correction, window and spectral corrections).
 """
 from __future__ import annotations
 
@@ -97,7 +98,7 @@ class _Plan:
     def __init__(self, geoms: tuple[EdgeGeometry, ...], device: torch.device, dtype: torch.dtype):
         n = max(g.n_bins for g in geoms)
         b = len(geoms)
-        idx, cnt, left, right, wl, win, pol, trans = [], [], [], [], [], [], [], []
+        idx, cnt, left, right, wl, win, shf, trans = [], [], [], [], [], [], [], []
         for i, g in enumerate(geoms):
             p = bin_plan(g)
             off = i * n
@@ -117,6 +118,9 @@ class _Plan:
             ww = np.zeros(n - 2)
             ww[: g.n_bins - 2] = lsf_window(g)
             win.append(ww)
+            sh = np.zeros(n - 2)
+            sh[: g.n_bins - 2] = p.slope_shift[1:-1]
+            shf.append(sh)
             trans.append(g.transposed)
         self.n_bins = n
         self.batch = b
@@ -127,6 +131,7 @@ class _Plan:
         self.right = torch.as_tensor(np.concatenate(right), device=device)
         self.wl = torch.as_tensor(np.concatenate(wl), device=device, dtype=dtype)
         self.window = torch.as_tensor(np.stack(win), device=device, dtype=dtype)
+        self.shift = torch.as_tensor(np.stack(shf), device=device, dtype=dtype)
 
 
 _PLAN_CACHE: dict[tuple, _Plan] = {}
@@ -233,7 +238,10 @@ def surrogate_mtf(
     sums = torch.zeros(b * n, device=dev, dtype=dt).index_add(0, plan.index, flat)
     raw = sums.view(b, n) / plan.counts
     rawf = raw.reshape(-1)
-    esf = (plan.wl * rawf[plan.left] + (1.0 - plan.wl) * rawf[plan.right]).view(b, n)
+    filled = (plan.wl * rawf[plan.left] + (1.0 - plan.wl) * rawf[plan.right]).view(b, n)
+    # first-order move of each bin mean from its mean sample position to the bin centre
+    inner = filled[:, 1:-1] + plan.shift * (filled[:, 2:] - filled[:, :-2])
+    esf = torch.cat([filled[:, :1], inner, filled[:, -1:]], dim=1)
     lsf = 0.5 * (esf[:, 2:] - esf[:, :-2]) * plan.window  # (B, N-2)
     # DFT at arbitrary frequencies; |.| does not depend on each item's origin.
     pos = torch.arange(n - 2, device=dev, dtype=dt) * bin_px

@@ -1,0 +1,23 @@
+"""Helpers of the MTF tests: analytic edges and their truth (one place)."""
+from __future__ import annotations
+
+import numpy as np
+from scipy import optimize
+
+from airr.mtf.synthetic import edge_image, edge_mtf_truth
+
+
+def truth_mtf50(angle_deg: float, width_px: float, psf: str = "gaussian", level: float = 0.5) -> float:
+    """Frequency (cycles/px) where the analytic MTF falls to ``level``."""
+    return optimize.brentq(
+        lambda f: edge_mtf_truth(np.array([f]), angle_deg, width_px=width_px, psf=psf)[0] - level, 1e-6, 1.0
+    )
+
+
+def max_error_to_nyquist(freq_px: np.ndarray, mtf: np.ndarray, angle_deg: float, width_px: float,
+                         psf: str = "gaussian") -> float:
+    sel = freq_px <= 0.5 + 1e-12
+    return float(np.abs(mtf[sel] - edge_mtf_truth(freq_px[sel], angle_deg, width_px=width_px, psf=psf)).max())
+
+
+__all__ = ["edge_image", "edge_mtf_truth", "truth_mtf50", "max_error_to_nyquist"]
