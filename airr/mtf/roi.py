@@ -60,7 +60,8 @@ def find_edge_roi(
 
     Canny edges of the contrast-stretched, lightly smoothed image; the probabilistic Hough
     transform gives line segments; among those at ``min_angle_deg`` to ``max_angle_deg``
-    from the nearer image axis, the longest one with the highest contrast across it wins.
+    from the nearer image axis whose contrast (3 px either side) is at least 10x the pixel
+    noise, the one with the largest length x contrast wins.
     The ROI is centred on the segment's midpoint, no larger than the segment's extent along
     its axis (so the edge crosses the whole ROI) and shifted to lie inside the capture.
 
@@ -81,6 +82,8 @@ def find_edge_roi(
         raise ValueError(f"{_API}: size must be an integer of at least {MIN_ROI_PX} px; got {size!r}.")
     h, w = img.shape
     u8 = cv2.GaussianBlur(_to_uint8(img), (0, 0), 1.2)
+    smooth = cv2.GaussianBlur(img, (0, 0), 1.2)
+    noise = 1.4826 * float(np.median(np.abs(np.diff(img, axis=1)))) / math.sqrt(2.0)
     gx = cv2.Sobel(u8, cv2.CV_32F, 1, 0)
     gy = cv2.Sobel(u8, cv2.CV_32F, 0, 1)
     mag = np.hypot(gx, gy)
@@ -101,11 +104,19 @@ def find_edge_roi(
             continue
         length = math.hypot(dx, dy)
         mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
-        # contrast across the edge: mean gradient magnitude along the segment
+        # contrast across the edge: smoothed image 3 px either side along the normal
         n = max(int(length), 2)
-        xs = np.clip(np.rint(np.linspace(x0, x1, n)).astype(int), 0, w - 1)
-        ys = np.clip(np.rint(np.linspace(y0, y1, n)).astype(int), 0, h - 1)
-        score = length * float(np.mean(mag[ys, xs]))
+        nx, ny = -dy / length, dx / length
+        px, py = np.linspace(x0, x1, n), np.linspace(y0, y1, n)
+        sides = []
+        for sgn in (-1.0, 1.0):
+            xs = np.clip(np.rint(px + sgn * 3.0 * nx).astype(int), 0, w - 1)
+            ys = np.clip(np.rint(py + sgn * 3.0 * ny).astype(int), 0, h - 1)
+            sides.append(float(np.mean(smooth[ys, xs])))
+        contrast = abs(sides[1] - sides[0])
+        if contrast < 10.0 * noise:
+            continue
+        score = length * contrast
         if best is None or score > best[0]:
             best = (score, vertical, ang, (int(x0), int(y0), int(x1), int(y1)), mx, my, abs(dy) if vertical else abs(dx))
     if best is None:

@@ -217,11 +217,13 @@ def surrogate_mtf(
     dev, dt = x.device, x.dtype
     if frequencies is None:
         f_px = torch.as_tensor(default_frequencies_px(geoms[0]), device=dev, dtype=dt)
+        f_out = f_px / pitch
     else:
         f = torch.as_tensor(frequencies, device=dev, dtype=dt).reshape(-1)
         if f.numel() == 0 or not bool(torch.isfinite(f).all()):
             raise ValueError(f"{_API}: frequencies must be a non-empty 1-D set of finite values.")
         f_px = f * pitch
+        f_out = f
         limit = 0.5 / bin_px
         if bool((f_px < 0).any()) or bool((f_px >= limit).any()):
             raise ValueError(
@@ -254,7 +256,7 @@ def surrogate_mtf(
     mtf = mag / dc / corr
     if not batched:
         mtf = mtf[0]
-    return SurrogateMTF(frequencies=f_px / pitch, mtf=mtf, geometry=geoms if batched else geoms[0])
+    return SurrogateMTF(frequencies=f_out, mtf=mtf, geometry=geoms if batched else geoms[0])
 
 
 class SurrogateMTFModule(nn.Module):
