@@ -61,12 +61,14 @@ def check_roi_shape(api: str, shape: tuple[int, ...]) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def spectral_correction(f_px: np.ndarray, bin_px: float) -> np.ndarray:
+def spectral_correction(f_px: np.ndarray, bin_px: float, box_px: float | None = None) -> np.ndarray:
     """Transfer of the central difference and of the bin averaging at ``f_px`` (cycles/px).
 
     The LSF is ``(E[n+1] - E[n-1]) / 2`` on bins of width ``bin_px``: its transfer relative to
     the exact derivative is ``sin(2 pi f bin) / (2 pi f bin) = sinc(2 f bin)``. Averaging the
-    samples that fall in a bin convolves the ESF with a box of width ``bin_px``:
-    ``sinc(f bin)``. The measured spectrum is divided by the product.
+    samples that fall in a bin convolves the ESF with their offset distribution: a box of
+    width ``bin_px`` (``sinc(f bin)``) when the phases are evenly spread, else the box of
+    equal second moment, width ``box_px``. The measured spectrum is divided by the product.
     """
-    return np.sinc(2.0 * f_px * bin_px) * np.sinc(f_px * bin_px)
+    box = bin_px if box_px is None else box_px
+    return np.sinc(2.0 * f_px * bin_px) * np.sinc(f_px * box)

@@ -113,6 +113,8 @@ class BinPlan:
         slope_shift: ``(n_bins,)`` ``(centre - mean position) / (mean position span of the
             two neighbours)``: the ESF at a bin centre is the bin mean plus this times the
             neighbours' difference (first-order correction of uneven phases in a bin).
+        box_px: width of the box with the same second moment as the samples' offsets from
+            their bin means (``bin_px`` for evenly spread phases); its sinc is divided out.
         empty_fraction: fraction of empty bins in the well-covered central part.
     """
 
@@ -122,6 +124,7 @@ class BinPlan:
     fill_right: np.ndarray
     fill_weight: np.ndarray
     slope_shift: np.ndarray
+    box_px: float
     empty_fraction: float
 
 
@@ -198,9 +201,14 @@ def _build_plan(geom: EdgeGeometry, d: np.ndarray) -> BinPlan:
     shift = np.zeros(geom.n_bins)
     span = mean_pos[2:] - mean_pos[:-2]
     shift[1:-1] = (centres[1:-1] - mean_pos[1:-1]) / span
+    # Averaging in a bin is a box of width bin_px only for evenly spread phases; near a
+    # tangent of 1/oversampling the samples cluster. The equivalent box has the same second
+    # moment about the bin mean positions: width sqrt(12 var).
+    delta = d - mean_pos[idx]
+    box = float(np.sqrt(12.0 * np.mean(delta * delta)))
     for a in (idx, counts, left, right, wl, shift):
         a.setflags(write=False)
-    plan = BinPlan(idx, counts, left, right, wl, shift, empty)
+    plan = BinPlan(idx, counts, left, right, wl, shift, box, empty)
     if len(_PLANS) >= _PLANS_MAX:
         _PLANS.pop(next(iter(_PLANS)))
     _PLANS[_sampling_key(geom)] = plan

@@ -6,7 +6,8 @@ edge fit; projection of every pixel onto the edge normal into ``oversampling`` b
 with empty bins interpolated; LSF by central difference; a flat-top window sized to the LSF's
 extent above the noise (no truncation on noise-free data); DFT; division by the exact
 transfer of the central difference, ``sinc(2 f dx)``, and of the bin averaging,
-``sinc(f dx)`` (``dx`` the bin width). Projection onto the normal makes the frequencies
+``sinc(f dx)`` (``dx`` the bin width; the box of equal second moment when the pixel phases
+cluster in the bins). Each bin mean is moved to its bin centre along the local ESF slope. Projection onto the normal makes the frequencies
 those along the normal, so no separate slope correction of the frequency axis is needed.
 """
 from __future__ import annotations
@@ -267,12 +268,12 @@ def _spectrum(img: np.ndarray, geom: EdgeGeometry, info: dict, pitch: float, f_m
     f_px = f_px[f_px <= f_max_cy_px + 1e-12]
     spec = np.abs(np.fft.rfft(lw, n_fft))[: f_px.size]
     dc = abs(lw.sum())
-    mtf = spec / dc / spectral_correction(f_px, bin_px)
+    mtf = spec / dc / spectral_correction(f_px, bin_px, plan.box_px)
     pos = np.arange(lw.size) * bin_px
 
     def exact(fp: float) -> float:
         v = abs(np.sum(lw * np.exp(-2j * np.pi * fp * pos)))
-        return v / dc / float(spectral_correction(np.array(fp), bin_px))
+        return v / dc / float(spectral_correction(np.array(fp), bin_px, plan.box_px))
 
     mtf50 = _crossing(f_px, mtf, 0.5, exact) / pitch
     mtf10 = _crossing(f_px, mtf, 0.1, exact) / pitch

@@ -132,6 +132,7 @@ class _Plan:
         self.wl = torch.as_tensor(np.concatenate(wl), device=device, dtype=dtype)
         self.window = torch.as_tensor(np.stack(win), device=device, dtype=dtype)
         self.shift = torch.as_tensor(np.stack(shf), device=device, dtype=dtype)
+        self.box = torch.as_tensor([bin_plan(g).box_px for g in geoms], device=device, dtype=dtype)
 
 
 _PLAN_CACHE: dict[tuple, _Plan] = {}
@@ -252,7 +253,7 @@ def surrogate_mtf(
     im = lsf @ torch.sin(phase).T
     mag = torch.sqrt(torch.clamp(re * re + im * im, min=torch.finfo(dt).tiny))
     dc = lsf.sum(dim=1, keepdim=True).abs()
-    corr = torch.sinc(2.0 * f_px * bin_px) * torch.sinc(f_px * bin_px)
+    corr = torch.sinc(2.0 * f_px * bin_px)[None, :] * torch.sinc(f_px[None, :] * plan.box[:, None])
     mtf = mag / dc / corr
     if not batched:
         mtf = mtf[0]

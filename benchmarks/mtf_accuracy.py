@@ -1,0 +1,143 @@
+"""Accuracy of the MTF estimators against analytic truth (issue 4).
+
+Run: ``python benchmarks/mtf_accuracy.py`` (about a minute on 2 cores). Writes
+``data/benchmarks/mtf_accuracy.csv`` (one row per edge and estimator) and
+``data/benchmarks/mtf_accuracy.png``, and prints the figures against the targets.
+
+Edges: 128 x 128, Gaussian blur sigma 0.5 to 4 px, angles 2 to 30 degrees (26.57 = atan 1/2
+left out), vertical and horizontal, exact pixel integrals (:func:`airr.mtf.edge_image`).
+Truth: exp(-2 pi^2 sigma^2 f^2) sinc(f cos phi) sinc(f sin phi) (DESIGN.md section 5).
+Noise-free levels 0.1 / 0.9; noisy: levels 0.15 / 0.75 with additive noise of std 0.01.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import pathlib
+import sys
+import time
+
+import numpy as np
+import torch
+from scipy import optimize
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from airr.mtf import edge_image, edge_mtf_truth, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+
+ANGLES = [2.0, 3.5, 5.0, 6.5, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0, 22.0, 24.0, 28.0, 30.0]
+SIGMAS = [0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0]
+ORIENTATIONS = ["vertical", "horizontal"]
+TARGETS = {"max_err_median": 0.005, "max_err_worst": 0.01, "mtf50_median_pct": 0.25, "noisy_mtf50_median_pct": 1.0}
+
+
+def truth_mtf50(angle: float, sigma: float) -> float:
+    return optimize.brentq(lambda f: edge_mtf_truth(np.array([f]), angle, width_px=sigma)[0] - 0.5, 1e-6, 1.0)
+
+
+def measure(img: np.ndarray, angle: float, sigma: float, estimator: str) -> tuple[float, float]:
+    """(max |MTF - truth| up to Nyquist, MTF50 relative error) of one estimator."""
+    if estimator == "exact":
+        r = slanted_edge_mtf(img)
+        f, m, m50 = r.frequencies, r.mtf, r.mtf50
+    else:
+        f = slanted_edge_mtf(img).frequencies  # the same grid, then the surrogate with its own fit
+        f = f[f <= 0.5 + 1e-12]
+        s = surrogate_mtf(torch.as_tensor(img), frequencies=torch.as_tensor(f))
+        m = s.mtf.numpy()
+        # MTF50 of the surrogate curve: linear interpolation on a fine grid around the crossing
+        fine = np.linspace(0.0, 0.5, 2001)
+        mf = surrogate_mtf(torch.as_tensor(img), frequencies=torch.as_tensor(fine), geometry=s.geometry).mtf.numpy()
+        k = int(np.argmax(mf < 0.5))
+        m50 = fine[k - 1] + (mf[k - 1] - 0.5) * (fine[k] - fine[k - 1]) / (mf[k - 1] - mf[k])
+    sel = f <= 0.5 + 1e-12
+    err = float(np.abs(m[sel] - edge_mtf_truth(f[sel], angle, width_px=sigma)).max())
+    return err, float(m50 / truth_mtf50(angle, sigma) - 1.0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(ROOT / "data" / "benchmarks"))
+    ap.add_argument("--noisy-seeds", type=int, default=2, help="noise realisations per noisy edge")
+    args = ap.parse_args(argv)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(2026)
+    rows = []
+    t0 = time.time()
+    for angle in ANGLES:
+        for sigma in SIGMAS:
+            for orient in ORIENTATIONS:
+                clean = edge_image((128, 128), angle, width_px=sigma, orientation=orient, low=0.1, high=0.9)
+                for est in ("exact", "surrogate"):
+                    err, e50 = measure(clean, angle, sigma, est)
+                    rows.append(dict(case="noise-free", estimator=est, angle_deg=angle, sigma_px=sigma,
+                                     orientation=orient, seed=-1, max_err=err, mtf50_err=e50))
+                for seed in range(args.noisy_seeds):
+                    noisy = edge_image((128, 128), angle, width_px=sigma, orientation=orient, low=0.15, high=0.75,
+                                       noise_std=0.01, rng=rng)
+                    for est in ("exact", "surrogate"):
+                        err, e50 = measure(noisy, angle, sigma, est)
+                        rows.append(dict(case="noise 0.01", estimator=est, angle_deg=angle, sigma_px=sigma,
+                                         orientation=orient, seed=seed, max_err=err, mtf50_err=e50))
+    with open(out / "mtf_accuracy.csv", "w", newline="") as fh:
+        wr = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        wr.writeheader()
+        for r in rows:
+            wr.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+    print(f"mtf_accuracy: {len(rows)} measurements in {time.time() - t0:.0f} s")
+    ok = True
+    summary = {}
+    for est in ("exact", "surrogate"):
+        clean = [r for r in rows if r["case"] == "noise-free" and r["estimator"] == est]
+        noisy = [r for r in rows if r["case"] == "noise 0.01" and r["estimator"] == est]
+        me = np.array([r["max_err"] for r in clean])
+        e50 = np.abs([r["mtf50_err"] for r in clean]) * 100
+        n50 = np.abs([r["mtf50_err"] for r in noisy]) * 100
+        figs = {"max_err_median": float(np.median(me)), "max_err_worst": float(me.max()),
+                "mtf50_median_pct": float(np.median(e50)), "noisy_mtf50_median_pct": float(np.median(n50))}
+        summary[est] = (figs, e50, n50, me)
+        print(f"  {est:9s} noise-free ({len(clean)} edges): max|MTF-truth| to Nyquist median {figs['max_err_median']:.2e} "
+              f"(target {TARGETS['max_err_median']}), worst {figs['max_err_worst']:.2e} (target {TARGETS['max_err_worst']}); "
+              f"|MTF50 err| median {figs['mtf50_median_pct']:.3f} % (target {TARGETS['mtf50_median_pct']} %), "
+              f"max {e50.max():.3f} %")
+        print(f"  {est:9s} noise 0.01 ({len(noisy)} edges): |MTF50 err| median {figs['noisy_mtf50_median_pct']:.3f} % "
+              f"(target {TARGETS['noisy_mtf50_median_pct']} %), 95th pct {np.percentile(n50, 95):.3f} %, max {n50.max():.3f} %")
+        ok &= all(figs[k] <= TARGETS[k] for k in TARGETS)
+    _chart(rows, out / "mtf_accuracy.png")
+    print(f"  targets met: {ok}; wrote {out / 'mtf_accuracy.csv'} and {out / 'mtf_accuracy.png'}")
+    return 0 if ok else 1
+
+
+def _chart(rows: list[dict], path: pathlib.Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for est, mk in (("exact", "o"), ("surrogate", "x")):
+        clean = [r for r in rows if r["case"] == "noise-free" and r["estimator"] == est]
+        axes[0].semilogy([r["sigma_px"] + (0.04 if est == "surrogate" else 0) for r in clean],
+                         [max(r["max_err"], 1e-7) for r in clean], mk, ms=3, alpha=0.6, label=est)
+        noisy = [r for r in rows if r["case"] == "noise 0.01" and r["estimator"] == est]
+        axes[1].plot([r["angle_deg"] + (0.3 if est == "surrogate" else 0) for r in noisy],
+                     [100 * r["mtf50_err"] for r in noisy], mk, ms=3, alpha=0.6, label=est)
+    axes[0].axhline(0.005, color="k", ls="--", lw=0.8, label="median target")
+    axes[0].axhline(0.01, color="r", ls="--", lw=0.8, label="worst target")
+    axes[0].set(xlabel="Gaussian sigma (px)", ylabel="max |MTF - truth| to Nyquist",
+                title="noise-free 128x128 edges, 2-30 deg")
+    axes[1].axhspan(-1, 1, color="g", alpha=0.1, label="±1 % (median target)")
+    axes[1].set(xlabel="edge angle (deg)", ylabel="MTF50 error (%)", title="noise std 0.01, levels 0.15/0.75")
+    for ax in axes:
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
