@@ -248,17 +248,18 @@ def _vander(t: np.ndarray, order: int) -> np.ndarray:
 def _robust_polyfit(v: np.ndarray, x: np.ndarray, w: np.ndarray,
                     floor_px: float = 0.25, passes: int = 2) -> np.ndarray:
     """Weighted least squares on the Vandermonde ``v`` with MAD rejection of outlying rows."""
-    keep = w > 0
+    pos = w > 0
+    keep = pos
     coef = np.zeros(v.shape[1])
     for _ in range(passes + 1):
-        if keep.sum() < v.shape[1] + 1:
-            keep = w > 0
-        wk = np.where(keep, w, 0.0)
-        vw = v * wk[:, None]
+        if np.count_nonzero(keep) < v.shape[1] + 1:
+            keep = pos
+        vw = v * (w * keep)[:, None]
         coef = np.linalg.solve(vw.T @ v, vw.T @ x)
-        res = x - v @ coef
-        mad = 1.4826 * np.median(np.abs(res[keep]))
-        keep = (w > 0) & (np.abs(res) <= max(4.0 * mad, floor_px))
+        res = np.abs(x - v @ coef)
+        r = res[keep]
+        mad = 1.4826 * float(np.partition(r, r.size // 2)[r.size // 2])  # (upper) median
+        keep = pos & (res <= max(4.0 * mad, floor_px))
     return coef
 
 
@@ -375,8 +376,8 @@ def fit_edge_geometry(
     half = float(np.clip(2.5 * rise + 3.0, 4.0, 0.45 * w))
 
     weights = np.ones(h)
-    for _ in range(3):
-        centre = geom_for(coef).edge_columns(rows)
+    for _ in range(2):
+        centre = np.polynomial.polynomial.polyval(t, coef)
         cents, m0 = _row_centroids(deriv, centre, half)
         weights = m0
         coef = _robust_polyfit(vn, cents, weights, floor_px=0.1, passes=1)

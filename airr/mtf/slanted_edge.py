@@ -121,7 +121,7 @@ def _crossing(f: np.ndarray, m: np.ndarray, level: float, exact) -> float:
     for _ in range(8):
         c = b - fb * (b - a) / (fb - fa)
         fc = exact(c) - level
-        if abs(fc) < 1e-10:
+        if abs(fc) < 1e-9:
             return c
         if (fc > 0) == (fa > 0):
             a, fa = c, fc
@@ -272,8 +272,10 @@ def _spectrum(img: np.ndarray, geom: EdgeGeometry, info: dict, pitch: float, f_m
     pos = np.arange(lw.size) * bin_px
 
     def exact(fp: float) -> float:
-        v = abs(np.sum(lw * np.exp(-2j * np.pi * fp * pos)))
-        return v / dc / float(spectral_correction(np.array(fp), bin_px, plan.box_px))
+        v = abs(np.dot(lw, np.exp((-2j * np.pi * fp) * pos)))
+        a, b = 2.0 * np.pi * fp * bin_px, np.pi * fp * plan.box_px
+        corr = (math.sin(a) / a if a > 0 else 1.0) * (math.sin(b) / b if b > 0 else 1.0)
+        return v / dc / corr
 
     mtf50 = _crossing(f_px, mtf, 0.5, exact) / pitch
     mtf10 = _crossing(f_px, mtf, 0.1, exact) / pitch

@@ -198,12 +198,18 @@ def surrogate_mtf(
     b, h, w = x.shape
     if b == 0:
         raise ValueError(f"{_API}: the batch is empty; got shape {tuple(image.shape)}.")
-    if not bool(torch.isfinite(x).all()):
-        raise ValueError(f"{_API}: image contains NaN or Inf values; all pixels must be finite.")
 
     geoms = _as_geometries(_API, geometry, b, (h, w))
+    if geoms is not None and not bool(torch.isfinite(x.detach().sum())):
+        # one reduction instead of an elementwise pass: NaN or Inf anywhere makes the sum so
+        bad = x.detach()
+        raise ValueError(
+            f"{_API}: image contains {int(torch.isnan(bad).sum())} NaN and {int(torch.isinf(bad).sum())} Inf "
+            "values; all pixels must be finite."
+        )
     if geoms is None:
         oversampling = check_oversampling(_API, oversampling)
+        # (check_roi_array refuses NaN/Inf, constant and tiny images with the exact's messages)
         detached = x.detach().to("cpu", torch.float64).numpy()
         geoms = tuple(
             fit_edge_geometry(check_roi_array(_API, detached[i]), oversampling=oversampling,

@@ -129,7 +129,7 @@ def test_device_follows_the_input():
         (torch.zeros(2, 2, 32, 32), {}, r"image must be \(H, W\) or batched \(B, H, W\); got shape \(2, 2, 32, 32\)"),
         (torch.zeros(32, 32, dtype=torch.int64), {}, r"image must be a floating tensor; got dtype torch.int64"),
         (torch.zeros(8, 32), {}, r"ROI of 8 x 32 px is too small"),
-        (torch.full((32, 32), float("nan")), {}, r"contains NaN or Inf values"),
+        (torch.full((32, 32), float("nan")), {}, r"surrogate_mtf\(\): image contains 1024 NaN and 0 Inf values"),
         (torch.full((32, 32), 0.5), {}, r"surrogate_mtf\(\): image is constant"),
         ("edge", {"pixel_pitch": 0.0}, r"pixel_pitch must be a positive finite number; got 0.0"),
         ("edge", {"frequencies": torch.tensor([0.1, 2.5])}, r"frequencies must lie in \[0, 2\)"),
@@ -142,6 +142,15 @@ def test_bad_input_is_refused(image, kwargs, match):
         image = torch.as_tensor(edge_image((32, 32), 7.0))
     with pytest.raises(ValueError, match=match):
         surrogate_mtf(image, **kwargs)
+
+
+def test_nan_is_refused_also_with_a_geometry():
+    img = edge_image((32, 32), 7.0)
+    geom = slanted_edge_mtf(img).geometry
+    bad = torch.as_tensor(img).clone()
+    bad[2, 3] = float("inf")
+    with pytest.raises(ValueError, match=r"surrogate_mtf\(\): image contains 0 NaN and 1 Inf values"):
+        surrogate_mtf(bad, geometry=geom)
 
 
 def test_geometry_of_another_shape_is_refused():

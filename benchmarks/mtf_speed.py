@@ -1,0 +1,99 @@
+"""Speed of the MTF estimators (issue 4).
+
+Run: ``python benchmarks/mtf_speed.py``. Prints and writes ``data/benchmarks/mtf_speed.csv``.
+
+* exact: :func:`airr.slanted_edge_mtf` on 128 x 128 ROIs (five edges, noise std 0.01),
+  median wall time per call over ``--repeats`` calls each (target: at most 3 ms).
+* surrogate: forward and backward of :func:`airr.surrogate_mtf` on a batch of 16 ROIs,
+  float32, 257 frequencies, with the geometry supplied (the optimisation loop's case;
+  target: at most 50 ms) and with the detached fit done inside the call; at torch's default
+  thread count (the target) and at 1 thread (less contention on a loaded 2-core machine).
+
+The machine's load average is printed too: other processes on a shared 2-core CPU inflate
+wall-time medians; the minimum and the process CPU time show the uncontended cost.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import pathlib
+import sys
+import time
+
+import numpy as np
+import torch
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from airr.mtf import edge_image, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+
+
+def _times(fn, repeats: int, warmup: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Wall and process-CPU milliseconds of each call."""
+    for _ in range(warmup):
+        fn()
+    wall = np.empty(repeats)
+    cpu = np.empty(repeats)
+    for i in range(repeats):
+        t, c = time.perf_counter(), time.process_time()
+        fn()
+        wall[i], cpu[i] = time.perf_counter() - t, time.process_time() - c
+    return wall * 1e3, cpu * 1e3
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=200)
+    ap.add_argument("--out", default=str(ROOT / "data" / "benchmarks"))
+    args = ap.parse_args(argv)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(0)
+    edges = [(5.0, 1.0), (8.0, 0.5), (12.0, 2.0), (20.0, 4.0), (30.0, 1.5)]
+    rois = [edge_image((128, 128), a, width_px=s, low=0.15, high=0.75, noise_std=0.01, rng=rng) for a, s in edges]
+    load0 = os.getloadavg()[0]
+    rows = []
+    runs = [_times(lambda im=im: slanted_edge_mtf(im), args.repeats) for im in rois]
+    wall, cpu = np.concatenate([r[0] for r in runs]), np.concatenate([r[1] for r in runs])
+    rows.append(("exact 128x128 (per ROI)", np.median(wall), wall.min(), np.median(cpu), 3.0))
+
+    batch = torch.as_tensor(np.stack([rois[i % len(rois)] for i in range(16)]), dtype=torch.float32)
+    geom = surrogate_mtf(batch).geometry
+
+    def fwd_bwd(geometry):
+        x = batch.clone().requires_grad_(True)
+        out_ = surrogate_mtf(x, pixel_pitch=0.1, geometry=geometry)
+        out_.mean_mtf(1.0).sum().backward()
+
+    n_sur = max(20, args.repeats // 4)
+    threads = torch.get_num_threads()
+    for nt in dict.fromkeys([threads, 1]):
+        torch.set_num_threads(nt)
+        w, c = _times(lambda: fwd_bwd(geom), n_sur)
+        rows.append((f"surrogate B=16 fwd+bwd, geometry given, {nt} thr", np.median(w), w.min(), np.median(c), 50.0))
+        w, c = _times(lambda: fwd_bwd(None), max(10, n_sur // 2))
+        rows.append((f"surrogate B=16 fwd+bwd, fit inside, {nt} thr", np.median(w), w.min(), np.median(c), None))
+    torch.set_num_threads(threads)
+    load1 = os.getloadavg()[0]
+
+    print(f"mtf_speed: torch {torch.__version__}, {torch.get_num_threads()} threads, {os.cpu_count()} CPUs, "
+          f"load average {load0:.2f} -> {load1:.2f}")
+    ok = True
+    with open(out / "mtf_speed.csv", "w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(["case", "median_wall_ms", "min_wall_ms", "median_cpu_ms", "target_ms", "load_average"])
+        for name, med, mn, cpu_med, target in rows:
+            verdict = "" if target is None else f"(target {target:g} ms: {'met' if med <= target else 'NOT met'})"
+            print(f"  {name:48s} wall median {med:7.2f} ms, min {mn:7.2f} ms; CPU median {cpu_med:7.2f} ms {verdict}")
+            wr.writerow([name, f"{med:.3f}", f"{mn:.3f}", f"{cpu_med:.3f}", "" if target is None else target,
+                         f"{load1:.2f}"])
+            if target is not None and (" thr" not in name or name.endswith(f" {threads} thr")):
+                ok &= med <= target
+    print(f"  targets met: {ok}; wrote {out / 'mtf_speed.csv'}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
