@@ -13,6 +13,7 @@ polarity flip.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -348,7 +349,8 @@ def fit_edge_geometry(
     sd[:, -2:] = -np.inf
     k = np.argmax(sd, axis=1)
     kk = np.clip(k, 1, sd.shape[1] - 2)
-    a, b, c = sd[rows.astype(int), kk - 1], sd[rows.astype(int), kk], sd[rows.astype(int), kk + 1]
+    ridx = np.arange(h)
+    a, b, c = sd[ridx, kk - 1], sd[ridx, kk], sd[ridx, kk + 1]
     den = a - 2 * b + c
     ok = np.isfinite(den) & (den < 0)
     sub = np.zeros(h)
@@ -363,7 +365,7 @@ def fit_edge_geometry(
     if fit_order > 1:
         coef = np.concatenate([coef, np.zeros(fit_order - 1)])
 
-    def geom_for(cf: np.ndarray) -> EdgeGeometry:
+    def geom_for(cf: np.ndarray) -> EdgeGeometry:  # the edge only; bins and window come last
         return EdgeGeometry((image.shape[0], image.shape[1]), transposed, polarity, tuple(float(v) for v in cf),
                             row_center, row_scale, oversampling, 0.0, 1, 0.0, (0.0, 0.0), (0.0, 0.0))
 
@@ -390,8 +392,7 @@ def fit_edge_geometry(
     values = img.ravel()
     origin = math.floor(d.min() / bin_px) * bin_px
     n_bins = int(math.floor((d.max() - origin) / bin_px)) + 1
-    sampled = EdgeGeometry(base.shape, transposed, polarity, base.coefficients, row_center, row_scale,
-                           oversampling, float(origin), n_bins, 0.0, (0.0, 0.0), (0.0, 0.0))
+    sampled = dataclasses.replace(base, bin_origin_px=float(origin), n_bins=n_bins)
     plan = _build_plan(sampled, d)
     cnt = plan.counts
     esf = esf_from_plan(values, plan)
@@ -422,9 +423,8 @@ def fit_edge_geometry(
         fr = min(1.5 * (ext_r - wc) + 2.0, span_r)
         flat = (fl, fr)
         taper = (max(0.5 * fl, 1.0), max(0.5 * fr, 1.0))
-    geom = EdgeGeometry((image.shape[0], image.shape[1]), transposed, polarity, tuple(float(v) for v in coef),
-                        row_center, row_scale, oversampling, float(origin), int(n_bins), wc,
-                        (float(flat[0]), float(flat[1])), (float(taper[0]), float(taper[1])), noise)
+    geom = dataclasses.replace(sampled, window_center_px=wc, window_flat_px=(float(flat[0]), float(flat[1])),
+                               window_taper_px=(float(taper[0]), float(taper[1])), noise_std=noise)
     info = {"rows_used": rows_used, "levels": (lo, hi), "rise_px": rise, "centroid_half_px": half}
     return geom, info
 

@@ -52,7 +52,8 @@ class MTFResult:
 
     Attributes:
         frequencies: ``(K,)`` frequencies along the edge normal, cycles per unit of
-            ``pixel_pitch`` (lp/mm for a pitch in mm), from 0 to 1 cycle/pixel.
+            ``pixel_pitch`` (lp/mm for a pitch in mm), from 0 to ``f_max_cy_px`` (default
+            1 cycle/pixel, twice Nyquist), step 1/256 cycle/pixel for ROIs up to 256 px.
         mtf: ``(K,)`` MTF (1 at f = 0).
         esf: ``(N,)`` oversampled edge spread function, image units, dark to bright.
         lsf: ``(N - 2,)`` line spread function (central difference of ``esf``, unwindowed).
@@ -101,11 +102,11 @@ def n_fft_for(geom: EdgeGeometry) -> int:
     return 1 << int(math.ceil(math.log2(need)))
 
 
-def default_frequencies_px(geom: EdgeGeometry) -> np.ndarray:
-    """The frequency grid (cycles/px, 0 to 1) of the exact estimator for ``geom``."""
+def default_frequencies_px(geom: EdgeGeometry, f_max_cy_px: float = 1.0) -> np.ndarray:
+    """The frequency grid (cycles/px, 0 to ``f_max_cy_px``) of the exact estimator for ``geom``."""
     n_fft = n_fft_for(geom)
     df = 1.0 / (n_fft * geom.bin_px)
-    return np.arange(int(math.floor(1.0 / df + 1e-9)) + 1) * df
+    return np.arange(int(math.floor(f_max_cy_px / df + 1e-9)) + 1) * df
 
 
 def _crossing(f: np.ndarray, m: np.ndarray, level: float, exact) -> float:
@@ -137,7 +138,8 @@ def _crossing(f: np.ndarray, m: np.ndarray, level: float, exact) -> float:
 
 
 def _warnings(img: np.ndarray, geom: EdgeGeometry, info: dict, int_max: float | None,
-              empty_fraction: float, api: str) -> list[str]:
+              empty_fraction: float) -> list[str]:
+    """Plain sentences on every condition that makes the result doubtful (see MTFResult)."""
     out: list[str] = []
     lo, hi = info["levels"]
     step = hi - lo
@@ -150,13 +152,9 @@ def _warnings(img: np.ndarray, geom: EdgeGeometry, info: dict, int_max: float | 
     if empty_fraction > 0.1:
         out.append(f"{100 * empty_fraction:.0f} % of the oversampled bins near the edge are empty (the angle's "
                    "tangent is close to a simple fraction such as 1/2); empty bins were interpolated.")
-    dark, bright = lo, hi
-    dark_v, bright_v = min(abs(dark), abs(bright)), max(abs(dark), abs(bright))
-    if dark > 0 and bright / dark < 1.5:
-        out.append(f"Low contrast: bright/dark = {bright / dark:.2f}:1 (below 1.5:1); the edge fit and the MTF "
+    if lo > 0 and hi / lo < 1.5:  # a ratio needs linear data with a positive dark level
+        out.append(f"Low contrast: bright/dark = {hi / lo:.2f}:1 (below 1.5:1); the edge fit and the MTF "
                    "are sensitive to noise and non-uniformity.")
-    elif step < 0.05 * max(bright_v, 1e-300) and dark_v > 0:
-        out.append(f"Low contrast: the edge step {step:.3g} is under 5 % of the bright level.")
     noise = geom.noise_std
     if step > 0 and noise / step > 0.02:
         out.append(f"Heavy noise: the pixel noise is {100 * noise / step:.1f} % of the edge step (above 2 %); "
@@ -264,8 +262,7 @@ def _spectrum(img: np.ndarray, geom: EdgeGeometry, info: dict, pitch: float, f_m
     lsf = 0.5 * (esf[2:] - esf[:-2])
     lw = lsf * lsf_window(geom)
     n_fft = n_fft_for(geom)
-    f_px = default_frequencies_px(geom)
-    f_px = f_px[f_px <= f_max_cy_px + 1e-12]
+    f_px = default_frequencies_px(geom, f_max_cy_px)
     spec = np.abs(np.fft.rfft(lw, n_fft))[: f_px.size]
     dc = abs(lw.sum())
     mtf = spec / dc / spectral_correction(f_px, bin_px, plan.box_px)
@@ -280,7 +277,7 @@ def _spectrum(img: np.ndarray, geom: EdgeGeometry, info: dict, pitch: float, f_m
     mtf50 = _crossing(f_px, mtf, 0.5, exact) / pitch
     mtf10 = _crossing(f_px, mtf, 0.1, exact) / pitch
     centres = geom.bin_origin_px + (np.arange(geom.n_bins) + 0.5) * bin_px
-    warns = _warnings(img, geom, info, int_max, plan.empty_fraction, _API)
+    warns = _warnings(img, geom, info, int_max, plan.empty_fraction)
     return MTFResult(
         frequencies=f_px / pitch,
         mtf=mtf,

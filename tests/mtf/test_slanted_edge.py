@@ -182,3 +182,16 @@ def test_bad_options_are_refused():
         slanted_edge_mtf(img, oversampling=0)
     with pytest.raises(ValueError, match=r"fit_order must be an integer from 1 to 5; got 7"):
         slanted_edge_mtf(img, fit_order=7)
+
+
+def test_oversampling_and_frequency_range_options():
+    img = edge_image((128, 128), 7.0, width_px=1.0)
+    r8 = slanted_edge_mtf(img, oversampling=8, f_max_cy_px=1.5)
+    assert r8.frequencies[-1] == pytest.approx(1.5, abs=1e-9)
+    assert max_error_to_nyquist(r8.frequencies, r8.mtf, 7.0, 1.0) < 0.01
+    half = slanted_edge_mtf(img, f_max_cy_px=0.5)
+    assert half.frequencies[-1] == pytest.approx(0.5)
+    with pytest.raises(ValueError, match=r"f_max_cy_px must be in \(0, 1\]; got 1.5"):
+        slanted_edge_mtf(img, f_max_cy_px=1.5)
+    # the classic Hann window is accepted (and is what biases public implementations)
+    assert slanted_edge_mtf(img, window="hann").mtf50 > 0
