@@ -8,6 +8,8 @@ Edges: 128 x 128, Gaussian blur sigma 0.5 to 4 px, angles 2 to 30 degrees (26.57
 left out), vertical and horizontal, exact pixel integrals (:func:`airr.mtf.edge_image`).
 Truth: exp(-2 pi^2 sigma^2 f^2) sinc(f cos phi) sinc(f sin phi) (DESIGN.md section 5).
 Noise-free levels 0.1 / 0.9; noisy: levels 0.15 / 0.75 with additive noise of std 0.01.
+For scale, the noise-free edges are also measured with ``window="hann"`` (the classic
+edge-centred Hann window of public implementations); it is not held to the targets.
 """
 from __future__ import annotations
 
@@ -38,8 +40,8 @@ def truth_mtf50(angle: float, sigma: float) -> float:
 
 def measure(img: np.ndarray, angle: float, sigma: float, estimator: str) -> tuple[float, float]:
     """(max |MTF - truth| up to Nyquist, MTF50 relative error) of one estimator."""
-    if estimator == "exact":
-        r = slanted_edge_mtf(img)
+    if estimator in ("exact", "exact-hann"):
+        r = slanted_edge_mtf(img, window="hann" if estimator == "exact-hann" else "auto")
         f, m, m50 = r.frequencies, r.mtf, r.mtf50
     else:
         f = slanted_edge_mtf(img).frequencies  # the same grid, then the surrogate with its own fit
@@ -70,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         for sigma in SIGMAS:
             for orient in ORIENTATIONS:
                 clean = edge_image((128, 128), angle, width_px=sigma, orientation=orient, low=0.1, high=0.9)
-                for est in ("exact", "surrogate"):
+                for est in ("exact", "surrogate", "exact-hann"):
                     err, e50 = measure(clean, angle, sigma, est)
                     rows.append(dict(case="noise-free", estimator=est, angle_deg=angle, sigma_px=sigma,
                                      orientation=orient, seed=-1, max_err=err, mtf50_err=e50))
@@ -106,6 +108,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {est:9s} noise 0.01 ({len(noisy)} edges): |MTF50 err| median {figs['noisy_mtf50_median_pct']:.3f} % "
               f"(target {TARGETS['noisy_mtf50_median_pct']} %), 95th pct {np.percentile(n50, 95):.3f} %, max {n50.max():.3f} %")
         ok &= all(figs[k] <= TARGETS[k] for k in TARGETS)
+    hann = [r for r in rows if r["estimator"] == "exact-hann"]
+    print(f"  for scale, the same estimator with the classic edge-centred Hann window (window='hann'): "
+          f"max|MTF-truth| median {np.median([r['max_err'] for r in hann]):.4f}, "
+          f"|MTF50 err| median {100 * np.median(np.abs([r['mtf50_err'] for r in hann])):.2f} %")
     _chart(rows, out / "mtf_accuracy.png")
     print(f"  targets met: {ok}; wrote {out / 'mtf_accuracy.csv'} and {out / 'mtf_accuracy.png'}")
     return 0 if ok else 1

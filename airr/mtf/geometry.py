@@ -79,13 +79,21 @@ class EdgeGeometry:
         return (w, h) if self.transposed else (h, w)
 
     def edge_columns(self, rows: np.ndarray) -> np.ndarray:
-        t = (rows - self.row_center) / self.row_scale
-        return np.polynomial.polynomial.polyval(t, np.asarray(self.coefficients))
+        """Edge column ``x_e`` at ``rows`` (analysed frame, px)."""
+        t = (np.asarray(rows, dtype=float) - self.row_center) / self.row_scale
+        out = np.full_like(t, self.coefficients[-1])
+        for c in self.coefficients[-2::-1]:  # Horner
+            out = out * t + c
+        return out
 
     def edge_slopes(self, rows: np.ndarray) -> np.ndarray:
-        t = (rows - self.row_center) / self.row_scale
-        dc = np.polynomial.polynomial.polyder(np.asarray(self.coefficients))
-        return np.polynomial.polynomial.polyval(t, dc) / self.row_scale
+        """``dx_e/dr`` at ``rows`` (px per row)."""
+        t = (np.asarray(rows, dtype=float) - self.row_center) / self.row_scale
+        cf = self.coefficients
+        out = np.zeros_like(t)
+        for k in range(len(cf) - 1, 0, -1):
+            out = out * t + k * cf[k]
+        return out / self.row_scale
 
     def normal_distances(self) -> np.ndarray:
         """``(H', W')`` signed normal distance of every pixel centre, analysed frame (px)."""
@@ -398,11 +406,12 @@ def fit_edge_geometry(
     esf = esf_from_plan(values, plan)
     centres = origin + (np.arange(n_bins) + 0.5) * bin_px
     # Noise: robust spread of the pixels about the (interpolated) ESF.
-    # (every third pixel is plenty for a robust scale and saves the time of a full median)
-    pos = (d[::3] - origin) / bin_px - 0.5
+    # (the residuals have zero median by construction; every fourth pixel is plenty for a
+    # robust scale: 1.4826 x the median absolute residual)
+    pos = (d[::4] - origin) / bin_px - 0.5
     i0 = np.clip(np.floor(pos).astype(np.int64), 0, n_bins - 2)
-    resid = values[::3] - (esf[i0] + (pos - i0) * (esf[i0 + 1] - esf[i0]))
-    noise = float(1.4826 * np.median(np.abs(resid - np.median(resid))))
+    resid = np.abs(values[::4] - (esf[i0] + (pos - i0) * (esf[i0 + 1] - esf[i0])))
+    noise = float(1.4826 * np.partition(resid, resid.size // 2)[resid.size // 2])
     rise, lo, hi = _rise_width(centres, esf)
     lsf = 0.5 * (esf[2:] - esf[:-2])
     lcent = centres[1:-1]

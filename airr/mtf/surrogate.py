@@ -97,7 +97,6 @@ class _Plan:
 
     def __init__(self, geoms: tuple[EdgeGeometry, ...], device: torch.device, dtype: torch.dtype):
         n = max(g.n_bins for g in geoms)
-        b = len(geoms)
         idx, cnt, left, right, wl, win, shf, trans = [], [], [], [], [], [], [], []
         for i, g in enumerate(geoms):
             p = bin_plan(g)
@@ -123,7 +122,6 @@ class _Plan:
             shf.append(sh)
             trans.append(g.transposed)
         self.n_bins = n
-        self.batch = b
         self.transposed = trans
         self.index = torch.as_tensor(np.concatenate(idx), device=device)
         self.counts = torch.as_tensor(np.stack(cnt), device=device, dtype=dtype)
