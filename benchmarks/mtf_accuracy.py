@@ -21,12 +21,11 @@ import time
 
 import numpy as np
 import torch
-from scipy import optimize
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from airr.mtf import edge_image, edge_mtf_truth, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, slanted_edge_mtf, surrogate_mtf  # noqa: E402
 
 ANGLES = [2.0, 3.5, 5.0, 6.5, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0, 22.0, 24.0, 28.0, 30.0]
 SIGMAS = [0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0]
@@ -35,7 +34,7 @@ TARGETS = {"max_err_median": 0.005, "max_err_worst": 0.01, "mtf50_median_pct": 0
 
 
 def truth_mtf50(angle: float, sigma: float) -> float:
-    return optimize.brentq(lambda f: edge_mtf_truth(np.array([f]), angle, width_px=sigma)[0] - 0.5, 1e-6, 1.0)
+    return edge_mtf_crossing(angle, width_px=sigma)
 
 
 def measure(img: np.ndarray, angle: float, sigma: float, estimator: str) -> tuple[float, float]:

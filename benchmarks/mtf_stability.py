@@ -30,17 +30,15 @@ import time
 
 import numpy as np
 import torch
-from scipy import optimize
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from airr.mtf import edge_image, edge_mtf_truth, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, slanted_edge_mtf, surrogate_mtf  # noqa: E402
 
 
 def truth_mtf50(angle: float, width: float, psf: str) -> float:
-    return optimize.brentq(lambda f: edge_mtf_truth(np.array([f]), angle, width_px=width, psf=psf)[0] - 0.5,
-                           1e-6, 1.0)
+    return edge_mtf_crossing(angle, width_px=width, psf=psf)
 
 
 def _cases() -> list[dict]:

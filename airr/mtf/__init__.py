@@ -14,7 +14,7 @@ from airr.mtf.io import read_image
 from airr.mtf.roi import EdgeROI, find_edge_roi
 from airr.mtf.slanted_edge import MTFResult, mean_mtf, slanted_edge_mtf
 from airr.mtf.surrogate import SurrogateMTF, SurrogateMTFModule, surrogate_mtf
-from airr.mtf.synthetic import edge_image, edge_mtf_truth
+from airr.mtf.synthetic import edge_image, edge_mtf_crossing, edge_mtf_truth
 
 __all__ = [
     "EdgeGeometry",
@@ -23,6 +23,7 @@ __all__ = [
     "SurrogateMTF",
     "SurrogateMTFModule",
     "edge_image",
+    "edge_mtf_crossing",
     "edge_mtf_truth",
     "find_edge_roi",
     "fit_edge_geometry",

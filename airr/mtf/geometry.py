@@ -292,7 +292,8 @@ def _row_centroids(deriv: np.ndarray, centre: np.ndarray, half: float):
     return c, np.clip(m0, 0.0, None)
 
 
-def _binned_esf(d: np.ndarray, values: np.ndarray, bin_px: float):
+def _coarse_esf(d: np.ndarray, values: np.ndarray, bin_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bin centres and binned ESF (empty bins interpolated) for sizing the centroid window."""
     origin = math.floor(d.min() / bin_px) * bin_px
     n = int(math.floor((d.max() - origin) / bin_px)) + 1
     idx = np.clip(np.floor((d - origin) / bin_px).astype(np.int64), 0, n - 1)
@@ -300,8 +301,7 @@ def _binned_esf(d: np.ndarray, values: np.ndarray, bin_px: float):
     s = np.bincount(idx, weights=values, minlength=n)
     ok = cnt > 0
     centres = origin + (np.arange(n) + 0.5) * bin_px
-    esf = np.interp(centres, centres[ok], s[ok] / cnt[ok])
-    return origin, n, centres, esf, cnt
+    return centres, np.interp(centres, centres[ok], s[ok] / cnt[ok])
 
 
 def _rise_width(centres: np.ndarray, esf: np.ndarray) -> tuple[float, float, float]:
@@ -379,7 +379,7 @@ def fit_edge_geometry(
 
     # Width of the edge from a coarse ESF, to size the centroid window.
     d0 = geom_for(coef).normal_distances()
-    _, _, cen0, esf0, _ = _binned_esf(d0.ravel(), img.ravel(), 0.5)
+    cen0, esf0 = _coarse_esf(d0.ravel(), img.ravel(), 0.5)
     rise, _, _ = _rise_width(cen0, esf0)
     if not math.isfinite(rise):
         rise = 4.0

@@ -26,9 +26,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import special
+from scipy import optimize, special
 
-__all__ = ["edge_image", "edge_mtf_truth", "PSF_KINDS"]
+__all__ = ["edge_image", "edge_mtf_truth", "edge_mtf_crossing", "PSF_KINDS"]
 
 PSF_KINDS = ("gaussian", "sinc2", "exponential")
 
@@ -176,3 +176,28 @@ def edge_mtf_truth(
     else:
         lsf = 1.0 / (1.0 + (2.0 * np.pi * width_px * f) ** 2)
     return np.abs(lsf * pixel)
+
+
+def edge_mtf_crossing(
+    angle_deg: float,
+    *,
+    width_px: float = 1.0,
+    psf: str = "gaussian",
+    level: float = 0.5,
+) -> float:
+    """Frequency (cycles/px) where :func:`edge_mtf_truth` first falls to ``level`` (MTF50 for 0.5).
+
+    Raises:
+        ValueError: if ``level`` is not in (0, 1), or the truth does not reach it below
+            1 cycle/pixel.
+    """
+    api = "airr.mtf.edge_mtf_crossing()"
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"{api}: level must be in (0, 1); got {level!r}.")
+
+    def gap(f: float) -> float:
+        return float(edge_mtf_truth(np.array([f]), angle_deg, width_px=width_px, psf=psf)[0]) - level
+
+    if gap(1.0) > 0:
+        raise ValueError(f"{api}: the MTF stays above {level} up to 1 cycle/px; got width_px={width_px!r}.")
+    return float(optimize.brentq(gap, 0.0, 1.0, xtol=1e-14))

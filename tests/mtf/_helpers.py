@@ -2,16 +2,13 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import optimize
 
-from airr.mtf.synthetic import edge_image, edge_mtf_truth
+from airr.mtf.synthetic import edge_image, edge_mtf_crossing, edge_mtf_truth
 
 
 def truth_mtf50(angle_deg: float, width_px: float, psf: str = "gaussian", level: float = 0.5) -> float:
     """Frequency (cycles/px) where the analytic MTF falls to ``level``."""
-    return optimize.brentq(
-        lambda f: edge_mtf_truth(np.array([f]), angle_deg, width_px=width_px, psf=psf)[0] - level, 1e-6, 1.0
-    )
+    return edge_mtf_crossing(angle_deg, width_px=width_px, psf=psf, level=level)
 
 
 def max_error_to_nyquist(freq_px: np.ndarray, mtf: np.ndarray, angle_deg: float, width_px: float,

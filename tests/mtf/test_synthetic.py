@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import special
 
-from airr.mtf.synthetic import _esf, edge_image, edge_mtf_truth
+from airr.mtf.synthetic import _esf, edge_image, edge_mtf_crossing, edge_mtf_truth
 
 
 def _supersampled(shape, angle_deg, sigma, n=120):
@@ -58,3 +58,10 @@ def test_bad_psf_is_refused():
         edge_image(psf="airy")
     with pytest.raises(ValueError, match=r"width_px must be a positive"):
         edge_mtf_truth(np.array([0.1]), 5.0, width_px=-1.0)
+
+
+def test_mtf50_of_a_pure_gaussian_blur_is_closed_form():
+    # at 0 deg the pixel factor is sinc(f); with a tiny width the crossing is the pixel's own
+    assert edge_mtf_crossing(0.0, width_px=1e-6) == pytest.approx(0.6033545, abs=1e-6)  # sinc(f) = 0.5
+    with pytest.raises(ValueError, match=r"edge_mtf_crossing\(\): level must be in \(0, 1\); got 1.5"):
+        edge_mtf_crossing(5.0, level=1.5)
