@@ -37,6 +37,15 @@ def truth_mtf50(angle: float, sigma: float) -> float:
     return edge_mtf_crossing(angle, width_px=sigma)
 
 
+def write_rows(rows: list[dict], path: pathlib.Path, digits: int = 6) -> None:
+    """One CSV row per dict (the keys of the first are the header), floats to ``digits``."""
+    with open(path, "w", newline="") as fh:
+        wr = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        wr.writeheader()
+        for r in rows:
+            wr.writerow({k: (f"{v:.{digits}g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+
 def measure(img: np.ndarray, angle: float, sigma: float, estimator: str) -> tuple[float, float]:
     """(max |MTF - truth| up to Nyquist, MTF50 relative error) of one estimator."""
     if estimator in ("exact", "exact-hann"):
@@ -82,11 +91,7 @@ def main(argv: list[str] | None = None) -> int:
                         err, e50 = measure(noisy, angle, sigma, est)
                         rows.append(dict(case="noise 0.01", estimator=est, angle_deg=angle, sigma_px=sigma,
                                          orientation=orient, seed=seed, max_err=err, mtf50_err=e50))
-    with open(out / "mtf_accuracy.csv", "w", newline="") as fh:
-        wr = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        wr.writeheader()
-        for r in rows:
-            wr.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_rows(rows, out / "mtf_accuracy.csv")
 
     print(f"mtf_accuracy: {len(rows)} measurements in {time.time() - t0:.0f} s")
     ok = True

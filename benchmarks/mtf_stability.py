@@ -23,7 +23,6 @@ estimator that sees only the ROI.
 from __future__ import annotations
 
 import argparse
-import csv
 import pathlib
 import sys
 import time
@@ -33,8 +32,10 @@ import torch
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+from mtf_accuracy import write_rows  # noqa: E402
 
 
 def truth_mtf50(angle: float, width: float, psf: str) -> float:
@@ -103,11 +104,7 @@ def main(argv: list[str] | None = None) -> int:
             for est in ("exact", "surrogate"):
                 r = _run(est, img, c, t50)
                 rows.append(dict(sweep=c["sweep"], value=c["value"], estimator=est, seed=seed, **r))
-    with open(out / "mtf_stability.csv", "w", newline="") as fh:
-        wr = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        wr.writeheader()
-        for r in rows:
-            wr.writerow({k: (f"{v:.5g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_rows(rows, out / "mtf_stability.csv", digits=5)
     print(f"mtf_stability: {len(rows)} measurements in {time.time() - t0:.0f} s")
     silent = []
     for sweep in dict.fromkeys(r["sweep"] for r in rows):
