@@ -257,6 +257,11 @@ def surrogate_mtf(
     im = lsf @ torch.sin(phase).T
     mag = torch.sqrt(torch.clamp(re * re + im * im, min=torch.finfo(dt).tiny))
     dc = lsf.sum(dim=1, keepdim=True).abs()
+    if not bool((dc > 0).all()):
+        raise ValueError(
+            f"{_API}: no edge step inside the geometry's window (the LSF sums to 0); is the image constant, "
+            "or the geometry fitted on a different scene?"
+        )
     corr = torch.sinc(2.0 * f_px * bin_px)[None, :] * torch.sinc(f_px[None, :] * plan.box[:, None])
     mtf = mag / dc / corr
     if not batched:

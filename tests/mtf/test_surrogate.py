@@ -153,6 +153,12 @@ def test_nan_is_refused_also_with_a_geometry():
         surrogate_mtf(bad, geometry=geom)
 
 
+def test_constant_image_with_a_geometry_is_refused():
+    geom = slanted_edge_mtf(edge_image((32, 32), 7.0)).geometry
+    with pytest.raises(ValueError, match=r"surrogate_mtf\(\): no edge step inside the geometry's window"):
+        surrogate_mtf(torch.full((32, 32), 0.5, dtype=torch.float64), geometry=geom)
+
+
 def test_geometry_of_another_shape_is_refused():
     geom = slanted_edge_mtf(edge_image((32, 32), 7.0)).geometry
     with pytest.raises(ValueError, match=r"geometry was fitted on a \(32, 32\) ROI, the image is \(40, 32\)"):
