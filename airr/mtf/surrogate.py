@@ -147,6 +147,26 @@ def _plan_for(geoms: tuple[EdgeGeometry, ...], device: torch.device, dtype: torc
     return plan
 
 
+_BASIS_CACHE: dict[tuple, tuple[torch.Tensor, torch.Tensor]] = {}
+
+
+def _dft_basis(f_px: torch.Tensor, n: int, bin_px: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(N, K)`` cosine and sine of ``2 pi f_k x_n`` at the LSF samples ``x_n = n bin_px``.
+
+    Cached by the grid's values: an optimisation loop evaluates the same grid every step, so
+    the two large elementwise passes (slow under CPU thread contention) happen once.
+    """
+    key = (n, bin_px, f_px.device, f_px.dtype, tuple(f_px.detach().cpu().tolist()))
+    hit = _BASIS_CACHE.get(key)
+    if hit is None:
+        pos = torch.arange(n, device=f_px.device, dtype=f_px.dtype) * bin_px
+        phase = (2.0 * math.pi) * pos[:, None] * f_px.detach()[None, :]
+        if len(_BASIS_CACHE) >= 8:
+            _BASIS_CACHE.pop(next(iter(_BASIS_CACHE)))
+        hit = _BASIS_CACHE[key] = (torch.cos(phase), torch.sin(phase))
+    return hit
+
+
 def surrogate_mtf(
     image: torch.Tensor,
     pixel_pitch: float = 1.0,
@@ -251,10 +271,9 @@ def surrogate_mtf(
     esf = torch.cat([filled[:, :1], inner, filled[:, -1:]], dim=1)
     lsf = 0.5 * (esf[:, 2:] - esf[:, :-2]) * plan.window  # (B, N-2)
     # DFT at arbitrary frequencies; |.| does not depend on each item's origin.
-    pos = torch.arange(n - 2, device=dev, dtype=dt) * bin_px
-    phase = (2.0 * math.pi) * f_px[:, None] * pos[None, :]  # (K, N-2)
-    re = lsf @ torch.cos(phase).T
-    im = lsf @ torch.sin(phase).T
+    cos_b, sin_b = _dft_basis(f_px, n - 2, bin_px)
+    re = lsf @ cos_b
+    im = lsf @ sin_b
     mag = torch.sqrt(torch.clamp(re * re + im * im, min=torch.finfo(dt).tiny))
     dc = lsf.sum(dim=1, keepdim=True).abs()
     if not bool((dc > 0).all()):
