@@ -10,7 +10,10 @@ Run: ``python benchmarks/mtf_speed.py``. Prints and writes ``data/benchmarks/mtf
   thread count (the target) and at 1 thread (less contention on a loaded 2-core machine).
 
 The machine's load average is printed too: other processes on a shared 2-core CPU inflate
-wall-time medians; the minimum and the process CPU time show the uncontended cost.
+wall-time medians; the minimum and the process CPU time show the uncontended cost. On an
+oversubscribed machine torch's OpenMP threads spin-wait (CPU time = wall time, 20-50x the
+idle cost); ``OMP_WAIT_POLICY=PASSIVE python benchmarks/mtf_speed.py`` shows the figures
+without that (the variable must be set before torch is imported).
 """
 from __future__ import annotations
 
@@ -79,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     load1 = os.getloadavg()[0]
 
     print(f"mtf_speed: torch {torch.__version__}, {torch.get_num_threads()} threads, {os.cpu_count()} CPUs, "
-          f"load average {load0:.2f} -> {load1:.2f}")
+          f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')}, load average {load0:.2f} -> {load1:.2f}")
     ok = True
     with open(out / "mtf_speed.csv", "w", newline="") as fh:
         wr = csv.writer(fh)

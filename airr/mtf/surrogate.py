@@ -228,7 +228,7 @@ def surrogate_mtf(
     if geoms is None:
         oversampling = check_oversampling(_API, oversampling)
         # (check_roi_array refuses NaN/Inf, constant and tiny images with the exact's messages)
-        detached = x.detach().to("cpu", torch.float64).numpy()
+        detached = x.detach().cpu().numpy()  # float64 per item in check_roi_array (NumPy, 1 thread)
         geoms = tuple(
             fit_edge_geometry(check_roi_array(_API, detached[i]), oversampling=oversampling,
                               fit_order=fit_order, window=window)[0]
