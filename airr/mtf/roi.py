@@ -118,7 +118,8 @@ def find_edge_roi(
             continue
         score = length * contrast
         if best is None or score > best[0]:
-            best = (score, vertical, ang, (int(x0), int(y0), int(x1), int(y1)), mx, my, abs(dy) if vertical else abs(dx))
+            extent = abs(dy) if vertical else abs(dx)  # the segment's span along its axis
+            best = (score, vertical, ang, (int(x0), int(y0), int(x1), int(y1)), mx, my, extent)
     if best is None:
         raise ValueError(
             f"{_API}: no straight edge at {min_angle_deg:g} to {max_angle_deg:g} deg from an image axis found "

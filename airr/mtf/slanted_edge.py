@@ -7,8 +7,10 @@ with empty bins interpolated; LSF by central difference; a flat-top window sized
 extent above the noise (no truncation on noise-free data); DFT; division by the exact
 transfer of the central difference, ``sinc(2 f dx)``, and of the bin averaging,
 ``sinc(f dx)`` (``dx`` the bin width; the box of equal second moment when the pixel phases
-cluster in the bins). Each bin mean is moved to its bin centre along the local ESF slope. Projection onto the normal makes the frequencies
-those along the normal, so no separate slope correction of the frequency axis is needed.
+cluster in the bins). Each bin mean is moved to its bin centre along the local ESF slope
+(uneven pixel phases in a bin otherwise mix MTF(1 - f) into MTF(f)). Projection onto the
+normal makes the frequencies those along the normal, so no separate slope correction of the
+frequency axis is needed.
 """
 from __future__ import annotations
 
