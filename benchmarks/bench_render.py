@@ -30,8 +30,14 @@ def main() -> None:
     parser.add_argument("--spp", type=int, default=64)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--angle", type=float, default=0.0)
+    parser.add_argument("--floating-distance-mm", type=float, default=100.0)
     args = parser.parse_args()
-    scene = airr.SceneConfig(resolution=args.resolution, spp=args.spp, observation_angle_deg=args.angle)
+    scene = airr.SceneConfig(
+        resolution=args.resolution,
+        spp=args.spp,
+        observation_angle_deg=args.angle,
+        floating_distance_mm=args.floating_distance_mm,
+    )
     a, c, mu = 600.0, 0.3, 0.8
 
     def primal() -> None:
@@ -52,7 +58,7 @@ def main() -> None:
             times[name].append(time.perf_counter() - t)
     tp, tg = statistics.median(times["primal"]), statistics.median(times["gradient"])
     print(f"# airr render benchmark: {args.resolution}x{args.resolution} px, {args.spp} spp, "
-          f"angle {args.angle:g} deg, variant {airr.ensure_variant()}, torch threads {torch.get_num_threads()}")
+          f"angle {args.angle:g} deg, L {args.floating_distance_mm:g} mm, variant {airr.ensure_variant()}, torch threads {torch.get_num_threads()}")
     print(f"primal render        : {tp:.3f} s (median of {args.repeats}; min {min(times['primal']):.3f})")
     print(f"gradient pass        : {tg:.3f} s (median; min {min(times['gradient']):.3f})")
     print(f"gradient / primal    : {tg / tp:.2f}x")
