@@ -51,7 +51,6 @@ from __future__ import annotations
 import math
 
 import torch
-from torch import nn
 
 from airr.reduced._common import (
     as_tensor,
@@ -64,6 +63,7 @@ from airr.reduced._common import (
 )
 from airr.reduced.otf import MAX_SHIFT, _lattice_betas, _psf_transfer, luminance_factor
 from airr.reduced.source import _default_source_cached, _edge_key, box_average_bilinear
+from airr.render.parameters import RetroreflectorParameters
 from airr.render.scene import SceneConfig
 
 #: Grid side (cells) the automatic oversampling aims to stay within.
@@ -199,7 +199,7 @@ def render_midair_analytic(
     return pixels * luminance_factor(scene, mu_t)
 
 
-class AnalyticRenderer(nn.Module):
+class AnalyticRenderer(RetroreflectorParameters):
     """The reduced model as a module holding (a, c_mm, mu) as positive parameters.
 
     Parametrisation: ``log_a`` and ``log_c_mm`` (a, c > 0), ``logit_mu`` (0 < mu < 1). The
@@ -223,34 +223,8 @@ class AnalyticRenderer(nn.Module):
         oversample: int | None = None,
         dtype: torch.dtype = torch.float32,
     ) -> None:
-        super().__init__()
-        api = "airr.reduced.AnalyticRenderer()"
-        a_val = check_positive(api, "a", a)
-        c_val = check_positive(api, "c_mm", c_mm)
-        mu_val = check_unit_interval(api, "mu", mu)
-        if not 0.0 < mu_val < 1.0:
-            raise ValueError(
-                f"{api}: mu={mu_val!r} out of range; allowed: 0 < mu < 1 (it is stored as a logit)."
-            )
+        super().__init__(a, c_mm, mu, api="airr.reduced.AnalyticRenderer()", dtype=dtype)
         self.oversample = None if oversample is None else int(oversample)
-        self.log_a = nn.Parameter(torch.tensor(math.log(a_val), dtype=dtype))
-        self.log_c_mm = nn.Parameter(torch.tensor(math.log(c_val), dtype=dtype))
-        self.logit_mu = nn.Parameter(torch.tensor(math.log(mu_val / (1.0 - mu_val)), dtype=dtype))
-
-    @property
-    def a(self) -> torch.Tensor:
-        """Diffraction parameter a (1/rad), 0-d tensor."""
-        return self.log_a.exp()
-
-    @property
-    def c_mm(self) -> torch.Tensor:
-        """Corner size c (mm), 0-d tensor."""
-        return self.log_c_mm.exp()
-
-    @property
-    def mu(self) -> torch.Tensor:
-        """Retroreflectance mu, 0-d tensor in (0, 1)."""
-        return torch.sigmoid(self.logit_mu)
 
     def forward(self, scene: SceneConfig, source: torch.Tensor | None = None) -> torch.Tensor:
         """(resolution, resolution) mid-air image; see :func:`render_midair_analytic`."""

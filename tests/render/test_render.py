@@ -293,3 +293,10 @@ def test_a_view_without_mid_air_image_is_refused():
     with pytest.raises(ValueError, match=r"display hides the sheet"):
         airr.render_midair(SceneConfig(floating_distance_mm=50.0, observation_angle_deg=-30.0), A, C_MM, MU)
     SceneConfig(floating_distance_mm=50.0, observation_angle_deg=40.0, retroreflector_distance_mm=400.0).validate()
+
+
+def test_module_refuses_parameters_out_of_range():
+    with pytest.raises(ValueError, match=r"airr.AIRRRenderer\(\): a=-5.0 out of range; allowed: a finite number > 0"):
+        airr.AIRRRenderer(a=-5.0)
+    with pytest.raises(ValueError, match=r"airr.AIRRRenderer\(\): mu=1.0 out of range; allowed: 0 < mu < 1"):
+        airr.AIRRRenderer(mu=1.0)
