@@ -45,7 +45,8 @@ def mean_mtf(frequencies: np.ndarray, mtf: np.ndarray, f_max: float, *, api: str
     inside = f < f_max
     fx = np.concatenate([f[inside], [f_max]])
     mx = np.concatenate([m[inside], [np.interp(f_max, f, m)]])
-    return float(np.trapezoid(mx, fx) / f_max)
+    # (explicit trapezoid sum: np.trapezoid needs NumPy 2, the project allows 1.24)
+    return float(np.sum(0.5 * (mx[1:] + mx[:-1]) * np.diff(fx)) / f_max)
 
 
 @dataclass

@@ -50,7 +50,8 @@ def test_mean_mtf_is_the_continuous_mean_of_the_curve():
     sigma = 2.0
     r = slanted_edge_mtf(edge_image((128, 128), 5.0, width_px=sigma), pixel_pitch=0.1)
     f = np.linspace(0, 0.1, 2001)
-    truth = np.trapezoid(edge_mtf_truth(f, 5.0, width_px=sigma), f) / 0.1
+    t = edge_mtf_truth(f, 5.0, width_px=sigma)
+    truth = float(np.sum(0.5 * (t[1:] + t[:-1]) * np.diff(f))) / 0.1
     assert r.mean_mtf(1.0) == pytest.approx(truth, abs=2e-3)
     # f_max between grid points: linear interpolation, no jump
     assert abs(r.mean_mtf(1.0001) - r.mean_mtf(1.0)) < 1e-4
