@@ -8,6 +8,18 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from airr.mtf import (
+    EdgeGeometry,
+    EdgeROI,
+    MTFResult,
+    SurrogateMTF,
+    SurrogateMTFModule,
+    find_edge_roi,
+    read_image,
+    slanted_edge_mtf,
+    surrogate_mtf,
+)
+from airr.optics import RayShiftTable, simulate_ray_shift
 from airr.render import (
     AIRRRenderer,
     SceneConfig,
@@ -18,9 +30,20 @@ from airr.render import (
 
 __all__ = [
     "AIRRRenderer",
+    "EdgeGeometry",
+    "EdgeROI",
+    "MTFResult",
+    "RayShiftTable",
     "SceneConfig",
+    "SurrogateMTF",
+    "SurrogateMTFModule",
     "__version__",
     "ensure_variant",
+    "find_edge_roi",
+    "read_image",
     "render_midair",
     "render_source",
+    "simulate_ray_shift",
+    "slanted_edge_mtf",
+    "surrogate_mtf",
 ]
