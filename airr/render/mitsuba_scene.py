@@ -25,18 +25,15 @@ _PLANE_SIZE_MM = 4000.0
 
 def load_source_image(path: str | pathlib.Path) -> np.ndarray:
     """Reads a source image file as a float32 (H, W) luminance array (linear, as stored)."""
-    import cv2
+    from airr.mtf.io import read_image
 
     p = pathlib.Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"SceneConfig: source_image file {str(p)!r} does not exist.")
-    img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED | cv2.IMREAD_ANYDEPTH)
-    if img is None:
-        raise ValueError(f"SceneConfig: source_image file {str(p)!r} is not a readable image.")
-    if img.ndim == 3:
-        img = img[..., :3].mean(axis=2)
-    scale = {np.dtype(np.uint8): 255.0, np.dtype(np.uint16): 65535.0}.get(img.dtype, 1.0)
-    return (img.astype(np.float32) / scale).astype(np.float32)
+    try:
+        return read_image(p).astype(np.float32)
+    except ValueError as exc:
+        raise ValueError(f"SceneConfig: source_image: {exc}") from None
 
 
 def source_array(cfg: SceneConfig) -> np.ndarray:
