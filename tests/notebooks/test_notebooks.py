@@ -112,8 +112,12 @@ def test_03_model_term_ablation(monkeypatch):
         # the effective-area weight scales the luminance (2/3 at normal incidence), not the MTF
         assert rows[scene, "effective area"]["luminance_matters"]
         assert rows[scene, "effective area"]["rel_lum"] > 0.3
-    for scene in (sc for sc in scenes if sc.endswith(" 0 deg")):
+    normal = [sc for sc in scenes if sc.endswith(" 0 deg")]
+    for scene in normal:
         assert rows[scene, "angle-dependent tables"]["mtf_verdict"] == "negligible"
+    # the shift blur (c = 0.5 mm) is visible next to the narrowest diffraction blur
+    shortest = min(normal, key=lambda sc: float(sc.split()[2]))
+    assert rows[shortest, "ray shift"]["mtf_verdict"] == "matters", rows[shortest, "ray shift"]
 
 
 @pytest.mark.slow
