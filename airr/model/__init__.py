@@ -1,0 +1,37 @@
+"""Model selection (issue 6): the model's knobs as config, and ``model=auto``.
+
+* :class:`ModelSetting` (the Hydra schema of ``conf/model``), :func:`render` (one setting,
+  dispatched to the renderer or the analytic model);
+* :func:`select_model` -> :class:`ModelChoice`: the cheapest setting whose MTF error against
+  a high-fidelity reference stays under a tolerance, with the sentence saying why.
+"""
+from __future__ import annotations
+
+from airr.model.settings import KINDS, ModelSetting, render, setting_from_mapping
+from airr.model.select import (
+    CandidateResult,
+    ModelChoice,
+    ReferenceMTF,
+    default_candidates,
+    measure_mtf,
+    measure_reference,
+    mtf_error,
+    reference_setting,
+    select_model,
+)
+
+__all__ = [
+    "KINDS",
+    "CandidateResult",
+    "ModelChoice",
+    "ModelSetting",
+    "ReferenceMTF",
+    "default_candidates",
+    "measure_mtf",
+    "measure_reference",
+    "mtf_error",
+    "reference_setting",
+    "render",
+    "select_model",
+    "setting_from_mapping",
+]

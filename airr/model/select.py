@@ -1,0 +1,360 @@
+"""``model=auto``: the cheapest model setting that meets a scene's MTF accuracy target.
+
+:func:`select_model` renders a high-fidelity reference of the scene (:func:`reference_setting`:
+many samples, every image-forming term on, a wider lobe truncation; stray paths optional,
+see there), measures its MTF
+with the same estimator on the same ROI as every candidate, and tries the candidates in order
+of estimated cost (ties: fewer terms switched on first, "model no more than a scene needs",
+DESIGN.md section 4). The first whose error
+
+    max |MTF(f) - MTF_ref(f)|  over  0 <= f <= f_max  (default 1 lp/mm, the paper's band)
+
+stays within the tolerance is picked. A candidate that cannot image the scene (the analytic
+model off 0 degrees) is skipped, never picked, and the table says why.
+
+Noise: the reference is the average of two renders at half its spp with different seeds;
+half the largest difference of their MTFs over the band is its own noise level (the max-norm
+noise of the averaged MTF). A tolerance below that floor cannot be resolved: the floor is used
+instead and the reason says so. Candidates use the scene's seed, the reference seeds 1000 and
+1001 (so candidate and reference noise are independent).
+"""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from airr.model.settings import ModelSetting, render
+from airr.render.scene import DisplayEdgeWarning, SceneConfig
+
+__all__ = [
+    "MTF_METHODS",
+    "CandidateResult",
+    "ModelChoice",
+    "ReferenceMTF",
+    "default_candidates",
+    "measure_mtf",
+    "measure_reference",
+    "mtf_error",
+    "reference_setting",
+    "select_model",
+]
+
+_API = "airr.model.select_model()"
+#: The MTF estimators: ``exact`` (:func:`airr.mtf.slanted_edge_mtf`) and ``surrogate``
+#: (:func:`airr.mtf.surrogate_mtf`, the differentiable one a fit uses).
+MTF_METHODS = ("exact", "surrogate")
+#: Seeds of the reference's two half renders.
+REFERENCE_SEEDS = (1000, 1001)
+
+
+# --- measuring ------------------------------------------------------------------------------
+
+
+def measure_mtf(image: np.ndarray | torch.Tensor, pixel_pitch_mm: float, method: str = "exact") -> tuple[np.ndarray, np.ndarray]:
+    """The slanted-edge MTF of an image: ``(frequencies (K,) lp/mm, mtf (K,))`` as NumPy.
+
+    Args:
+        image: (H, W) image holding one slanted edge (the scene's source).
+        pixel_pitch_mm: its pixel pitch at the mid-air image plane (mm).
+        method: ``exact`` or ``surrogate`` (:data:`MTF_METHODS`).
+    """
+    if method not in MTF_METHODS:
+        raise ValueError(f"airr.model.measure_mtf(): method={method!r} is unknown; allowed: {', '.join(MTF_METHODS)}.")
+    if method == "exact":
+        from airr.mtf import slanted_edge_mtf
+
+        arr = image.detach().cpu().numpy() if isinstance(image, torch.Tensor) else np.asarray(image)
+        res = slanted_edge_mtf(np.asarray(arr, dtype=np.float64), pixel_pitch_mm)
+        return np.asarray(res.frequencies, float), np.asarray(res.mtf, float)
+    from airr.mtf import surrogate_mtf
+
+    t = image.detach() if isinstance(image, torch.Tensor) else torch.as_tensor(np.asarray(image))
+    res = surrogate_mtf(t.to(torch.float64), pixel_pitch_mm)
+    return res.frequencies.detach().cpu().numpy().astype(float), res.mtf.detach().cpu().numpy().astype(float)
+
+
+def mtf_error(frequencies: np.ndarray, mtf: np.ndarray, ref_frequencies: np.ndarray, ref_mtf: np.ndarray,
+              f_max: float = 1.0) -> float:
+    """max |MTF - MTF_ref| over the reference's frequencies in [0, f_max] (MTF interpolated)."""
+    sel = np.asarray(ref_frequencies) <= f_max + 1e-12
+    if not sel.any() or np.asarray(frequencies)[-1] < f_max:
+        raise ValueError(f"airr.model.mtf_error(): f_max={f_max!r} lies beyond a curve's frequency range.")
+    m = np.interp(np.asarray(ref_frequencies)[sel], frequencies, mtf)
+    return float(np.max(np.abs(m - np.asarray(ref_mtf)[sel])))
+
+
+@dataclass
+class ReferenceMTF:
+    """The high-fidelity reference of :func:`select_model` (module docstring, "Noise").
+
+    Attributes:
+        setting: the reference's setting (its ``spp`` is the total of the two halves).
+        frequencies, mtf: (K,) its MTF (lp/mm), from the average of the two half renders.
+        noise_floor: half the largest difference of the two halves' MTFs for f <= f_max.
+        wall_time_s: time of the two renders.
+        f_max: the band (lp/mm) the errors are taken over.
+        method: the MTF estimator.
+        pixel_pitch_mm: the reference image's pitch.
+    """
+
+    setting: ModelSetting
+    frequencies: np.ndarray
+    mtf: np.ndarray
+    noise_floor: float
+    wall_time_s: float
+    f_max: float
+    method: str
+    pixel_pitch_mm: float
+
+    def error(self, frequencies: np.ndarray, mtf: np.ndarray) -> float:
+        """:func:`mtf_error` of a curve against this reference over its band."""
+        return mtf_error(frequencies, mtf, self.frequencies, self.mtf, self.f_max)
+
+
+def reference_setting(scene: SceneConfig, spp: int = 1024, k_lobes: float = 20.0,
+                      stray_paths: bool = False) -> ModelSetting:
+    """The high-fidelity setting: rendered, ``spp`` samples, every image-forming term on, lobe
+    truncation ``k_lobes`` (twice the default), at the scene's resolution.
+
+    Stray paths are off by default, measured (64 px, 1024 spp, a = 600, c = 0.3 mm): they
+    add a ghost of the edge (the source mirrored by the sheet's rough surface) whose Monte
+    Carlo noise raises the reference's own noise floor from 0.006 to 0.049 at 0 deg and from
+    0.003 to 0.027 at 30 deg (L = 50 mm), and a 64-spp stray-path render is 0.12-0.14 off;
+    with them in the reference no setting cheaper than the reference itself can pass a
+    tolerance of a few hundredths. Pass ``stray_paths=True`` to judge against them anyway.
+    """
+    del scene  # the same for every scene today; kept so a scene could ask for more
+    tag = " +stray" if stray_paths else ""
+    return ModelSetting(kind="rendered", spp=int(spp), k_lobes=float(k_lobes), stray_paths=bool(stray_paths),
+                        label=f"reference spp{spp} K{k_lobes:g}{tag}")
+
+
+def _render_primal(setting: ModelSetting, scene: SceneConfig, a, c_mm, mu, seed: int | None) -> tuple[torch.Tensor, float]:
+    with torch.no_grad(), warnings.catch_warnings():
+        # the display-edge warning is about gradients; these are primal renders
+        warnings.simplefilter("ignore", DisplayEdgeWarning)
+        t0 = time.perf_counter()
+        img = render(setting, scene, a, c_mm, mu, seed=seed)
+        return img, time.perf_counter() - t0
+
+
+def measure_reference(
+    scene: SceneConfig,
+    a: float,
+    c_mm: float,
+    mu: float,
+    *,
+    setting: ModelSetting | None = None,
+    f_max: float = 1.0,
+    method: str = "exact",
+) -> ReferenceMTF:
+    """Renders and measures the reference (two halves of ``setting.spp``, seeds
+    :data:`REFERENCE_SEEDS`); see the module docstring."""
+    setting = reference_setting(scene) if setting is None else setting
+    if setting.kind != "rendered" or setting.spp < 2:
+        raise ValueError(
+            f"airr.model.measure_reference(): the reference must be a rendered setting with spp >= 2; "
+            f"got kind={setting.kind!r}, spp={setting.spp!r}."
+        )
+    half = setting.replace(spp=setting.spp // 2)
+    (img1, t1), (img2, t2) = (_render_primal(half, scene, a, c_mm, mu, s) for s in REFERENCE_SEEDS)
+    pitch = setting.apply(scene).pixel_pitch_mm
+    f1, m1 = measure_mtf(img1, pitch, method)
+    f2, m2 = measure_mtf(img2, pitch, method)
+    f, m = measure_mtf(0.5 * (img1 + img2), pitch, method)
+    floor = 0.5 * mtf_error(f1, m1, f2, m2, f_max)
+    return ReferenceMTF(setting, f, m, floor, t1 + t2, float(f_max), method, pitch)
+
+
+# --- candidates and the choice ----------------------------------------------------------------
+
+
+def default_candidates(scene: SceneConfig, spps: tuple[int, ...] = (16, 64, 256)) -> list[ModelSetting]:
+    """The candidates of ``model=auto``: the analytic model, then the renderer at each spp
+    with the normal-incidence shift tables and with the angle-dependent ones (K = 10, no
+    stray paths), in cost order. The analytic model is listed for every scene and skipped
+    (with the reason) where it is not valid."""
+    del scene
+    out = [ModelSetting(kind="analytic")]
+    for spp in spps:
+        out.append(ModelSetting(kind="rendered", spp=spp, angle_dependent_shift=False))
+        out.append(ModelSetting(kind="rendered", spp=spp))
+    return out
+
+
+@dataclass
+class CandidateResult:
+    """One row of the table of :func:`select_model` (NaN where it was not run)."""
+
+    setting: ModelSetting
+    name: str
+    cost_estimate_s: float
+    wall_time_s: float = math.nan
+    mtf_error: float = math.nan
+    passed: bool = False
+    skipped: str | None = None  #: why it was not run (not valid for the scene), or None
+
+    def as_row(self) -> dict:
+        return {
+            "name": self.name,
+            "cost_estimate_s": self.cost_estimate_s,
+            "wall_time_s": self.wall_time_s,
+            "mtf_error": self.mtf_error,
+            "passed": self.passed,
+            "skipped": self.skipped or "",
+        }
+
+
+@dataclass
+class ModelChoice:
+    """The result of :func:`select_model`.
+
+    Attributes:
+        setting: the setting picked (the reference's own if no candidate passed).
+        mtf_error: its error against the reference (0 for the reference itself).
+        wall_time_s: its measured primal time (s).
+        reason: a plain sentence: what was picked, its error against the tolerance, what
+            cheaper settings failed and by how much.
+        table: every candidate tried or skipped, in the order considered.
+        tolerance: the tolerance asked for; ``effective_tolerance`` the one applied
+            (raised to the reference's noise floor where it was below it).
+        reference: the reference measured.
+        passed: False when no candidate met the tolerance.
+    """
+
+    setting: ModelSetting
+    mtf_error: float
+    wall_time_s: float
+    reason: str
+    table: list[CandidateResult] = field(default_factory=list)
+    tolerance: float = 0.01
+    effective_tolerance: float = 0.01
+    reference: ReferenceMTF | None = None
+    passed: bool = True
+
+    def table_text(self) -> str:
+        """The table as aligned text lines."""
+        lines = [f"{'candidate':34s} {'est. s':>7s} {'time s':>7s} {'error':>7s}  verdict"]
+        for r in self.table:
+            verdict = f"skipped: {r.skipped}" if r.skipped else ("pass" if r.passed else "fail")
+            lines.append(f"{r.name:34s} {r.cost_estimate_s:7.3f} {r.wall_time_s:7.3f} {r.mtf_error:7.4f}  {verdict}")
+        return "\n".join(lines)
+
+
+def _check_tolerance(tolerance) -> float:
+    try:
+        tol = float(tolerance)
+    except (TypeError, ValueError):
+        raise ValueError(f"{_API}: tolerance={tolerance!r} must be a number.") from None
+    if isinstance(tolerance, bool) or not math.isfinite(tol) or not 0.0 < tol < 1.0:
+        raise ValueError(f"{_API}: tolerance={tolerance!r} out of range; allowed: 0 < tolerance < 1.")
+    return tol
+
+
+def select_model(
+    scene: SceneConfig,
+    a: float,
+    c_mm: float,
+    mu: float,
+    *,
+    tolerance: float = 0.01,
+    candidates: list[ModelSetting] | None = None,
+    reference: ReferenceMTF | None = None,
+    f_max: float = 1.0,
+    method: str = "exact",
+    exhaustive: bool = False,
+) -> ModelChoice:
+    """Picks the cheapest setting whose MTF error against the reference is within ``tolerance``.
+
+    Args:
+        scene: the scene (geometry, camera, source; its resolution is the capture's).
+        a, c_mm, mu: the sheet's parameters to image it with (e.g. the initial guess).
+        tolerance: the largest allowed max |MTF - MTF_ref| over 0 <= f <= f_max, in (0, 1).
+        candidates: settings to try (default :func:`default_candidates`); tried in order of
+            :meth:`ModelSetting.cost_estimate_s`, ties by fewer terms on.
+        reference: a measured reference (default :func:`measure_reference` of the scene with
+            the same ``f_max`` and ``method``).
+        f_max: top of the band (lp/mm).
+        method: MTF estimator, ``exact`` or ``surrogate``, for candidates and the reference.
+        exhaustive: also measure the candidates after the one picked (for tables).
+
+    Returns:
+        A :class:`ModelChoice`. If no candidate passes, the reference's setting is returned
+        with ``passed=False`` and the reason says so.
+
+    Raises:
+        ValueError: a bad tolerance, method or scene (the message names it).
+    """
+    tol = _check_tolerance(tolerance)
+    if method not in MTF_METHODS:
+        raise ValueError(f"{_API}: method={method!r} is unknown; allowed: {', '.join(MTF_METHODS)}.")
+    scene.validate()
+    if reference is None:
+        reference = measure_reference(scene, a, c_mm, mu, f_max=f_max, method=method)
+    elif reference.method != method or abs(reference.f_max - f_max) > 1e-12:
+        raise ValueError(
+            f"{_API}: the reference was measured with method={reference.method!r}, f_max={reference.f_max!r}; "
+            f"asked: method={method!r}, f_max={f_max!r} (compare like with like)."
+        )
+    effective = max(tol, reference.noise_floor)
+    cands = default_candidates(scene) if candidates is None else list(candidates)
+    if not cands:
+        raise ValueError(f"{_API}: candidates is empty; pass at least one ModelSetting (or None for the defaults).")
+    order = sorted(cands, key=lambda s: (s.validate().cost_estimate_s(scene), s.terms_on()))
+    table: list[CandidateResult] = []
+    chosen: CandidateResult | None = None
+    for s in order:
+        row = CandidateResult(s, s.name(), s.cost_estimate_s(scene))
+        table.append(row)
+        why = s.why_invalid(scene)
+        if why is not None:
+            row.skipped = why
+            continue
+        img, row.wall_time_s = _render_primal(s, scene, a, c_mm, mu, None)
+        f, m = measure_mtf(img, s.apply(scene).pixel_pitch_mm, method)
+        row.mtf_error = reference.error(f, m)
+        row.passed = row.mtf_error <= effective
+        if row.passed and chosen is None:
+            chosen = row
+            if not exhaustive:
+                break
+    reason = _reason(chosen, table, tol, effective, reference, f_max)
+    if chosen is None:
+        return ModelChoice(reference.setting, 0.0, reference.wall_time_s, reason, table, tol, effective, reference, False)
+    return ModelChoice(chosen.setting, chosen.mtf_error, chosen.wall_time_s, reason, table, tol, effective, reference, True)
+
+
+def _reason(chosen: CandidateResult | None, table: list[CandidateResult], tol: float, effective: float,
+            ref: ReferenceMTF, f_max: float) -> str:
+    metric = f"max |MTF - MTF_ref| for f <= {f_max:g} lp/mm against {ref.setting.name()!r}"
+    floor = (
+        f"; the tolerance {tol:g} is below the reference's own noise floor {ref.noise_floor:.4f}, "
+        f"so errors were judged against {effective:.4f}"
+        if effective > tol
+        else f" (the reference's own noise floor is {ref.noise_floor:.4f})"
+    )
+    before = table if chosen is None else table[: table.index(chosen)]
+    failed = []
+    for r in before:
+        if r.skipped:
+            failed.append(f"{r.name!r} was skipped ({r.skipped})")
+        elif not r.passed:
+            failed.append(f"{r.name!r} had error {r.mtf_error:.4f} ({r.mtf_error / effective:.1f}x the tolerance)")
+    if chosen is None:
+        return (
+            f"No candidate met the tolerance {effective:.4f} ({metric}{floor}): "
+            + "; ".join(failed)
+            + f". Falling back to the reference setting {ref.setting.name()!r} ({ref.wall_time_s:.2f} s)."
+        )
+    head = (
+        f"Picked {chosen.name!r} ({chosen.wall_time_s:.3f} s): its MTF error {chosen.mtf_error:.4f} is within "
+        f"the tolerance {effective:.4f} ({metric}{floor})."
+    )
+    if not failed:
+        return head + " It is the cheapest candidate."
+    return head + " Cheaper settings failed: " + "; ".join(failed) + "."
