@@ -7,7 +7,7 @@
 """
 from __future__ import annotations
 
-from airr.model.settings import KINDS, ModelSetting, render, setting_from_mapping
+from airr.model.settings import CONFIG_KINDS, KINDS, ModelSetting, render, setting_from_mapping
 from airr.model.select import (
     CandidateResult,
     ModelChoice,
@@ -15,12 +15,15 @@ from airr.model.select import (
     default_candidates,
     measure_mtf,
     measure_reference,
+    measure_references,
     mtf_error,
     reference_setting,
+    resolve_setting,
     select_model,
 )
 
 __all__ = [
+    "CONFIG_KINDS",
     "KINDS",
     "CandidateResult",
     "ModelChoice",
@@ -29,9 +32,11 @@ __all__ = [
     "default_candidates",
     "measure_mtf",
     "measure_reference",
+    "measure_references",
     "mtf_error",
     "reference_setting",
     "render",
+    "resolve_setting",
     "select_model",
     "setting_from_mapping",
 ]

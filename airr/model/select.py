@@ -39,8 +39,10 @@ __all__ = [
     "default_candidates",
     "measure_mtf",
     "measure_reference",
+    "measure_references",
     "mtf_error",
     "reference_setting",
+    "resolve_setting",
     "select_model",
 ]
 
@@ -155,6 +157,20 @@ def measure_reference(
 ) -> ReferenceMTF:
     """Renders and measures the reference (two halves of ``setting.spp``, seeds
     :data:`REFERENCE_SEEDS`); see the module docstring."""
+    return measure_references(scene, a, c_mm, mu, setting=setting, f_max=f_max, methods=(method,))[method]
+
+
+def measure_references(
+    scene: SceneConfig,
+    a: float,
+    c_mm: float,
+    mu: float,
+    *,
+    setting: ModelSetting | None = None,
+    f_max: float = 1.0,
+    methods: tuple[str, ...] | list[str] = MTF_METHODS,
+) -> dict[str, ReferenceMTF]:
+    """:func:`measure_reference` for several estimators from the same two renders."""
     setting = reference_setting(scene) if setting is None else setting
     if setting.kind != "rendered" or setting.spp < 2:
         raise ValueError(
@@ -164,11 +180,14 @@ def measure_reference(
     half = setting.replace(spp=setting.spp // 2)
     (img1, t1), (img2, t2) = (_render_primal(half, scene, a, c_mm, mu, s) for s in REFERENCE_SEEDS)
     pitch = setting.apply(scene).pixel_pitch_mm
-    f1, m1 = measure_mtf(img1, pitch, method)
-    f2, m2 = measure_mtf(img2, pitch, method)
-    f, m = measure_mtf(0.5 * (img1 + img2), pitch, method)
-    floor = 0.5 * mtf_error(f1, m1, f2, m2, f_max)
-    return ReferenceMTF(setting, f, m, floor, t1 + t2, float(f_max), method, pitch)
+    out = {}
+    for method in methods:
+        f1, m1 = measure_mtf(img1, pitch, method)
+        f2, m2 = measure_mtf(img2, pitch, method)
+        f, m = measure_mtf(0.5 * (img1 + img2), pitch, method)
+        floor = 0.5 * mtf_error(f1, m1, f2, m2, f_max)
+        out[method] = ReferenceMTF(setting, f, m, floor, t1 + t2, float(f_max), method, pitch)
+    return out
 
 
 # --- candidates and the choice ----------------------------------------------------------------
@@ -352,9 +371,21 @@ def _reason(chosen: CandidateResult | None, table: list[CandidateResult], tol: f
             + f". Falling back to the reference setting {ref.setting.name()!r} ({ref.wall_time_s:.2f} s)."
         )
     head = (
-        f"Picked {chosen.name!r} ({chosen.wall_time_s:.3f} s): its MTF error {chosen.mtf_error:.4f} is within "
+        f"Picked {chosen.name!r} (one call, {chosen.wall_time_s:.3f} s): its MTF error {chosen.mtf_error:.4f} is within "
         f"the tolerance {effective:.4f} ({metric}{floor})."
     )
     if not failed:
         return head + " It is the cheapest candidate."
     return head + " Cheaper settings failed: " + "; ".join(failed) + "."
+
+
+def resolve_setting(setting: ModelSetting, scene: SceneConfig, a: float, c_mm: float, mu: float,
+                    **select_kwargs) -> tuple[ModelSetting, ModelChoice | None]:
+    """A config's setting made concrete for one scene: ``kind='auto'`` runs
+    :func:`select_model` with the setting's ``tolerance`` (and ``select_kwargs``) and returns
+    its pick and the :class:`ModelChoice`; any other kind comes back as is, with None."""
+    setting.validate()
+    if setting.kind != "auto":
+        return setting, None
+    choice = select_model(scene, a, c_mm, mu, tolerance=setting.tolerance, **select_kwargs)
+    return choice.setting, choice

@@ -5,7 +5,9 @@ A setting says *how* a scene is imaged, not *what* the scene is: the geometry, c
 source stay in :class:`~airr.render.scene.SceneConfig`; :meth:`ModelSetting.apply` copies
 the setting's switches onto a scene. The knobs (issue 6):
 
-* ``kind``: ``rendered`` (Mitsuba, :func:`airr.render_midair`, valid at every angle) or
+* ``kind``: ``auto`` (a config's request: :func:`airr.model.resolve_setting` replaces it by
+  the setting :func:`airr.model.select_model` picks for the scene, within ``tolerance``),
+  ``rendered`` (Mitsuba, :func:`airr.render_midair`, valid at every angle) or
   ``analytic`` (:func:`airr.reduced.render_midair_analytic`, DESIGN.md section 4, valid only
   at observation angle 0: :meth:`ModelSetting.why_invalid` says so for any other scene);
 * the renderer's terms: ``stray_paths``, ``effective_area``, ``angle_dependent_shift``
@@ -19,6 +21,7 @@ the setting's switches onto a scene. The knobs (issue 6):
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,10 +29,13 @@ import torch
 
 from airr.render.scene import SceneConfig
 
-__all__ = ["KINDS", "ModelSetting", "render", "setting_from_mapping"]
+__all__ = ["CONFIG_KINDS", "KINDS", "ModelSetting", "render", "setting_from_mapping"]
 
 #: The two model kinds.
 KINDS = ("rendered", "analytic")
+#: What a config may ask for: a kind, or ``auto`` (:func:`airr.model.resolve_setting` picks
+#: the kind and the rest per scene with :func:`airr.model.select_model`).
+CONFIG_KINDS = (*KINDS, "auto")
 
 # Rough cost model of one image on the 2-core CPU (airr-bench measures the real times; these
 # only order candidates before anything is measured). Rendered: a fixed overhead plus a time
@@ -47,7 +53,7 @@ _ANALYTIC_TYPICAL_PAD_CELLS = 400  # per side, a = 600 at R = 250 mm, oversample
 class ModelSetting:
     """One choice of the model's knobs (module docstring); ``label`` names it in tables."""
 
-    kind: str = "rendered"  #: rendered | analytic
+    kind: str = "rendered"  #: rendered | analytic | auto (resolved per scene)
     spp: int = 64  #: samples per pixel (rendered only)
     resolution: int | None = None  #: pixels per side; None: the scene's (the capture's)
     k_lobes: float = 10.0  #: sinc² lobe truncation |a u| <= K pi
@@ -58,6 +64,7 @@ class ModelSetting:
     ray_shift: bool = True  #: ablation switch: the exit-point shift c * s
     oversample: int = 2  #: analytic only: convolution cells per pixel side
     label: str = ""  #: a short name for tables and charts ("" : made from the fields)
+    tolerance: float = 0.01  #: kind=auto only: the MTF error allowed (select_model)
 
     def validate(self) -> "ModelSetting":
         """Checks every field; returns ``self``.
@@ -66,8 +73,11 @@ class ModelSetting:
             ValueError: naming the bad field, its value and what is allowed.
         """
         api = "airr.model.ModelSetting"
-        if self.kind not in KINDS:
-            raise ValueError(f"{api}: kind={self.kind!r} is unknown; allowed: {', '.join(KINDS)}.")
+        if self.kind not in CONFIG_KINDS:
+            raise ValueError(f"{api}: kind={self.kind!r} is unknown; allowed: {', '.join(CONFIG_KINDS)}.")
+        tol = self.tolerance
+        if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0.0 < tol < 1.0:
+            raise ValueError(f"{api}: tolerance={tol!r} out of range; allowed: 0 < tolerance < 1.")
         for name in ("spp", "oversample"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -86,8 +96,17 @@ class ModelSetting:
 
     # --- the scene it images ------------------------------------------------------------
     def apply(self, scene: SceneConfig) -> SceneConfig:
-        """The scene with this setting's switches, spp, K and resolution (a validated copy)."""
+        """The scene with this setting's switches, spp, K and resolution (a validated copy).
+
+        Raises:
+            ValueError: ``kind='auto'`` (resolve it first) or a bad field.
+        """
         self.validate()
+        if self.kind == "auto":
+            raise ValueError(
+                "airr.model.ModelSetting.apply(): kind='auto' must be resolved per scene first "
+                "(airr.model.resolve_setting)."
+            )
         return scene.replace(
             spp=self.spp,
             resolution=scene.resolution if self.resolution is None else self.resolution,
@@ -117,6 +136,8 @@ class ModelSetting:
         records are the real ones.
         """
         res = scene.resolution if self.resolution is None else self.resolution
+        if self.kind == "auto":
+            return math.nan
         if self.kind == "analytic":
             cells = (res * self.oversample + 2 * _ANALYTIC_TYPICAL_PAD_CELLS) ** 2
             return _ANALYTIC_OVERHEAD_S + _ANALYTIC_S_PER_CELL * cells
@@ -134,6 +155,8 @@ class ModelSetting:
         """``label`` if set, else a short name from the fields, e.g. ``rendered spp64 K10 -adsh``."""
         if self.label:
             return self.label
+        if self.kind == "auto":
+            return f"auto (tolerance {self.tolerance:g})"
         if self.kind == "analytic":
             parts = ["analytic", f"os{self.oversample}", f"K{self.k_lobes:g}"]
         else:
@@ -217,3 +240,13 @@ def render(
     from airr.render.api import render_midair
 
     return render_midair(applied, a, c_mm, mu, seed=seed, source=source)
+
+
+def _register() -> None:
+    """``conf/model/*.yaml`` extend this schema (``defaults: [model_schema, _self_]``)."""
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(group="model", name="model_schema", node=ModelSetting)
+
+
+_register()

@@ -1,0 +1,272 @@
+"""``airr-bench`` (``python -m airr.bench``): the speed/accuracy benchmark of the model settings.
+
+A Hydra app over :func:`run`; the config is ``conf/bench.yaml`` with the schema
+:class:`BenchConfig` (registered as ``bench_schema``), the sweep in the group ``bench``
+(``bench=quick``, the default, a handful of settings in well under two minutes, run in CI by
+``tests/bench``; ``bench=full``, the documented sweep whose files are committed in
+``data/benchmarks``) and the model whose per-scene pick is recorded in the group ``model``
+(default ``model=auto``). Examples::
+
+    python -m airr.bench                                  # quick, into outputs/bench-quick
+    python -m airr.bench bench=full                       # the committed data/benchmarks/full_*
+    python -m airr.bench bench=quick out=/tmp/b bench.spps=[16]
+
+For every scene and resolution it measures a reference (:func:`airr.model.measure_reference`,
+per MTF method), then every setting (each rendered variant at each spp, the analytic model
+once, where valid) with :func:`airr.bench.sweep.measure_setting`, and writes
+
+* ``{prefix}_sweep.csv`` (columns :data:`airr.bench.sweep.COLUMNS`) and
+  ``{prefix}_time_vs_error.png`` (log-log, Pareto front marked and labelled);
+* ``{prefix}_auto.csv``: what the ``model`` config resolves to per scene (``model=auto``:
+  :func:`airr.model.select_model`'s pick, error and reason);
+* with ``bench.stability.enabled``: ``{prefix}_stability_init.csv``, ``{prefix}_stability_c.csv``
+  and ``{prefix}_stability.png`` (:mod:`airr.bench.stability`, a 1-D study of Eq. 6);
+* ``{prefix}_command.txt``: the command line that made them.
+
+``param_error`` (the parameter error of a full fit) is left empty: ``airr.fit`` is not on this
+branch; the column is there for when it is.
+
+Bad input (a config typo or wrong type, an unknown MTF method, a bad scene or setting) exits
+with status 2 and one line on stderr; other failures with status 1, also one line
+(``AIRR_DEBUG=1`` re-raises them). The config and error handling follow ``airr.synth``.
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import hydra
+from hydra.core.config_store import ConfigStore
+from omegaconf import DictConfig, OmegaConf
+
+from airr.bench.stability import StabilityConfig
+from airr.model import ModelSetting
+from airr.model.select import MTF_METHODS
+from airr.synth import CONF_DIR, _one_line
+
+__all__ = ["BenchConfig", "BenchError", "SceneCase", "SweepConfig", "main", "run"]
+
+PROG = "airr-bench"
+
+
+@dataclass
+class SceneCase:
+    """One benchmark scene: the geometry that differs from SceneConfig's defaults and the
+    sheet's parameters to image it with."""
+
+    name: str = "normal"
+    floating_distance_mm: float = 100.0
+    observation_angle_deg: float = 0.0
+    retroreflector_distance_mm: float = 150.0
+    a: float = 600.0
+    c_mm: float = 0.3
+    mu: float = 0.8
+
+
+@dataclass
+class SweepConfig:
+    """The sweep (``conf/bench/*.yaml``): scenes x resolutions x (variants x spps + analytic)
+    x MTF methods."""
+
+    mode: str = "quick"
+    scenes: list[SceneCase] = field(default_factory=lambda: [SceneCase()])
+    resolutions: list[int] = field(default_factory=lambda: [48])
+    spps: list[int] = field(default_factory=lambda: [16, 64])
+    #: rendered variants; each is run at every spp (its own spp is ignored) and resolution
+    variants: list[ModelSetting] = field(default_factory=lambda: [ModelSetting()])
+    analytic: bool = True  #: also the analytic model (scenes at 0 deg only)
+    mtf_methods: list[str] = field(default_factory=lambda: ["exact", "surrogate"])
+    reference_spp: int = 256
+    reference_k_lobes: float = 20.0
+    repeats: int = 1  #: timed calls per measurement (median)
+    gradient: bool = False  #: also time a gradient pass
+    f_max: float = 1.0  #: band of the MTF error (lp/mm)
+    stability: StabilityConfig = field(default_factory=lambda: StabilityConfig(enabled=False))
+
+
+@dataclass
+class BenchConfig:
+    """The schema of ``conf/bench.yaml``."""
+
+    out: str = "outputs/bench-quick"  #: output folder (relative: to the start directory)
+    prefix: str = ""  #: file name prefix ("" : the sweep's mode)
+    bench: SweepConfig = field(default_factory=SweepConfig)
+    model: ModelSetting = field(default_factory=lambda: ModelSetting(kind="auto"))
+    auto_resolution: int = 64  #: resolution at which the model's pick is resolved per scene
+
+
+ConfigStore.instance().store(name="bench_schema", node=BenchConfig)
+
+
+class BenchError(ValueError):
+    """Bad input to :func:`run`; the message names it."""
+
+
+def _scene(case: SceneCase, resolution: int):
+    from airr.render.scene import SceneConfig
+
+    return SceneConfig(
+        floating_distance_mm=case.floating_distance_mm,
+        observation_angle_deg=case.observation_angle_deg,
+        retroreflector_distance_mm=case.retroreflector_distance_mm,
+        resolution=resolution,
+    )
+
+
+def _check(cfg: BenchConfig) -> None:
+    sw = cfg.bench
+    bad = [m for m in sw.mtf_methods if m not in MTF_METHODS]
+    if bad or not sw.mtf_methods:
+        raise BenchError(f"{PROG}: bench.mtf_methods={list(sw.mtf_methods)!r}; allowed: a non-empty list of {', '.join(MTF_METHODS)}")
+    if not sw.scenes or not sw.resolutions or (not sw.spps and sw.variants):
+        raise BenchError(f"{PROG}: bench.scenes, bench.resolutions and bench.spps must not be empty")
+    for v in sw.variants:
+        if v.kind != "rendered":
+            raise BenchError(f"{PROG}: bench.variants holds kind={v.kind!r}; variants are rendered (use bench.analytic)")
+    try:
+        for case in sw.scenes:
+            for r in sw.resolutions:
+                _scene(case, r).validate()
+        for v in sw.variants:
+            v.validate()
+        cfg.model.validate()
+    except ValueError as exc:
+        raise BenchError(f"{PROG}: {exc}") from None
+
+
+def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, command: str | None = None,
+        progress=print) -> dict[str, Path]:
+    """Runs the benchmark on a composed config; returns the files written (name -> path).
+
+    Raises:
+        BenchError: bad input (nothing written).
+    """
+    from airr.bench.charts import plot_stability, plot_time_vs_error, write_csv
+    from airr.bench.sweep import COLUMNS, measure_setting
+    from airr.model import measure_references, reference_setting, resolve_setting
+
+    if isinstance(cfg, DictConfig):
+        cfg = OmegaConf.to_object(cfg)
+    _check(cfg)
+    sw = cfg.bench
+    out = Path(cfg.out).expanduser()
+    out = out if out.is_absolute() else Path(cwd or os.getcwd()) / out
+    prefix = cfg.prefix or sw.mode
+    t_start = time.perf_counter()
+    rows: list[dict] = []
+    for case in sw.scenes:
+        for res in sw.resolutions:
+            scene = _scene(case, res)
+            ref_setting = reference_setting(scene, spp=sw.reference_spp, k_lobes=sw.reference_k_lobes)
+            refs = measure_references(scene, case.a, case.c_mm, case.mu, setting=ref_setting, f_max=sw.f_max,
+                                      methods=list(sw.mtf_methods))
+            progress(f"{PROG}: {case.name} {res}px: reference {ref_setting.name()} "
+                     f"(noise floor {refs[sw.mtf_methods[0]].noise_floor:.4f})")
+            settings = [v.replace(spp=spp) for v in sw.variants for spp in sw.spps]
+            if sw.analytic:
+                settings.insert(0, ModelSetting(kind="analytic"))
+            for s in settings:
+                if s.why_invalid(scene) is not None:
+                    continue  # the analytic model off 0 deg: never run, never on the chart
+                new = measure_setting(s, scene, case.a, case.c_mm, case.mu, refs, scene_name=case.name,
+                                      repeats=sw.repeats, gradient=sw.gradient, f_max=sw.f_max)
+                rows.extend(new)
+                progress(f"{PROG}:   {s.name():34s} {new[0]['wall_time_s']:7.3f} s  error "
+                         + " ".join(f"{r['mtf_method']} {r['mtf_error']:.4f}" for r in new) + (f" ({new[0]['note']})" if new[0]["note"] else ""))
+    files = {"sweep_csv": write_csv(out / f"{prefix}_sweep.csv", rows, COLUMNS)}
+    files["time_vs_error_png"] = plot_time_vs_error(
+        rows, out / f"{prefix}_time_vs_error.png",
+        title=f"airr-bench {sw.mode}: wall time vs MTF error against a {sw.reference_spp}-spp, "
+              f"K={sw.reference_k_lobes:g} reference (same resolution, same estimator)")
+    # --- the model config's pick per scene ------------------------------------------------
+    auto_rows = []
+    for case in sw.scenes:
+        scene = _scene(case, cfg.auto_resolution)
+        picked, choice = resolve_setting(cfg.model, scene, case.a, case.c_mm, case.mu)
+        auto_rows.append({
+            "scene": case.name, "observation_angle_deg": case.observation_angle_deg,
+            "floating_distance_mm": case.floating_distance_mm, "resolution": cfg.auto_resolution,
+            "model": cfg.model.name(), "picked": picked.name(),
+            "mtf_error": choice.mtf_error if choice else float("nan"),
+            "tolerance": choice.effective_tolerance if choice else float("nan"),
+            "reason": choice.reason if choice else "the model config names a setting; nothing to pick",
+        })
+        progress(f"{PROG}: {cfg.model.name()} on {case.name}: {auto_rows[-1]['reason']}")
+    files["auto_csv"] = write_csv(out / f"{prefix}_auto.csv", auto_rows, list(auto_rows[0]))
+    if sw.stability.enabled:
+        from airr.bench.stability import C_COLUMNS, INIT_COLUMNS, run_stability
+
+        init_rows, c_rows = run_stability(sw.stability, progress=lambda s: progress(f"{PROG}: {s}"))
+        files["stability_init_csv"] = write_csv(out / f"{prefix}_stability_init.csv", init_rows, INIT_COLUMNS)
+        files["stability_c_csv"] = write_csv(out / f"{prefix}_stability_c.csv", c_rows, C_COLUMNS)
+        st = sw.stability
+        files["stability_png"] = plot_stability(
+            init_rows, c_rows, out / f"{prefix}_stability.png",
+            title=f"1-D stability study of Eq. 6 at 0 deg (analytic model vs renderer captures; not the full fit): "
+                  f"L = {st.floating_distance_mm:g} mm, {st.resolution} px, a = {st.a:g}, c = {st.c_mm:g} mm")
+    cmd = out / f"{prefix}_command.txt"
+    cmd.write_text((command or "python -m airr.bench (called from Python)") + "\n")
+    files["command_txt"] = cmd
+    progress(f"{PROG}: wrote {len(files)} files to {out} in {time.perf_counter() - t_start:.1f} s")
+    return files
+
+
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="bench")
+def _app(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.utils import get_original_cwd
+
+    overrides = list(HydraConfig.get().overrides.task)
+    command = " ".join(["python -m airr.bench", *map(shlex.quote, overrides)])
+    try:
+        run(cfg, cwd=get_original_cwd(), command=command)
+    except BenchError as exc:
+        _fail(str(exc), 2)
+    except Exception as exc:  # a failure that is not bad input: still one line
+        if os.environ.get("AIRR_DEBUG"):
+            raise
+        _fail(f"{type(exc).__name__}: {_one_line(exc)} (AIRR_DEBUG=1 shows the traceback)", 1)
+
+
+def _fail(message: str, status: int) -> None:
+    text = message if message.startswith(PROG) else f"{PROG}: {message}"
+    print(" ".join(text.split()), file=sys.stderr, flush=True)
+    sys.exit(status)
+
+
+def _precheck(argv: list[str]) -> None:
+    """Composes the config the way the app will, so a typo or wrong type is one line."""
+    from hydra import compose, initialize_config_dir
+    from hydra._internal.utils import get_args_parser
+
+    args, _ = get_args_parser().parse_known_args(argv)
+    if args.multirun or args.help or args.hydra_help or args.info or args.shell_completion:
+        return
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="bench"):
+            cfg = compose(config_name="bench", overrides=list(args.overrides))
+            _check(OmegaConf.to_object(cfg))
+    except BenchError:
+        raise
+    except Exception as exc:
+        raise BenchError(f"{PROG}: bad config: {_one_line(exc)}") from None
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of ``airr-bench`` (``python -m airr.bench``); ``argv`` defaults to
+    ``sys.argv[1:]``."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        _precheck(argv)
+    except BenchError as exc:
+        _fail(str(exc), 2)
+    sys.argv = [sys.argv[0], *argv]
+    _app()
+
+
+if __name__ == "__main__":
+    main()

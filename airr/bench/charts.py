@@ -1,0 +1,213 @@
+"""Benchmark tables and charts: CSV in and out, the Pareto front, time-against-error charts.
+
+* :func:`write_csv` / :func:`read_csv`: rows of dicts with a fixed column order; NaN is written
+  as an empty cell (and read back as NaN).
+* :func:`pareto_front`: the points no other point beats in both time and error.
+* :func:`plot_time_vs_error`: one panel per scene, wall time against MTF error on log axes,
+  the Pareto front drawn and its points labelled.
+* :func:`plot_stability`: the 1-D stability study of Eq. 6 (:mod:`airr.bench.stability`).
+
+Matplotlib is imported inside the plotting functions with the non-interactive Agg backend.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+__all__ = ["pareto_front", "plot_stability", "plot_time_vs_error", "read_csv", "write_csv"]
+
+
+def _cell(v) -> str:
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.6g}"
+    return str(v)
+
+
+def write_csv(path: str | Path, rows: Iterable[dict], columns: Sequence[str]) -> Path:
+    """Writes ``rows`` (dicts) with ``columns`` in order; NaN as an empty cell."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(columns)
+        for r in rows:
+            w.writerow([_cell(r.get(c, "")) for c in columns])
+    return path
+
+
+def _parse(v: str):
+    if v == "":
+        return math.nan
+    if v in ("True", "False"):
+        return v == "True"
+    try:
+        x = float(v)
+    except ValueError:
+        return v
+    return int(x) if x.is_integer() and "." not in v and "e" not in v.lower() else x
+
+
+def read_csv(path: str | Path) -> list[dict]:
+    """Rows of a CSV written by :func:`write_csv` (numbers, booleans and NaN parsed back)."""
+    with open(path, newline="") as fh:
+        return [{k: _parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+
+
+def pareto_front(points: Sequence[tuple[float, float]]) -> list[int]:
+    """Indices of the Pareto-optimal points (minimise both coordinates), by increasing x.
+
+    A point is on the front when no other point is at most as large in both coordinates and
+    smaller in one. NaN points are never on it.
+    """
+    idx = [i for i, (x, y) in enumerate(points) if not (math.isnan(x) or math.isnan(y))]
+    idx.sort(key=lambda i: (points[i][0], points[i][1]))
+    front, best = [], math.inf
+    for i in idx:
+        if points[i][1] < best:
+            front.append(i)
+            best = points[i][1]
+    return front
+
+
+def _style(row: dict) -> tuple[str, str]:
+    """(colour, marker) of a row: colour by model variant, marker by MTF method."""
+    if row["kind"] == "analytic":
+        colour = "black"
+    elif row.get("stray_paths") is True:
+        colour = "tab:purple"
+    elif row.get("effective_area") is False:
+        colour = "tab:orange"
+    elif row.get("angle_dependent_shift") is False:
+        colour = "tab:green"
+    elif float(row.get("k_lobes", 10)) < 10:
+        colour = "tab:red"
+    else:
+        colour = "tab:blue"
+    return colour, ("o" if row["mtf_method"] == "exact" else "^")
+
+
+_LEGEND = (
+    ("tab:blue", "rendered, all terms (K=10)"),
+    ("tab:green", "normal-incidence shift tables"),
+    ("tab:orange", "no effective-area weight"),
+    ("tab:red", "lower lobe truncation K"),
+    ("tab:purple", "+ stray paths"),
+    ("black", "analytic (0 deg only)"),
+)
+
+
+def plot_time_vs_error(rows: Sequence[dict], path: str | Path, *, title: str = "", time_key: str = "wall_time_s",
+                       error_key: str = "mtf_error") -> Path:
+    """Time against MTF error (log-log), one panel per scene, the Pareto front marked.
+
+    Each point is one (setting, resolution, estimator); the front (per scene) is drawn as a
+    step line and its points are labelled with the setting's name, resolution and estimator.
+    The reference's noise floor (its largest value in the panel) is a dotted line: errors
+    below it are not resolved.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    scenes = list(dict.fromkeys(r["scene"] for r in rows))
+    fig, axes = plt.subplots(1, len(scenes), figsize=(6.5 * len(scenes), 5.2), squeeze=False)
+    for ax, name in zip(axes[0], scenes):
+        sub = [r for r in rows if r["scene"] == name]
+        pts = [(float(r[time_key]), max(float(r[error_key]), 1e-5)) for r in sub]
+        for r, (x, y) in zip(sub, pts):
+            colour, marker = _style(r)
+            size = 14 + 10 * math.log2(max(int(r["resolution"]) // 32, 1))
+            ax.scatter(x, y, s=size, c=colour, marker=marker, alpha=0.75, edgecolors="none")
+        front = pareto_front(pts)
+        fx = [pts[i][0] for i in front]
+        fy = [pts[i][1] for i in front]
+        if front:
+            ax.step(fx, fy, where="post", color="0.3", lw=1.2, zorder=0)
+            ax.scatter(fx, fy, s=90, facecolors="none", edgecolors="k", lw=1.2, label="Pareto front")
+            for i in front:
+                r = sub[i]
+                ax.annotate(f"{r['setting']} {int(r['resolution'])}px {r['mtf_method']}", pts[i], fontsize=6.5,
+                            xytext=(4, 3), textcoords="offset points")
+        floor = max((float(r["ref_noise_floor"]) for r in sub), default=math.nan)
+        if not math.isnan(floor):
+            ax.axhline(floor, color="0.5", ls=":", lw=1)
+            ax.text(ax.get_xlim()[0], floor, " reference noise floor", va="bottom", fontsize=7, color="0.4")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        s0 = sub[0]
+        ax.set_title(f"{name}: {s0['observation_angle_deg']:g} deg, L = {s0['floating_distance_mm']:g} mm, "
+                     f"a = {s0['a']:g}, c = {s0['c_mm']:g} mm", fontsize=9)
+        ax.set_xlabel(f"{time_key} (s, primal render + MTF)")
+        ax.set_ylabel("MTF error: max |MTF - MTF_ref|, f <= 1 lp/mm")
+        ax.grid(True, which="both", alpha=0.25)
+    handles = [Line2D([], [], marker="s", ls="", color=c, label=t) for c, t in _LEGEND]
+    handles += [Line2D([], [], marker="o", ls="", color="0.4", label="exact MTF"),
+                Line2D([], [], marker="^", ls="", color="0.4", label="surrogate MTF"),
+                Line2D([], [], marker="o", ls="-", mfc="none", color="k", label="Pareto front (size: resolution)")]
+    fig.legend(handles=handles, loc="lower center", ncol=5, fontsize=8, frameon=False)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0.09, 1, 0.97))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_stability(init_rows: Sequence[dict], c_rows: Sequence[dict], path: str | Path, *, title: str = "") -> Path:
+    """Two panels: success rate of the 1-D recovery of a against the initial guess's distance
+    (one line per spp and noise level), and the relative error of c's estimate against
+    c / diffraction blur (log-log, median and range over seeds)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5))
+    keys = list(dict.fromkeys((r["spp"], r["noise_std"]) for r in init_rows))
+    cmap = plt.get_cmap("viridis")
+    for j, (spp, noise) in enumerate(keys):
+        sub = [r for r in init_rows if r["spp"] == spp and r["noise_std"] == noise]
+        ratios = sorted(set(float(r["init_ratio"]) for r in sub))
+        rate = [np.mean([bool(r["success"]) for r in sub if float(r["init_ratio"]) == q]) for q in ratios]
+        ax1.plot(ratios, rate, marker="o", color=cmap(j / max(len(keys) - 1, 1)), label=f"{spp} spp, noise {noise:g}")
+    ax1.set_xscale("log")
+    ax1.axvline(1.0, color="0.6", lw=0.8)
+    ax1.set_xlabel("initial guess a0 / a_true (log)")
+    ax1.set_ylabel("success rate (|a_hat / a_true - 1| < tolerance)")
+    ax1.set_ylim(-0.05, 1.05)
+    ax1.set_title("recovery of a at 0 deg from an initial guess (1-D Eq. 6, Nelder-Mead)", fontsize=9)
+    ax1.grid(True, which="both", alpha=0.25)
+    ax1.legend(fontsize=7)
+    noises = list(dict.fromkeys(float(r["noise_std"]) for r in c_rows))
+    for j, noise in enumerate(noises):
+        sub = [r for r in c_rows if float(r["noise_std"]) == noise]
+        ratios = sorted(set(float(r["c_over_blur"]) for r in sub))
+        errs = [[abs(float(r["rel_error"])) for r in sub if float(r["c_over_blur"]) == q] for q in ratios]
+        med = [max(np.median(e), 1e-5) for e in errs]
+        lo = [max(min(e), 1e-5) for e in errs]
+        hi = [max(max(e), 1e-5) for e in errs]
+        colour = plt.get_cmap("plasma")(j / max(len(noises) - 1, 1) * 0.8)
+        ax2.plot(ratios, med, marker="o", color=colour, label=f"noise {noise:g} (median over seeds)")
+        ax2.fill_between(ratios, lo, hi, color=colour, alpha=0.15)
+    ax2.set_xscale("log")
+    ax2.set_yscale("log")
+    ax2.set_xlabel("c / diffraction blur (c a / (pi R))")
+    ax2.set_ylabel("|c_hat / c_true - 1|")
+    ax2.set_title("estimate of c at 0 deg, a known (1-D Eq. 6, bounded search)", fontsize=9)
+    ax2.grid(True, which="both", alpha=0.25)
+    ax2.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,121 @@
+"""airr-bench: the quick mode end to end (CI), its configs, the sweep's rows, CSV and Pareto front."""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+import airr
+from airr.bench import COLUMNS, PeakRSS, measure_setting, pareto_front, read_csv, write_csv
+from airr.bench.app import CONF_DIR, BenchConfig
+from airr.model import ModelSetting, measure_references
+
+
+def _run_app(*overrides: str, cwd) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env.pop("AIRR_DEBUG", None)
+    return subprocess.run([sys.executable, "-m", "airr.bench", *overrides], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.mark.slow
+def test_quick_mode_writes_the_csv_charts_and_the_auto_pick(tmp_path, repo_root):
+    out = tmp_path / "b"
+    proc = _run_app(f"out={out}", cwd=repo_root)
+    assert proc.returncode == 0, proc.stderr
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["quick_auto.csv", "quick_command.txt", "quick_sweep.csv", "quick_time_vs_error.png"]
+    rows = read_csv(out / "quick_sweep.csv")
+    assert list(rows[0]) == list(COLUMNS)
+    # analytic + 2 variants x 2 spp, each with both estimators
+    assert len(rows) == 2 * 5
+    assert {r["mtf_method"] for r in rows} == {"exact", "surrogate"}
+    for r in rows:
+        assert r["wall_time_s"] > 0 and r["grad_time_s"] > 0 and r["peak_rss_mb"] > 0
+        assert 0 <= r["mtf_error"] < 0.5
+        assert math.isnan(r["param_error"])  # airr.fit is not on this branch: left empty, not faked
+    # more samples, smaller error (same seed, same scene): the MTF noise falls
+    exact = {(r["setting"]): r["mtf_error"] for r in rows if r["mtf_method"] == "exact"}
+    assert exact["rendered spp64 K10"] < exact["rendered spp16 K10"]
+    auto = read_csv(out / "quick_auto.csv")
+    assert auto[0]["picked"] == "analytic os2 K10" and auto[0]["reason"].startswith("Picked 'analytic os2 K10'")
+    assert (out / "quick_command.txt").read_text().startswith("python -m airr.bench out=")
+    assert (out / "quick_time_vs_error.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("bench.mtf_methods=[fast]", "bench.mtf_methods=['fast']; allowed: a non-empty list of exact, surrogate"),
+        ("bench.nope=1", "bad config"),
+        ("bench.spps=one", "bad config"),
+        ("model.kind=mc", "kind='mc' is unknown"),
+    ],
+)
+def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, override, message):
+    from airr.bench.app import main
+
+    with pytest.raises(SystemExit) as exc:
+        main([override, f"out={tmp_path / 'x'}"])
+    assert exc.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("airr-bench: ") and message in lines[0]
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("bench", ["quick", "full"])
+@pytest.mark.parametrize("model", ["rendered", "analytic", "auto"])
+def test_every_config_composes(bench, model):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="test"):
+        cfg = OmegaConf.to_object(compose(config_name="bench", overrides=[f"bench={bench}", f"model={model}"]))
+    assert isinstance(cfg, BenchConfig)
+    assert cfg.bench.mode == bench
+    assert isinstance(cfg.model, ModelSetting) and cfg.model.kind == model
+    cfg.model.validate()
+    for case in cfg.bench.scenes:
+        airr.SceneConfig(floating_distance_mm=case.floating_distance_mm,
+                         observation_angle_deg=case.observation_angle_deg,
+                         retroreflector_distance_mm=case.retroreflector_distance_mm).validate()
+
+
+def test_measure_setting_rows_and_refusals():
+    scene = airr.SceneConfig(resolution=32)
+    refs = measure_references(scene, 600.0, 0.3, 0.8, setting=ModelSetting(spp=32))
+    rows = measure_setting(ModelSetting(spp=8), scene, 600.0, 0.3, 0.8, refs, scene_name="t")
+    assert [r["mtf_method"] for r in rows] == ["exact", "surrogate"]
+    assert set(rows[0]) == set(COLUMNS)
+    with pytest.raises(ValueError, match="measure the reference at the setting's resolution"):
+        measure_setting(ModelSetting(spp=8, resolution=48), scene, 600.0, 0.3, 0.8, refs)
+    oblique = scene.replace(observation_angle_deg=20.0)
+    with pytest.raises(ValueError, match="valid only at observation angle 0"):
+        measure_setting(ModelSetting(kind="analytic"), oblique, 600.0, 0.3, 0.8, refs)
+
+
+def test_pareto_front_known_answer():
+    pts = [(1.0, 0.5), (2.0, 0.2), (1.5, 0.6), (3.0, 0.2), (4.0, 0.05), (0.5, math.nan), (2.0, 0.1)]
+    assert pareto_front(pts) == [0, 6, 4]
+    assert pareto_front([]) == []
+
+
+def test_csv_round_trip(tmp_path):
+    rows = [{"a": 1, "b": 0.25, "c": True, "d": math.nan, "e": "x y"}]
+    path = write_csv(tmp_path / "t.csv", rows, ["a", "b", "c", "d", "e"])
+    back = read_csv(path)
+    assert back[0]["a"] == 1 and back[0]["b"] == 0.25 and back[0]["c"] is True and back[0]["e"] == "x y"
+    assert math.isnan(back[0]["d"])
+
+
+def test_peak_rss_sees_an_allocation():
+    with PeakRSS() as mem:
+        block = bytearray(64 * 2**20)
+        block[::4096] = b"\x01" * len(block[::4096])
+        import time
+
+        time.sleep(0.05)
+    assert mem.peak_mb - mem.start_mb > 32
+    del block
