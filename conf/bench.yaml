@@ -1,7 +1,7 @@
 # airr-bench: speed against MTF accuracy of the model settings (issue 6), airr.bench.app.
 #
 #   python -m airr.bench                    # bench=quick (CI, < 2 min) into outputs/bench-quick
-#   python -m airr.bench bench=full         # the committed sweep: data/benchmarks/full_*
+#   OMP_WAIT_POLICY=PASSIVE python -m airr.bench bench=full out=data/benchmarks   # the committed sweep
 #   python -m airr.bench model=rendered     # record a fixed setting instead of model=auto's pick
 #
 # The schema is airr.bench.app.BenchConfig (registered as bench_schema): unknown keys and wrong

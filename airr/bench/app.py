@@ -8,7 +8,7 @@ A Hydra app over :func:`run`; the config is ``conf/bench.yaml`` with the schema
 (default ``model=auto``). Examples::
 
     python -m airr.bench                                  # quick, into outputs/bench-quick
-    python -m airr.bench bench=full                       # the committed data/benchmarks/full_*
+    OMP_WAIT_POLICY=PASSIVE python -m airr.bench bench=full out=data/benchmarks   # the committed files
     python -m airr.bench bench=quick out=/tmp/b bench.spps=[16]
 
 For every scene and resolution it measures a reference (:func:`airr.model.measure_reference`,
@@ -156,6 +156,9 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
     out = Path(cfg.out).expanduser()
     out = out if out.is_absolute() else Path(cwd or os.getcwd()) / out
     prefix = cfg.prefix or sw.mode
+    if os.environ.get("OMP_WAIT_POLICY", "").upper() != "PASSIVE":
+        progress(f"{PROG}: note: OMP_WAIT_POLICY is not PASSIVE; on a busy machine torch's OpenMP threads "
+                 "spin-wait and the analytic model's times grow 10-20x (measured)")
     t_start = time.perf_counter()
     rows: list[dict] = []
     for case in sw.scenes:
@@ -221,7 +224,8 @@ def _app(cfg: DictConfig) -> None:
     from hydra.utils import get_original_cwd
 
     overrides = list(HydraConfig.get().overrides.task)
-    command = " ".join(["python -m airr.bench", *map(shlex.quote, overrides)])
+    env = [f"OMP_WAIT_POLICY={os.environ['OMP_WAIT_POLICY']}"] if "OMP_WAIT_POLICY" in os.environ else []
+    command = " ".join([*env, "python -m airr.bench", *map(shlex.quote, overrides)])
     try:
         run(cfg, cwd=get_original_cwd(), command=command)
     except BenchError as exc:

@@ -112,6 +112,7 @@ def plot_time_vs_error(rows: Sequence[dict], path: str | Path, *, title: str = "
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
+    from matplotlib.ticker import NullFormatter
 
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     fig, axes = plt.subplots(1, len(scenes), figsize=(6.5 * len(scenes), 5.2), squeeze=False)
@@ -128,16 +129,23 @@ def plot_time_vs_error(rows: Sequence[dict], path: str | Path, *, title: str = "
         if front:
             ax.step(fx, fy, where="post", color="0.3", lw=1.2, zorder=0)
             ax.scatter(fx, fy, s=90, facecolors="none", edgecolors="k", lw=1.2, label="Pareto front")
-            for i in front:
+            labels: dict[tuple[float, float], list[str]] = {}
+            for i in front:  # one label per point: the exact and surrogate rows of a setting coincide
                 r = sub[i]
-                ax.annotate(f"{r['setting']} {int(r['resolution'])}px {r['mtf_method']}", pts[i], fontsize=6.5,
-                            xytext=(4, 3), textcoords="offset points")
+                key = pts[i]
+                head = f"{r['setting']} {int(r['resolution'])}px"
+                labels.setdefault(key, [head])
+                labels[key].append(r["mtf_method"])
+            for (x, y), (head, *methods) in labels.items():
+                ax.annotate(f"{head} ({'+'.join(dict.fromkeys(methods))})", (x, y), fontsize=6.5,
+                            xytext=(4, 3 + 7 * (len(labels) % 2)), textcoords="offset points")
         floor = max((float(r["ref_noise_floor"]) for r in sub), default=math.nan)
         if not math.isnan(floor):
             ax.axhline(floor, color="0.5", ls=":", lw=1)
             ax.text(ax.get_xlim()[0], floor, " reference noise floor", va="bottom", fontsize=7, color="0.4")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
         s0 = sub[0]
         ax.set_title(f"{name}: {s0['observation_angle_deg']:g} deg, L = {s0['floating_distance_mm']:g} mm, "
                      f"a = {s0['a']:g}, c = {s0['c_mm']:g} mm", fontsize=9)
@@ -160,16 +168,18 @@ def plot_time_vs_error(rows: Sequence[dict], path: str | Path, *, title: str = "
 
 
 def plot_stability(init_rows: Sequence[dict], c_rows: Sequence[dict], path: str | Path, *, title: str = "") -> Path:
-    """Two panels: success rate of the 1-D recovery of a against the initial guess's distance
-    (one line per spp and noise level), and the relative error of c's estimate against
-    c / diffraction blur (log-log, median and range over seeds)."""
+    """Three panels: success rate of the 1-D recovery of a against the initial guess's distance
+    (one line per spp and noise level), the same fits' error of a against spp, and the
+    relative error of c's estimate against c / diffraction blur (log-log, median and range
+    over seeds)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.ticker import NullFormatter
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5))
+    fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(18, 5))
     keys = list(dict.fromkeys((r["spp"], r["noise_std"]) for r in init_rows))
     cmap = plt.get_cmap("viridis")
     for j, (spp, noise) in enumerate(keys):
@@ -178,13 +188,38 @@ def plot_stability(init_rows: Sequence[dict], c_rows: Sequence[dict], path: str 
         rate = [np.mean([bool(r["success"]) for r in sub if float(r["init_ratio"]) == q]) for q in ratios]
         ax1.plot(ratios, rate, marker="o", color=cmap(j / max(len(keys) - 1, 1)), label=f"{spp} spp, noise {noise:g}")
     ax1.set_xscale("log")
+    all_ratios = sorted(set(float(r["init_ratio"]) for r in init_rows))
+    ax1.set_xticks(all_ratios, [f"{q:g}" for q in all_ratios], fontsize=7)
+    ax1.xaxis.set_minor_formatter(NullFormatter())
     ax1.axvline(1.0, color="0.6", lw=0.8)
     ax1.set_xlabel("initial guess a0 / a_true (log)")
     ax1.set_ylabel("success rate (|a_hat / a_true - 1| < tolerance)")
     ax1.set_ylim(-0.05, 1.05)
-    ax1.set_title("recovery of a at 0 deg from an initial guess (1-D Eq. 6, Nelder-Mead)", fontsize=9)
+    ax1.set_title("recovery of a from an initial guess (1-D Eq. 6, Nelder-Mead);\n"
+                  "lines of equal rate overlap", fontsize=9)
     ax1.grid(True, which="both", alpha=0.25)
     ax1.legend(fontsize=7)
+    # the same fits: |a_hat / a - 1| against spp (the start does not matter where the rate is flat)
+    spps = sorted(set(int(r["spp"]) for r in init_rows))
+    for j, noise in enumerate(dict.fromkeys(float(r["noise_std"]) for r in init_rows)):
+        med, lo, hi = [], [], []
+        for spp in spps:
+            e = [abs(float(r["rel_error"])) for r in init_rows if int(r["spp"]) == spp and float(r["noise_std"]) == noise]
+            med.append(max(np.median(e), 1e-5))
+            lo.append(max(min(e), 1e-5))
+            hi.append(max(max(e), 1e-5))
+        colour = plt.get_cmap("plasma")(j / 3)
+        ax3.plot(spps, med, marker="o", color=colour, label=f"noise {noise:g} (median; band: range)")
+        ax3.fill_between(spps, lo, hi, color=colour, alpha=0.12)
+    ax3.set_xscale("log")
+    ax3.set_yscale("log")
+    ax3.set_xticks(spps, [str(v) for v in spps])
+    ax3.xaxis.set_minor_formatter(NullFormatter())
+    ax3.set_xlabel("capture spp (log)")
+    ax3.set_ylabel("|a_hat / a_true - 1| over seeds and starts")
+    ax3.set_title("error of a against the capture's samples per pixel", fontsize=9)
+    ax3.grid(True, which="both", alpha=0.25)
+    ax3.legend(fontsize=7)
     noises = list(dict.fromkeys(float(r["noise_std"]) for r in c_rows))
     for j, noise in enumerate(noises):
         sub = [r for r in c_rows if float(r["noise_std"]) == noise]
@@ -198,6 +233,7 @@ def plot_stability(init_rows: Sequence[dict], c_rows: Sequence[dict], path: str 
         ax2.fill_between(ratios, lo, hi, color=colour, alpha=0.15)
     ax2.set_xscale("log")
     ax2.set_yscale("log")
+    ax2.xaxis.set_minor_formatter(NullFormatter())
     ax2.set_xlabel("c / diffraction blur (c a / (pi R))")
     ax2.set_ylabel("|c_hat / c_true - 1|")
     ax2.set_title("estimate of c at 0 deg, a known (1-D Eq. 6, bounded search)", fontsize=9)

@@ -193,7 +193,7 @@ def measure_references(
 # --- candidates and the choice ----------------------------------------------------------------
 
 
-def default_candidates(scene: SceneConfig, spps: tuple[int, ...] = (16, 64, 256)) -> list[ModelSetting]:
+def default_candidates(scene: SceneConfig, spps: tuple[int, ...] = (16, 64, 256, 1024)) -> list[ModelSetting]:
     """The candidates of ``model=auto``: the analytic model, then the renderer at each spp
     with the normal-incidence shift tables and with the angle-dependent ones (K = 10, no
     stray paths), in cost order. The analytic model is listed for every scene and skipped

@@ -37,16 +37,20 @@ KINDS = ("rendered", "analytic")
 #: the kind and the rest per scene with :func:`airr.model.select_model`).
 CONFIG_KINDS = (*KINDS, "auto")
 
-# Rough cost model of one image on the 2-core CPU (airr-bench measures the real times; these
-# only order candidates before anything is measured). Rendered: a fixed overhead plus a time
-# per camera sample, times a factor per extra term. Analytic: a fixed overhead plus a time
-# per FFT cell (measured: 0.06 s at the default scene, 64 px, oversample 2, a ~1000² grid).
+# Rough cost model of one image on the 2-core CPU with OMP_WAIT_POLICY=PASSIVE (airr-bench
+# measures the real times; these only order candidates before anything is measured).
+# Rendered: a fixed overhead plus a time per camera sample, times a factor per extra term.
+# Analytic: a fixed overhead plus a time per cell of its FFT grid, whose side is the ROI's
+# cells (resolution x oversample) plus a padding on each side of ~1.4x that for the typical
+# PSF reach (a = 600 at R = 250 mm, K = 10: 18 mm of a 12.8 mm view). Measured: 0.05 s at
+# 64 px, 0.2 s at 128 px (oversample 2); with torch's default OpenMP spin-waiting on an
+# oversubscribed machine the same calls took 10-20x longer.
 _RENDER_OVERHEAD_S = 0.02
 _RENDER_S_PER_SAMPLE = 0.2e-6
 _TERM_FACTOR = {"stray_paths": 1.0, "effective_area": 0.05, "angle_dependent_shift": 0.05}
 _ANALYTIC_OVERHEAD_S = 0.01
-_ANALYTIC_S_PER_CELL = 5e-8
-_ANALYTIC_TYPICAL_PAD_CELLS = 400  # per side, a = 600 at R = 250 mm, oversample 2
+_ANALYTIC_S_PER_CELL = 2e-7
+_ANALYTIC_PAD_RATIO = 1.4
 
 
 @dataclass
@@ -139,7 +143,7 @@ class ModelSetting:
         if self.kind == "auto":
             return math.nan
         if self.kind == "analytic":
-            cells = (res * self.oversample + 2 * _ANALYTIC_TYPICAL_PAD_CELLS) ** 2
+            cells = (res * self.oversample * (1.0 + 2.0 * _ANALYTIC_PAD_RATIO)) ** 2
             return _ANALYTIC_OVERHEAD_S + _ANALYTIC_S_PER_CELL * cells
         factor = 1.0 + sum(w for name, w in _TERM_FACTOR.items() if getattr(self, name))
         return _RENDER_OVERHEAD_S + _RENDER_S_PER_SAMPLE * res * res * self.spp * factor

@@ -1,5 +1,5 @@
 # bench=full: the documented sweep; its files are committed in data/benchmarks (README there).
-#   python -m airr.bench bench=full
+#   OMP_WAIT_POLICY=PASSIVE python -m airr.bench bench=full out=data/benchmarks
 # Writes data/benchmarks/full_{sweep.csv,time_vs_error.png,auto.csv,stability_*.csv,stability.png,command.txt}.
 mode: full
 scenes:
@@ -24,3 +24,4 @@ repeats: 2
 gradient: true
 stability:
   enabled: true
+  seeds: 6           # captures per spp (and per c); each fitted from every start

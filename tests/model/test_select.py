@@ -61,7 +61,7 @@ def test_auto_needs_the_renderer_with_angle_dependent_tables_when_oblique(obliqu
     assert [r.setting.kind for r in skipped] == ["analytic"]  # never run, never picked off 0 deg
     assert skipped[0].skipped == "the analytic model is valid only at observation angle 0, not 30 deg"
     normal_tables = [r for r in choice.table if not r.skipped and not r.setting.angle_dependent_shift]
-    assert len(normal_tables) == 3 and all(r.mtf_error > 1.5 * TOLERANCE for r in normal_tables)
+    assert len(normal_tables) == 4 and all(r.mtf_error > 1.5 * TOLERANCE for r in normal_tables)
     assert choice.reason.startswith("Picked 'rendered spp")
     assert "Cheaper settings failed: 'rendered spp16 K10 -adsh' had error" in choice.reason
 
