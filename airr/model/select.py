@@ -193,16 +193,21 @@ def measure_references(
 # --- candidates and the choice ----------------------------------------------------------------
 
 
-def default_candidates(scene: SceneConfig, spps: tuple[int, ...] = (16, 64, 256, 1024)) -> list[ModelSetting]:
-    """The candidates of ``model=auto``: the analytic model, then the renderer at each spp
-    with the normal-incidence shift tables and with the angle-dependent ones (K = 10, no
-    stray paths), in cost order. The analytic model is listed for every scene and skipped
-    (with the reason) where it is not valid."""
+def default_candidates(scene: SceneConfig, spps: tuple[int, ...] = (16, 64, 256, 1024),
+                       wide_lobe_spps: tuple[int, ...] = (256, 1024)) -> list[ModelSetting]:
+    """The candidates of ``model=auto``: the analytic model, then the renderer at each of
+    ``spps`` with the normal-incidence shift tables and with the angle-dependent ones (K = 10,
+    no stray paths), then at each of ``wide_lobe_spps`` with K = 20 (the reference's K; the
+    K = 10 truncation alone is 0.011 off at 30 deg, measured). Tried in cost order
+    (:func:`select_model`); the analytic model is listed for every scene and skipped, with the
+    reason, where it is not valid."""
     del scene
     out = [ModelSetting(kind="analytic")]
     for spp in spps:
         out.append(ModelSetting(kind="rendered", spp=spp, angle_dependent_shift=False))
         out.append(ModelSetting(kind="rendered", spp=spp))
+    for spp in wide_lobe_spps:
+        out.append(ModelSetting(kind="rendered", spp=spp, k_lobes=20.0))
     return out
 
 

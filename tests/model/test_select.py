@@ -134,8 +134,12 @@ def test_render_dispatches_to_both_kinds():
 
 def test_cost_estimate_orders_the_defaults():
     scene = airr.SceneConfig(resolution=64)
-    costs = [s.cost_estimate_s(scene) for s in default_candidates(scene)]
-    assert costs[1:] == sorted(costs[1:])
+    cands = default_candidates(scene)
+    k10 = [s.cost_estimate_s(scene) for s in cands if s.kind == "rendered" and s.k_lobes == 10.0]
+    assert k10 == sorted(k10) and len(k10) == 8
+    assert [s.spp for s in cands if s.k_lobes == 20.0] == [256, 1024]
+    # K costs the renderer nothing: a K = 20 render is estimated like the K = 10 one
+    assert ModelSetting(spp=256, k_lobes=20.0).cost_estimate_s(scene) == ModelSetting(spp=256).cost_estimate_s(scene)
     assert ModelSetting(spp=64, stray_paths=True).cost_estimate_s(scene) > ModelSetting(spp=64).cost_estimate_s(scene)
 
 
@@ -153,3 +157,16 @@ def test_cost_estimate_orders_the_defaults():
 def test_bad_setting_raises(fields, message):
     with pytest.raises(ValueError, match=message):
         setting_from_mapping(fields)
+
+
+@pytest.mark.slow
+def test_a_tight_tolerance_when_oblique_needs_the_wider_lobe_truncation(oblique_scene):
+    """At 0.01 the K = 10 renders level off just above the tolerance (measured 0.0108-0.011,
+    the truncation's own error, not noise): the pick is a K = 20 render."""
+    scene, (a, c, mu) = oblique_scene
+    choice = select_model(scene, a, c, mu, tolerance=0.01)
+    assert choice.passed and choice.setting.kind == "rendered"
+    assert choice.setting.k_lobes == 20.0 and choice.setting.angle_dependent_shift
+    k10 = [r for r in choice.table if not r.skipped and r.setting.k_lobes == 10.0 and r.setting.angle_dependent_shift]
+    assert k10 and all(r.mtf_error > 0.01 for r in k10)
+    assert choice.reason.startswith("Picked 'rendered spp") and "K20'" in choice.reason.split(":")[0]
