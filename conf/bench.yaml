@@ -17,6 +17,7 @@ defaults:
 out: outputs/bench-quick   # bench=full: pass out=data/benchmarks
 prefix: ""                 # file name prefix; "" : the sweep's mode (quick_*, full_*)
 auto_resolution: 64        # resolution at which the model's pick is resolved per scene
+charts_only: false         # true: redraw the PNGs from the CSVs in `out` (nothing measured)
 
 hydra:
   run:

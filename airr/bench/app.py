@@ -10,6 +10,7 @@ A Hydra app over :func:`run`; the config is ``conf/bench.yaml`` with the schema
     python -m airr.bench                                  # quick, into outputs/bench-quick
     OMP_WAIT_POLICY=PASSIVE python -m airr.bench bench=full out=data/benchmarks   # the committed files
     python -m airr.bench bench=quick out=/tmp/b bench.spps=[16]
+    python -m airr.bench bench=full out=data/benchmarks charts_only=true   # redraw from the CSVs
 
 For every scene and resolution it measures a reference (:func:`airr.model.measure_reference`,
 per MTF method), then every setting (each rendered variant at each spp, the analytic model
@@ -97,6 +98,7 @@ class BenchConfig:
     bench: SweepConfig = field(default_factory=SweepConfig)
     model: ModelSetting = field(default_factory=lambda: ModelSetting(kind="auto"))
     auto_resolution: int = 64  #: resolution at which the model's pick is resolved per scene
+    charts_only: bool = False  #: redraw the PNGs from the CSVs already in ``out`` (no measuring)
 
 
 ConfigStore.instance().store(name="bench_schema", node=BenchConfig)
@@ -156,6 +158,8 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
     out = Path(cfg.out).expanduser()
     out = out if out.is_absolute() else Path(cwd or os.getcwd()) / out
     prefix = cfg.prefix or sw.mode
+    if cfg.charts_only:
+        return _redraw(out, prefix, sw, progress)
     if os.environ.get("OMP_WAIT_POLICY", "").upper() != "PASSIVE":
         progress(f"{PROG}: note: OMP_WAIT_POLICY is not PASSIVE; on a busy machine torch's OpenMP threads "
                  "spin-wait and the analytic model's times grow 10-20x (measured)")
@@ -181,10 +185,8 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
                 progress(f"{PROG}:   {s.name():34s} {new[0]['wall_time_s']:7.3f} s  error "
                          + " ".join(f"{r['mtf_method']} {r['mtf_error']:.4f}" for r in new) + (f" ({new[0]['note']})" if new[0]["note"] else ""))
     files = {"sweep_csv": write_csv(out / f"{prefix}_sweep.csv", rows, COLUMNS)}
-    files["time_vs_error_png"] = plot_time_vs_error(
-        rows, out / f"{prefix}_time_vs_error.png",
-        title=f"airr-bench {sw.mode}: wall time vs MTF error against a {sw.reference_spp}-spp, "
-              f"K={sw.reference_k_lobes:g} reference (same resolution, same estimator)")
+    t_sweep, t_stab = _titles(sw)
+    files["time_vs_error_png"] = plot_time_vs_error(rows, out / f"{prefix}_time_vs_error.png", title=t_sweep)
     # --- the model config's pick per scene ------------------------------------------------
     auto_rows = []
     for case in sw.scenes:
@@ -206,15 +208,37 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
         init_rows, c_rows = run_stability(sw.stability, progress=lambda s: progress(f"{PROG}: {s}"))
         files["stability_init_csv"] = write_csv(out / f"{prefix}_stability_init.csv", init_rows, INIT_COLUMNS)
         files["stability_c_csv"] = write_csv(out / f"{prefix}_stability_c.csv", c_rows, C_COLUMNS)
-        st = sw.stability
-        files["stability_png"] = plot_stability(
-            init_rows, c_rows, out / f"{prefix}_stability.png",
-            title=f"1-D stability study of Eq. 6 at 0 deg (analytic model vs renderer captures; not the full fit): "
-                  f"L = {st.floating_distance_mm:g} mm, {st.resolution} px, a = {st.a:g}, c = {st.c_mm:g} mm")
+        files["stability_png"] = plot_stability(init_rows, c_rows, out / f"{prefix}_stability.png", title=t_stab)
     cmd = out / f"{prefix}_command.txt"
     cmd.write_text((command or "python -m airr.bench (called from Python)") + "\n")
     files["command_txt"] = cmd
     progress(f"{PROG}: wrote {len(files)} files to {out} in {time.perf_counter() - t_start:.1f} s")
+    return files
+
+
+def _titles(sw: SweepConfig) -> tuple[str, str]:
+    st = sw.stability
+    return (
+        f"airr-bench {sw.mode}: wall time vs MTF error against a {sw.reference_spp}-spp, "
+        f"K={sw.reference_k_lobes:g} reference (same resolution, same estimator)",
+        f"1-D stability study of Eq. 6 at 0 deg (analytic model vs renderer captures; not the full fit): "
+        f"L = {st.floating_distance_mm:g} mm, {st.resolution} px, a = {st.a:g}, c = {st.c_mm:g} mm",
+    )
+
+
+def _redraw(out: Path, prefix: str, sw: SweepConfig, progress) -> dict[str, Path]:
+    """``charts_only=true``: the charts again from the CSVs in ``out`` (nothing measured)."""
+    from airr.bench.charts import plot_stability, plot_time_vs_error, read_csv
+
+    sweep = out / f"{prefix}_sweep.csv"
+    if not sweep.is_file():
+        raise BenchError(f"{PROG}: charts_only=true needs {str(sweep)!r}; run without charts_only first")
+    t_sweep, t_stab = _titles(sw)
+    files = {"time_vs_error_png": plot_time_vs_error(read_csv(sweep), out / f"{prefix}_time_vs_error.png", title=t_sweep)}
+    init, c = out / f"{prefix}_stability_init.csv", out / f"{prefix}_stability_c.csv"
+    if init.is_file() and c.is_file():
+        files["stability_png"] = plot_stability(read_csv(init), read_csv(c), out / f"{prefix}_stability.png", title=t_stab)
+    progress(f"{PROG}: redrew {len(files)} charts in {out} from its CSVs")
     return files
 
 

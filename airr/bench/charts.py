@@ -129,16 +129,14 @@ def plot_time_vs_error(rows: Sequence[dict], path: str | Path, *, title: str = "
         if front:
             ax.step(fx, fy, where="post", color="0.3", lw=1.2, zorder=0)
             ax.scatter(fx, fy, s=90, facecolors="none", edgecolors="k", lw=1.2, label="Pareto front")
-            labels: dict[tuple[float, float], list[str]] = {}
-            for i in front:  # one label per point: the exact and surrogate rows of a setting coincide
+            labels: dict[str, list] = {}
+            for i in front:  # one label per setting: its exact and surrogate points nearly coincide
                 r = sub[i]
-                key = pts[i]
                 head = f"{r['setting']} {int(r['resolution'])}px"
-                labels.setdefault(key, [head])
-                labels[key].append(r["mtf_method"])
-            for (x, y), (head, *methods) in labels.items():
+                labels.setdefault(head, [pts[i], []])[1].append(r["mtf_method"])
+            for k, (head, ((x, y), methods)) in enumerate(labels.items()):
                 ax.annotate(f"{head} ({'+'.join(dict.fromkeys(methods))})", (x, y), fontsize=6.5,
-                            xytext=(4, 3 + 7 * (len(labels) % 2)), textcoords="offset points")
+                            xytext=(6, 5 if k % 2 == 0 else -12), textcoords="offset points")
         floor = max((float(r["ref_noise_floor"]) for r in sub), default=math.nan)
         if not math.isnan(floor):
             ax.axhline(floor, color="0.5", ls=":", lw=1)

@@ -46,6 +46,18 @@ def test_quick_mode_writes_the_csv_charts_and_the_auto_pick(tmp_path, repo_root)
     assert auto[0]["picked"] == "analytic os2 K10" and auto[0]["reason"].startswith("Picked 'analytic os2 K10'")
     assert (out / "quick_command.txt").read_text().startswith("python -m airr.bench out=")
     assert (out / "quick_time_vs_error.png").stat().st_size > 10_000
+    # the charts again from the CSVs, nothing measured
+    (out / "quick_time_vs_error.png").unlink()
+    proc = _run_app(f"out={out}", "charts_only=true", cwd=repo_root)
+    assert proc.returncode == 0, proc.stderr
+    assert "redrew 1 charts" in proc.stdout and (out / "quick_time_vs_error.png").stat().st_size > 10_000
+
+
+def test_charts_only_needs_the_csvs(tmp_path):
+    from airr.bench.app import BenchError, run
+
+    with pytest.raises(BenchError, match="charts_only=true needs"):
+        run(BenchConfig(out=str(tmp_path), charts_only=True), progress=lambda s: None)
 
 
 @pytest.mark.parametrize(
