@@ -2,10 +2,12 @@
 
 :func:`select_model` renders a high-fidelity reference of the scene (:func:`reference_setting`:
 many samples, every image-forming term on, a wider lobe truncation; stray paths optional,
-see there), measures its MTF
-with the same estimator on the same ROI as every candidate, and tries the candidates in order
-of estimated cost (ties: fewer terms switched on first, "model no more than a scene needs",
-DESIGN.md section 4). The first whose error
+see there), measures its MTF with the same estimator on the same ROI as every candidate
+(:func:`default_candidates`: the analytic model; the renderer at 16-1024 spp with
+normal-incidence or angle-dependent shift tables at K = 10, and at 256 and 1024 spp with
+K = 20), and tries them in order of estimated cost (:meth:`ModelSetting.cost_estimate_s`;
+ties: fewer terms switched on first, "model no more than a scene needs", DESIGN.md section 4).
+The first whose error
 
     max |MTF(f) - MTF_ref(f)|  over  0 <= f <= f_max  (default 1 lp/mm, the paper's band)
 
@@ -17,6 +19,12 @@ half the largest difference of their MTFs over the band is its own noise level (
 noise of the averaged MTF). A tolerance below that floor cannot be resolved: the floor is used
 instead and the reason says so. Candidates use the scene's seed, the reference seeds 1000 and
 1001 (so candidate and reference noise are independent).
+
+Measured (64 px, a = 600, c = 0.3 mm at 0 deg, L = 100 mm; a = 3000, c = 1 mm at 30 deg,
+L = 50 mm; tests/model and data/benchmarks): at 0 deg the analytic model is 0.0065 off and
+the renderer's noise 0.036 / 0.030 / 0.013 at 16 / 64 / 256 spp, so it is the pick at any
+tolerance from 0.007 to 0.035; at 30 deg the normal-incidence tables are 0.065-0.098 off, the
+angle-dependent K = 10 renders 0.011-0.013 and a 256-spp K = 20 render 0.006.
 """
 from __future__ import annotations
 
