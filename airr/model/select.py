@@ -23,7 +23,7 @@ instead and the reason says so. Candidates use the scene's seed, the reference s
 Measured (64 px, a = 600, c = 0.3 mm at 0 deg, L = 100 mm; a = 3000, c = 1 mm at 30 deg,
 L = 50 mm; tests/model and data/benchmarks): at 0 deg the analytic model is 0.0065 off and
 the renderer's noise 0.036 / 0.030 / 0.013 at 16 / 64 / 256 spp, so it is the pick at any
-tolerance from 0.007 to 0.035; at 30 deg the normal-incidence tables are 0.065-0.098 off, the
+tolerance from 0.0065 up to 0.036; at 30 deg the normal-incidence tables are 0.065-0.098 off, the
 angle-dependent K = 10 renders 0.011-0.013 and a 256-spp K = 20 render 0.006.
 """
 from __future__ import annotations
