@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import os
 import shlex
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +30,7 @@ import hydra
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
+from airr._cli import main_with_precheck, run_reporting_errors
 from airr.data.synth import LAYOUTS, NoiseConfig
 from airr.render.scene import SceneConfig
 
@@ -60,22 +60,6 @@ class SynthConfig:
 
 
 ConfigStore.instance().store(name="synth_schema", node=SynthConfig)
-
-
-class _BadInput(Exception):
-    """An error to report as one line with exit status 2."""
-
-
-def _one_line(exc: BaseException) -> str:
-    """One line from an exception (and an OmegaConf cause): newlines and indents collapsed."""
-    parts = [str(exc)]
-    cause = exc.__cause__
-    if cause is not None and str(cause) and str(cause) not in parts[0]:
-        parts.append(str(cause))
-    lines = [" ".join(line.split()) for p in parts for line in p.splitlines()]
-    noise = ("To append to your config use", "object_type=", "reference_type=")
-    lines = [ln for ln in lines if ln and not ln.startswith(noise)]
-    return "; ".join(lines) or type(exc).__name__
 
 
 def resolve_truth_file(path: str, cwd: str | os.PathLike) -> Path:
@@ -141,48 +125,13 @@ def _app(cfg: DictConfig) -> None:
 
     overrides = list(HydraConfig.get().overrides.task)
     command = " ".join(["python -m airr.synth", *map(shlex.quote, overrides)])
-    try:
-        run(cfg, cwd=get_original_cwd(), command=command)
-    except (SynthError, DatasetError) as exc:
-        _fail(str(exc), 2)
-    except Exception as exc:  # a failure that is not bad input: still one line
-        if os.environ.get("AIRR_DEBUG"):
-            raise
-        _fail(f"{type(exc).__name__}: {_one_line(exc)} (AIRR_DEBUG=1 shows the traceback)", 1)
-
-
-def _fail(message: str, status: int) -> None:
-    text = message if message.startswith(PROG) else f"{PROG}: {message}"
-    print(" ".join(text.split()), file=sys.stderr, flush=True)
-    sys.exit(status)
-
-
-def _precheck(argv: list[str]) -> None:
-    """Composes the config the way the app will, so a typo or wrong type is one line."""
-    from hydra import compose, initialize_config_dir
-    from hydra._internal.utils import get_args_parser
-
-    args, _ = get_args_parser().parse_known_args(argv)
-    if args.multirun or args.help or args.hydra_help or args.info or args.shell_completion:
-        return  # sweeps and Hydra's own commands: Hydra reports (and composes per job)
-    try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="synth"):
-            cfg = compose(config_name="synth", overrides=list(args.overrides))
-            OmegaConf.to_object(cfg)  # type checks of every node
-    except Exception as exc:
-        raise _BadInput(f"bad config: {_one_line(exc)}") from None
+    run_reporting_errors(PROG, lambda: run(cfg, cwd=get_original_cwd(), command=command), (SynthError, DatasetError))
 
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of ``airr-synth`` (``python -m airr.synth``); ``argv`` defaults to
     ``sys.argv[1:]``."""
-    argv = sys.argv[1:] if argv is None else list(argv)
-    try:
-        _precheck(argv)
-    except _BadInput as exc:
-        _fail(str(exc), 2)
-    sys.argv = [sys.argv[0], *argv]
-    _app()
+    main_with_precheck(PROG, argv, _app, conf_dir=CONF_DIR, config_name="synth", job_name="synth")
 
 
 if __name__ == "__main__":

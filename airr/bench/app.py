@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import os
 import shlex
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,7 +46,8 @@ from omegaconf import DictConfig, OmegaConf
 from airr.bench.stability import StabilityConfig
 from airr.model import ModelSetting
 from airr.model.select import MTF_METHODS
-from airr.synth import CONF_DIR, _one_line
+from airr._cli import main_with_precheck, run_reporting_errors
+from airr.synth import CONF_DIR
 
 __all__ = ["BenchConfig", "BenchError", "SceneCase", "SweepConfig", "main", "run"]
 
@@ -250,50 +250,13 @@ def _app(cfg: DictConfig) -> None:
     overrides = list(HydraConfig.get().overrides.task)
     env = [f"OMP_WAIT_POLICY={os.environ['OMP_WAIT_POLICY']}"] if "OMP_WAIT_POLICY" in os.environ else []
     command = " ".join([*env, "python -m airr.bench", *map(shlex.quote, overrides)])
-    try:
-        run(cfg, cwd=get_original_cwd(), command=command)
-    except BenchError as exc:
-        _fail(str(exc), 2)
-    except Exception as exc:  # a failure that is not bad input: still one line
-        if os.environ.get("AIRR_DEBUG"):
-            raise
-        _fail(f"{type(exc).__name__}: {_one_line(exc)} (AIRR_DEBUG=1 shows the traceback)", 1)
-
-
-def _fail(message: str, status: int) -> None:
-    text = message if message.startswith(PROG) else f"{PROG}: {message}"
-    print(" ".join(text.split()), file=sys.stderr, flush=True)
-    sys.exit(status)
-
-
-def _precheck(argv: list[str]) -> None:
-    """Composes the config the way the app will, so a typo or wrong type is one line."""
-    from hydra import compose, initialize_config_dir
-    from hydra._internal.utils import get_args_parser
-
-    args, _ = get_args_parser().parse_known_args(argv)
-    if args.multirun or args.help or args.hydra_help or args.info or args.shell_completion:
-        return
-    try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="bench"):
-            cfg = compose(config_name="bench", overrides=list(args.overrides))
-            _check(OmegaConf.to_object(cfg))
-    except BenchError:
-        raise
-    except Exception as exc:
-        raise BenchError(f"{PROG}: bad config: {_one_line(exc)}") from None
+    run_reporting_errors(PROG, lambda: run(cfg, cwd=get_original_cwd(), command=command), (BenchError,))
 
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of ``airr-bench`` (``python -m airr.bench``); ``argv`` defaults to
     ``sys.argv[1:]``."""
-    argv = sys.argv[1:] if argv is None else list(argv)
-    try:
-        _precheck(argv)
-    except BenchError as exc:
-        _fail(str(exc), 2)
-    sys.argv = [sys.argv[0], *argv]
-    _app()
+    main_with_precheck(PROG, argv, _app, conf_dir=CONF_DIR, config_name="bench", job_name="bench", check=_check)
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 import airr.fit.config  # noqa: F401  (registers the schema nodes)
+from airr._cli import one_line
 from airr.fit.checkpoint import CHECKPOINT_NAME, Checkpoint, config_fingerprint
 from airr.fit.data import FitData, FitDataError, load_fit_data, render_inline_dataset
 
@@ -47,20 +48,6 @@ class FitAbort(BaseException):
     A BaseException so that it passes Hydra's job wrapper (which reports an ``Exception``
     with a traceback) and reaches :func:`main`.
     """
-
-
-def one_line(err: BaseException) -> str:
-    """The first line of an error and of each of its causes, joined (no traceback)."""
-    parts: list[str] = []
-    seen: set[int] = set()
-    e: BaseException | None = err
-    while e is not None and id(e) not in seen:
-        seen.add(id(e))
-        lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
-        if lines and "$VALUE" not in lines[0] and not any(lines[0] in p for p in parts):
-            parts.append(lines[0])
-        e = e.__cause__ if e.__cause__ is not None else (None if e.__suppress_context__ else e.__context__)
-    return " - ".join(parts) or type(err).__name__
 
 
 # ---------------------------------------------------------------------------------------------
