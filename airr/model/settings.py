@@ -190,20 +190,9 @@ def setting_from_mapping(mapping: Any) -> ModelSetting:
     """A validated :class:`ModelSetting` from a dict, an OmegaConf node or a setting."""
     if isinstance(mapping, ModelSetting):
         return mapping.validate()
-    try:
-        from omegaconf import DictConfig, OmegaConf
+    from airr._config import dataclass_from_mapping
 
-        if isinstance(mapping, DictConfig):
-            mapping = OmegaConf.to_container(mapping, resolve=True)
-    except ImportError:  # pragma: no cover - omegaconf is a dependency
-        pass
-    names = {f.name for f in dataclasses.fields(ModelSetting)}
-    unknown = sorted(set(mapping) - names)
-    if unknown:
-        raise ValueError(
-            f"airr.model.ModelSetting: unknown field(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}."
-        )
-    return ModelSetting(**mapping).validate()
+    return dataclass_from_mapping(ModelSetting, mapping, "airr.model.ModelSetting").validate()
 
 
 def render(

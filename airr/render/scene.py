@@ -192,20 +192,9 @@ def config_from_mapping(mapping: Any) -> SceneConfig:
     """A validated :class:`SceneConfig` from a dict or OmegaConf node (unknown keys refused)."""
     if isinstance(mapping, SceneConfig):
         return mapping.validate()
-    try:
-        from omegaconf import DictConfig, OmegaConf
+    from airr._config import dataclass_from_mapping
 
-        if isinstance(mapping, DictConfig):
-            mapping = OmegaConf.to_container(mapping, resolve=True)
-    except ImportError:  # pragma: no cover - omegaconf is a dependency
-        pass
-    names = {f.name for f in dataclasses.fields(SceneConfig)}
-    unknown = sorted(set(mapping) - names)
-    if unknown:
-        raise ValueError(
-            f"SceneConfig: unknown field(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}."
-        )
-    return SceneConfig(**mapping).validate()
+    return dataclass_from_mapping(SceneConfig, mapping, "SceneConfig").validate()
 
 
 # --- geometry helpers shared by the scene dict, the integrator and the reduced model -------
