@@ -15,6 +15,7 @@ import csv
 import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 __all__ = ["pareto_front", "plot_stability", "plot_time_vs_error", "read_csv", "write_csv"]
 
@@ -53,6 +54,17 @@ def read_csv(path: str | Path) -> list[dict]:
     """Rows of a CSV written by :func:`write_csv` (numbers, booleans and NaN parsed back)."""
     with open(path, newline="") as fh:
         return [{k: _parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+
+
+def _save_figure(fig: Any, path: str | Path) -> Path:
+    """Writes ``fig`` as a PNG (folders made) and closes it."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def pareto_front(points: Sequence[tuple[float, float]]) -> list[int]:
@@ -158,11 +170,7 @@ def plot_time_vs_error(rows: Sequence[dict], path: str | Path, *, title: str = "
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0.09, 1, 0.97))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save_figure(fig, path)
 
 
 def plot_stability(init_rows: Sequence[dict], c_rows: Sequence[dict], path: str | Path, *, title: str = "") -> Path:
@@ -240,8 +248,4 @@ def plot_stability(init_rows: Sequence[dict], c_rows: Sequence[dict], path: str 
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save_figure(fig, path)

@@ -69,36 +69,27 @@ def _is_plain_number(x: Any) -> bool:
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
 
 
+def _check_above(api: str, name: str, what: str, value: Any, bound: float) -> Any:
+    """Refuses NaN, infinite and values <= bound (plain numbers and NumPy arrays; Dr.Jit
+    arrays pass unchecked, since checking them would force an evaluation)."""
+    message = f"{api}: {name!r} ({what}) must be finite and > {bound:g}, got {value!r}."
+    if _is_plain_number(value):
+        v = float(value)
+        if not (v > bound) or not math.isfinite(v):
+            raise ValueError(message)
+        return v
+    if isinstance(value, np.ndarray):
+        if not np.all(np.isfinite(value)) or not np.all(value > bound):
+            raise ValueError(message)
+    return value
+
+
 def _check_alpha(api: str, alpha: Any) -> Any:
-    if _is_plain_number(alpha):
-        a = float(alpha)
-        if not (a > 0.0) or not math.isfinite(a):
-            raise ValueError(
-                f"{api}: 'alpha' (GGX roughness) must be finite and > 0, got {alpha!r}."
-            )
-        return a
-    if isinstance(alpha, np.ndarray):
-        if not np.all(np.isfinite(alpha)) or not np.all(alpha > 0.0):
-            raise ValueError(
-                f"{api}: 'alpha' (GGX roughness) must be finite and > 0, got {alpha!r}."
-            )
-    return alpha
+    return _check_above(api, "alpha", "GGX roughness", alpha, 0.0)
 
 
 def _check_eta(api: str, eta: Any) -> Any:
-    if _is_plain_number(eta):
-        e = float(eta)
-        if not (e > 1.0) or not math.isfinite(e):
-            raise ValueError(
-                f"{api}: 'eta' (relative index, sheet/air) must be finite and > 1, got {eta!r}."
-            )
-        return e
-    if isinstance(eta, np.ndarray):
-        if not np.all(np.isfinite(eta)) or not np.all(eta > 1.0):
-            raise ValueError(
-                f"{api}: 'eta' (relative index, sheet/air) must be finite and > 1, got {eta!r}."
-            )
-    return eta
+    return _check_above(api, "eta", "relative index, sheet/air", eta, 1.0)
 
 
 def _mi() -> Any:
