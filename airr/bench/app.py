@@ -43,6 +43,8 @@ import hydra
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
+from airr.bench.fit_stability import FitStabilityConfig
+from airr.bench.param_error import ParamErrorConfig
 from airr.bench.stability import StabilityConfig
 from airr.model import ModelSetting
 from airr.model.select import MTF_METHODS
@@ -74,6 +76,7 @@ class SweepConfig:
     x MTF methods."""
 
     mode: str = "quick"
+    sweep: bool = True  #: the model-settings sweep and the model's pick (false: only the studies below)
     scenes: list[SceneCase] = field(default_factory=lambda: [SceneCase()])
     resolutions: list[int] = field(default_factory=lambda: [48])
     spps: list[int] = field(default_factory=lambda: [16, 64])
@@ -87,6 +90,10 @@ class SweepConfig:
     gradient: bool = False  #: also time a gradient pass
     f_max: float = 1.0  #: band of the MTF error (lp/mm)
     stability: StabilityConfig = field(default_factory=lambda: StabilityConfig(enabled=False))
+    #: the param_error column: a reduced airr-fit per rendered setting (airr.bench.param_error)
+    param_error: ParamErrorConfig = field(default_factory=ParamErrorConfig)
+    #: the stability of the fit itself (airr.bench.fit_stability)
+    fit_stability: FitStabilityConfig = field(default_factory=FitStabilityConfig)
 
 
 @dataclass
@@ -124,11 +131,35 @@ def _check(cfg: BenchConfig) -> None:
     bad = [m for m in sw.mtf_methods if m not in MTF_METHODS]
     if bad or not sw.mtf_methods:
         raise BenchError(f"{PROG}: bench.mtf_methods={list(sw.mtf_methods)!r}; allowed: a non-empty list of {', '.join(MTF_METHODS)}")
+    if sw.fit_stability.enabled:
+        from airr.bench.fit_stability import check_config
+
+        try:
+            check_config(sw.fit_stability)
+        except ValueError as exc:
+            raise BenchError(f"{PROG}: bench.fit_stability: {exc}") from None
+    if not sw.sweep:
+        if not (sw.stability.enabled or sw.fit_stability.enabled):
+            raise BenchError(f"{PROG}: bench.sweep=false with no study enabled (bench.stability, bench.fit_stability): nothing to do")
+        return
     if not sw.scenes or not sw.resolutions or (not sw.spps and sw.variants):
         raise BenchError(f"{PROG}: bench.scenes, bench.resolutions and bench.spps must not be empty")
     for v in sw.variants:
         if v.kind != "rendered":
             raise BenchError(f"{PROG}: bench.variants holds kind={v.kind!r}; variants are rendered (use bench.analytic)")
+    pe = sw.param_error
+    if pe.enabled:
+        bad = [m for m in pe.mtf_methods if m not in MTF_METHODS]
+        if bad or not pe.mtf_methods:
+            raise BenchError(f"{PROG}: bench.param_error.mtf_methods={list(pe.mtf_methods)!r}; allowed: a non-empty list of {', '.join(MTF_METHODS)}")
+        if pe.variants not in ("first", "all"):
+            raise BenchError(f"{PROG}: bench.param_error.variants={pe.variants!r}; allowed: 'first', 'all'")
+        from airr.bench.fitting import fit_config
+
+        try:
+            fit_config(list(pe.fit_overrides))
+        except ValueError as exc:
+            raise BenchError(f"{PROG}: bench.param_error.fit_overrides: {exc}") from None
     try:
         for case in sw.scenes:
             for r in sw.resolutions:
@@ -147,9 +178,7 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
     Raises:
         BenchError: bad input (nothing written).
     """
-    from airr.bench.charts import plot_stability, plot_time_vs_error, write_csv
-    from airr.bench.sweep import COLUMNS, measure_setting
-    from airr.model import measure_references, reference_setting, resolve_setting
+    from airr.bench.charts import plot_fit_stability, plot_stability, write_csv
 
     if isinstance(cfg, DictConfig):
         cfg = OmegaConf.to_object(cfg)
@@ -164,7 +193,48 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
         progress(f"{PROG}: note: OMP_WAIT_POLICY is not PASSIVE; on a busy machine torch's OpenMP threads "
                  "spin-wait and the analytic model's times grow 10-20x (measured)")
     t_start = time.perf_counter()
+    files: dict[str, Path] = _sweep(cfg, out, prefix, progress) if sw.sweep else {}
+    titles = _titles(sw)
+    if sw.stability.enabled:
+        from airr.bench.stability import C_COLUMNS, INIT_COLUMNS, run_stability
+
+        init_rows, c_rows = run_stability(sw.stability, progress=lambda s: progress(f"{PROG}: {s}"))
+        files["stability_init_csv"] = write_csv(out / f"{prefix}_stability_init.csv", init_rows, INIT_COLUMNS)
+        files["stability_c_csv"] = write_csv(out / f"{prefix}_stability_c.csv", c_rows, C_COLUMNS)
+        files["stability_png"] = plot_stability(init_rows, c_rows, out / f"{prefix}_stability.png", title=titles[1])
+    if sw.fit_stability.enabled:
+        from airr.bench.fit_stability import FIT_STABILITY_COLUMNS, run_fit_stability
+        from airr.fit.data import FitDataError
+
+        try:
+            fit_rows = run_fit_stability(sw.fit_stability, progress=lambda s: progress(f"{PROG}: {s}"))
+        except (FitDataError, ValueError) as exc:
+            raise BenchError(f"{PROG}: bench.fit_stability: {' '.join(str(exc).split())}") from None
+        files["fit_stability_csv"] = write_csv(out / f"{prefix}_fits.csv", fit_rows, FIT_STABILITY_COLUMNS)
+        files["fit_stability_png"] = plot_fit_stability(fit_rows, out / f"{prefix}_fits.png",
+                                                        title=_fit_stability_title(sw, fit_rows))
+    lines = [command or "python -m airr.bench (called from Python)"]
+    if sw.fit_stability.enabled or (sw.sweep and sw.param_error.enabled):
+        from airr.bench.fitting import fit_config, git_commit
+
+        gradient = fit_config().optim.get("gradient", "n/a")
+        lines.append(f"# fits measured at commit {git_commit()} with airr-fit's default optim.gradient={gradient}")
+    cmd = out / f"{prefix}_command.txt"
+    cmd.write_text("\n".join(lines) + "\n")
+    files["command_txt"] = cmd
+    progress(f"{PROG}: wrote {len(files)} files to {out} in {time.perf_counter() - t_start:.1f} s")
+    return files
+
+
+def _sweep(cfg: BenchConfig, out: Path, prefix: str, progress) -> dict[str, Path]:
+    """The model-settings sweep (with its param_error fits) and the model config's pick per scene."""
+    from airr.bench.charts import plot_time_vs_error, write_csv
+    from airr.bench.sweep import COLUMNS, measure_setting
+    from airr.model import measure_references, reference_setting, resolve_setting
+
+    sw = cfg.bench
     rows: list[dict] = []
+    fitted: dict[str, tuple[ModelSetting, int]] = {}  # the param_error fits: (setting, resolution)
     for case in sw.scenes:
         for res in sw.resolutions:
             scene = _scene(case, res)
@@ -182,11 +252,16 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
                 new = measure_setting(s, scene, case.a, case.c_mm, case.mu, refs, scene_name=case.name,
                                       repeats=sw.repeats, gradient=sw.gradient, f_max=sw.f_max)
                 rows.extend(new)
+                if s.kind == "rendered" and (sw.param_error.variants == "all" or s == sw.variants[0].replace(spp=s.spp)):
+                    fitted.setdefault(f"{s.name()} {res}", (s, res))
                 progress(f"{PROG}:   {s.name():34s} {new[0]['wall_time_s']:7.3f} s  error "
                          + " ".join(f"{r['mtf_method']} {r['mtf_error']:.4f}" for r in new) + (f" ({new[0]['note']})" if new[0]["note"] else ""))
-    files = {"sweep_csv": write_csv(out / f"{prefix}_sweep.csv", rows, COLUMNS)}
-    t_sweep, t_stab = _titles(sw)
-    files["time_vs_error_png"] = plot_time_vs_error(rows, out / f"{prefix}_time_vs_error.png", title=t_sweep)
+    files: dict[str, Path] = {}
+    if sw.param_error.enabled:
+        files["param_error_csv"] = _param_error(sw.param_error, rows, list(fitted.values()),
+                                                out / f"{prefix}_param_error.csv", progress)
+    files["sweep_csv"] = write_csv(out / f"{prefix}_sweep.csv", rows, COLUMNS)
+    files["time_vs_error_png"] = plot_time_vs_error(rows, out / f"{prefix}_time_vs_error.png", title=_titles(sw)[0])
     # --- the model config's pick per scene ------------------------------------------------
     auto_rows = []
     for case in sw.scenes:
@@ -202,18 +277,33 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
         })
         progress(f"{PROG}: {cfg.model.name()} on {case.name}: {auto_rows[-1]['reason']}")
     files["auto_csv"] = write_csv(out / f"{prefix}_auto.csv", auto_rows, list(auto_rows[0]))
-    if sw.stability.enabled:
-        from airr.bench.stability import C_COLUMNS, INIT_COLUMNS, run_stability
-
-        init_rows, c_rows = run_stability(sw.stability, progress=lambda s: progress(f"{PROG}: {s}"))
-        files["stability_init_csv"] = write_csv(out / f"{prefix}_stability_init.csv", init_rows, INIT_COLUMNS)
-        files["stability_c_csv"] = write_csv(out / f"{prefix}_stability_c.csv", c_rows, C_COLUMNS)
-        files["stability_png"] = plot_stability(init_rows, c_rows, out / f"{prefix}_stability.png", title=t_stab)
-    cmd = out / f"{prefix}_command.txt"
-    cmd.write_text((command or "python -m airr.bench (called from Python)") + "\n")
-    files["command_txt"] = cmd
-    progress(f"{PROG}: wrote {len(files)} files to {out} in {time.perf_counter() - t_start:.1f} s")
     return files
+
+
+def _param_error(cfg: ParamErrorConfig, rows: list[dict], settings: list[tuple[ModelSetting, int]], path: Path,
+                 progress) -> Path:
+    """Runs the reduced fits, fills the sweep rows' ``param_error`` (and notes), writes the fits' CSV."""
+    from airr.bench.charts import write_csv
+    from airr.bench.param_error import ANALYTIC_NOTE, PARAM_COLUMNS, run_param_errors
+    from airr.fit.data import FitDataError
+
+    t0 = time.perf_counter()
+    progress(f"{PROG}: param_error: reduced fits of {len(settings)} settings x mtf {'/'.join(cfg.mtf_methods)} "
+             f"at {', '.join(f'{t:g}' for t in sorted({0.0, *map(float, cfg.angles_deg)}))} deg")
+    try:
+        fit_rows, found = run_param_errors(cfg, settings, progress=lambda s: progress(f"{PROG}: {s}"))
+    except (FitDataError, ValueError) as exc:
+        raise BenchError(f"{PROG}: bench.param_error: {' '.join(str(exc).split())}") from None
+    for r in rows:
+        if r["kind"] == "analytic":
+            r["note"] = "; ".join(x for x in (r["note"], ANALYTIC_NOTE) if x)
+            continue
+        hit = found.get((r["setting"], int(r["resolution"]), r["mtf_method"], float(r["observation_angle_deg"])))
+        if hit is not None:
+            r["param_error"] = hit[0]
+            r["note"] = "; ".join(x for x in (r["note"], hit[1]) if x)
+    progress(f"{PROG}: param_error: {len(fit_rows)} fit rows in {time.perf_counter() - t0:.1f} s")
+    return write_csv(path, fit_rows, PARAM_COLUMNS)
 
 
 def _titles(sw: SweepConfig) -> tuple[str, str]:
@@ -226,15 +316,30 @@ def _titles(sw: SweepConfig) -> tuple[str, str]:
     )
 
 
+def _fit_stability_title(sw: SweepConfig, rows: list[dict]) -> str:
+    st = sw.fit_stability
+    head = rows[0] if rows else {}
+    return (f"Stability of the fit (reduced airr-fit: stage 1 + stage 3 at 0 deg; airr-synth datasets at L = "
+            f"{', '.join(f'{d:g}' for d in st.distances_mm)} mm): a = {st.a:g}, c = {st.c_mm:g} mm, mu = {st.mu:g}; "
+            f"{len({r['seed'] for r in rows})} seeds per cell\ncommit {head.get('commit', '?')}, optim.gradient={head.get('optim_gradient', '?')}")
+
+
 def _redraw(out: Path, prefix: str, sw: SweepConfig, progress) -> dict[str, Path]:
     """``charts_only=true``: the charts again from the CSVs in ``out`` (nothing measured)."""
-    from airr.bench.charts import plot_stability, plot_time_vs_error, read_csv
+    from airr.bench.charts import plot_fit_stability, plot_stability, plot_time_vs_error, read_csv
 
     sweep = out / f"{prefix}_sweep.csv"
-    if not sweep.is_file():
-        raise BenchError(f"{PROG}: charts_only=true needs {str(sweep)!r}; run without charts_only first")
+    fit_stab = out / f"{prefix}_fits.csv"
+    if not sweep.is_file() and not fit_stab.is_file():
+        raise BenchError(f"{PROG}: charts_only=true needs {str(sweep)!r} or {str(fit_stab)!r}; run without charts_only first")
     t_sweep, t_stab = _titles(sw)
-    files = {"time_vs_error_png": plot_time_vs_error(read_csv(sweep), out / f"{prefix}_time_vs_error.png", title=t_sweep)}
+    files = {}
+    if sweep.is_file():
+        files["time_vs_error_png"] = plot_time_vs_error(read_csv(sweep), out / f"{prefix}_time_vs_error.png", title=t_sweep)
+    if fit_stab.is_file():
+        rows = read_csv(fit_stab)
+        files["fit_stability_png"] = plot_fit_stability(rows, out / f"{prefix}_fits.png",
+                                                        title=_fit_stability_title(sw, rows))
     init, c = out / f"{prefix}_stability_init.csv", out / f"{prefix}_stability_c.csv"
     if init.is_file() and c.is_file():
         files["stability_png"] = plot_stability(read_csv(init), read_csv(c), out / f"{prefix}_stability.png", title=t_stab)

@@ -5,7 +5,8 @@
 * :func:`pareto_front`: the points no other point beats in both time and error.
 * :func:`plot_time_vs_error`: one panel per scene, wall time against MTF error on log axes,
   the Pareto front drawn and its points labelled.
-* :func:`plot_stability`: the 1-D stability study of Eq. 6 (:mod:`airr.bench.stability`).
+* :func:`plot_stability`: the 1-D stability study of Eq. 6 (:mod:`airr.bench.stability`);
+* :func:`plot_fit_stability`: the stability of the fit itself (:mod:`airr.bench.fit_stability`).
 
 Matplotlib is imported inside the plotting functions with the non-interactive Agg backend.
 """
@@ -17,7 +18,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["pareto_front", "plot_stability", "plot_time_vs_error", "read_csv", "write_csv"]
+__all__ = ["pareto_front", "plot_fit_stability", "plot_stability", "plot_time_vs_error", "read_csv", "write_csv"]
 
 
 def _cell(v) -> str:
@@ -249,3 +250,124 @@ def plot_stability(init_rows: Sequence[dict], c_rows: Sequence[dict], path: str 
         fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     return _save_figure(fig, path)
+
+
+def _normalised_error(r: dict) -> float:
+    """The worst of |a_rel| / 0.03, |c_rel| / 0.05, |mu_abs| / 0.01 (<= 1: success); inf for a failed fit."""
+    from airr.bench.fitting import TOLERANCES
+
+    vals = [r.get(k) for k in ("a_rel", "c_rel", "mu_abs")]
+    if any(_missing(v) for v in vals):
+        return math.inf
+    return max(abs(float(v)) / TOLERANCES[k] for v, k in zip(vals, ("a_rel", "c_rel", "mu_abs")))
+
+
+def plot_fit_stability(rows: Sequence[dict], path: str | Path, *, title: str = "") -> Path:
+    """Four panels of the fit-level stability study (:mod:`airr.bench.fit_stability`).
+
+    (a) success rate against the start a0 / a (log x; one line per direction of c0),
+    (b) against the fit's spp, (c) against the captures' relative noise at the bright level:
+    each with the median over seeds of the worst error / tolerance on a right-hand log axis
+    (dashed; 1 is the tolerance); (d) |c_hat / c - 1| against c / diffraction blur (log-log,
+    median and range over seeds, the 5 % tolerance dotted), each point labelled with its
+    success rate. Rates are over the seeds of a cell (n on the x labels' panel title).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.ticker import NullFormatter
+
+    from airr.bench.fitting import TOLERANCES
+
+    fig, axes = plt.subplots(2, 2, figsize=(13, 9.5))
+    colours = {"same": "tab:blue", "opposite": "tab:red", "default": "tab:blue", "truth": "k"}
+
+    def cell_stats(sub: list[dict], key: str) -> tuple[list[float], list[float], list[float], list[int]]:
+        xs = sorted(set(float(r[key]) for r in sub))
+        rate, med, n = [], [], []
+        for x in xs:
+            c = [r for r in sub if float(r[key]) == x]
+            rate.append(float(np.mean([bool(r["success"]) for r in c])))
+            med.append(float(np.median([min(_normalised_error(r), 1e3) for r in c])))
+            n.append(len(c))
+        return xs, rate, med, n
+
+    def rate_panel(ax, study: str, key: str, xlabel: str, heading: str, groups: list[str]) -> None:
+        sub = [r for r in rows if r["study"] == study]
+        if not sub:
+            ax.set_axis_off()
+            ax.set_title(f"{heading}: not run", fontsize=9)
+            return
+        ax2 = ax.twinx()
+        ns = set()
+        for g in groups:
+            part = [r for r in sub if r["init_direction"] in (g, "truth")] if study == "init" else sub
+            if not part:
+                continue
+            xs, rate, med, n = cell_stats(part, key)
+            ns.update(n)
+            label = {"same": "c0 / c = a0 / a", "opposite": "c0 / c = a / a0"}.get(g, "success rate")
+            ax.plot(xs, rate, marker="o", color=colours.get(g, "tab:blue"), label=label)
+            ax2.plot(xs, med, ls="--", marker=".", color=colours.get(g, "tab:blue"), alpha=0.6)
+        ax2.axhline(1.0, color="0.5", ls=":", lw=1)
+        ax2.set_yscale("log")
+        lo2, hi2 = ax2.get_ylim()
+        ax2.set_ylim(min(lo2, 0.1), max(hi2, 10.0))
+        ax2.set_ylabel("median worst error / tolerance (dashed)", fontsize=8)
+        xs_all = sorted(set(float(r[key]) for r in sub))
+        ax.set_xscale("log")
+        ax.set_xticks(xs_all, [f"{x:.3g}" for x in xs_all], fontsize=7)
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("success rate (a 3 %, c 5 %, mu 0.01)")
+        ax.set_title(f"{heading} (n = {'/'.join(str(v) for v in sorted(ns))} per point)", fontsize=9)
+        ax.grid(True, which="both", alpha=0.25)
+        if study == "init":
+            ax.axvline(1.0, color="0.6", lw=0.8)
+            ax.legend(fontsize=7, loc="lower left")
+
+    rate_panel(axes[0, 0], "init", "x", "start a0 / a_true (log)", "(a) success against the initial guess",
+               ["same", "opposite"])
+    rate_panel(axes[0, 1], "spp", "spp", "fit render spp (render.spp; 1024-spp control variate kept)",
+               "(b) success against the fit's samples per pixel", ["default"])
+    rate_panel(axes[1, 0], "noise", "noise_rel", "captures' relative noise at the bright level (log)",
+               "(c) success against measurement noise", ["default"])
+    ax = axes[1, 1]
+    sub = [r for r in rows if r["study"] == "c"]
+    if sub:
+        xs = sorted(set(float(r["c_over_blur"]) for r in sub))
+        errs = [[abs(float(r["c_rel"])) if not _missing(r.get("c_rel")) else 1.0 for r in sub
+                 if float(r["c_over_blur"]) == x] for x in xs]
+        rates = [float(np.mean([bool(r["success"]) for r in sub if float(r["c_over_blur"]) == x])) for x in xs]
+        med = [max(float(np.median(e)), 1e-4) for e in errs]
+        ax.plot(xs, med, marker="o", color="tab:purple", label="|c_hat / c - 1|, median over seeds (band: range)")
+        ax.fill_between(xs, [max(min(e), 1e-4) for e in errs], [max(max(e), 1e-4) for e in errs],
+                        color="tab:purple", alpha=0.15)
+        for x, m, q in zip(xs, med, rates):
+            ax.annotate(f"{100 * q:.0f}% ok", (x, m), xytext=(4, 6), textcoords="offset points", fontsize=7)
+        ax.axhline(TOLERANCES["c_rel"], color="0.4", ls=":", lw=1, label="tolerance 5 %")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xticks(xs, [f"{x:.2g}" for x in xs], fontsize=7)
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(min(lo, 1e-3), max(hi, 1.0))
+        ax.set_xlabel("c / diffraction blur (c a / (pi R), R = d_rr + shortest L)")
+        ax.set_ylabel("|c_hat / c_true - 1|")
+        ax.set_title("(d) the estimate of c as c shrinks under the diffraction blur", fontsize=9)
+        ax.grid(True, which="both", alpha=0.25)
+        ax.legend(fontsize=7)
+    else:
+        ax.set_axis_off()
+        ax.set_title("(d) c against the diffraction blur: not run", fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return _save_figure(fig, path)
+
+
+def _missing(v) -> bool:
+    return v is None or v == "" or (isinstance(v, float) and math.isnan(v))
