@@ -49,15 +49,15 @@ class CompiledScene:
         self.source_shape = tuple(self.params[_SOURCE_KEY].shape[:2])
         self._lock = threading.Lock()
 
-    def _set_parameters(self, a, c_mm, mu, width: int) -> None:
+    def _set_parameters(self, a, c_mm, mu) -> None:
         for name, value in (("a", a), ("c_mm", c_mm), ("mu", mu)):
             v = mi.Float(value.array) if isinstance(value, mi.TensorXf) else mi.Float(value)
             dr.make_opaque(v)
             if dr.grad_enabled(v):
-                # One lane per path: the adjoint of a gather is a scatter-add, which Dr.Jit
-                # accumulates inside the backward kernel; a broadcast scalar would instead
-                # end the kernel with a reduction per parameter (one full recomputation each).
-                v = dr.gather(mi.Float, v, dr.zeros(mi.UInt32, width))
+                # Read through an identity gather: its adjoint is a scatter-add to distinct
+                # lanes, a side effect of the one backward kernel (reading the three leaves'
+                # gradients directly would evaluate one kernel per parameter).
+                v = dr.gather(mi.Float, v, dr.arange(mi.UInt32, dr.width(v)))
             setattr(self.bsdf, name, v)
 
     def _set_source(self, source) -> None:
@@ -66,8 +66,7 @@ class CompiledScene:
             self.params.update()
 
     def _render_dr(self, a, c_mm, mu, source, spp, seed):
-        width = self.cfg.resolution * self.cfg.resolution * spp
-        self._set_parameters(a, c_mm, mu, width)
+        self._set_parameters(a, c_mm, mu)
         self._set_source(source)
         try:
             img = self.integrator.render(
@@ -102,6 +101,15 @@ class CompiledScene:
             source: optional float32 (H, W) source in mid-air-image layout (row 0 at +y);
                 it must have this scene's source shape.
         """
+        if torch.is_grad_enabled() and any(t.requires_grad for t in (a, c_mm, mu)):
+            # One value per path (lane), made here in torch: the adjoint of each parameter
+            # comes back per lane and torch's expand-backward sums it in a fixed order. A
+            # scalar broadcast in Dr.Jit would end the backward kernel with a reduction per
+            # parameter (one full recomputation each); a gather from one value makes the
+            # adjoint a scatter-add whose atomic order, and so whose last digits, change
+            # from run to run (at 64 px^2 x 1024 spp: the 4th-5th digit of d/dc).
+            width = self.cfg.resolution * self.cfg.resolution * spp
+            a, c_mm, mu = (t.reshape(1).expand(width).contiguous() for t in (a, c_mm, mu))
         with self._lock:
             if source is None:
                 return _wrapped_plain(self, a, c_mm, mu, spp=spp, seed=seed)

@@ -155,6 +155,33 @@ def test_same_seed_same_image_different_seed_different_noise():
     assert np.abs(a - c).mean() > 1e-4
 
 
+def test_gradients_are_bitwise_reproducible_in_one_backward_kernel():
+    """Same seed, same gradients to the last bit, from one JIT kernel per backward pass.
+
+    A fit's Levenberg-Marquardt steps follow these gradients, so run-to-run noise in their
+    last digits moved a weakly identified c_mm by several percent. 64 x 64 px at 1024 spp
+    (4M paths): an atomic scatter-add into one value gave different digits on every pass.
+    """
+    cfg = SceneConfig(image_size_mm=6.4, resolution=64, spp=1024)
+    weight = torch.linspace(0.0, 1.0, 64 * 64).reshape(64, 64)
+    grads, kernels = [], []
+    for _ in range(3):
+        params = [torch.tensor(v, requires_grad=True) for v in (A, C_MM, MU)]
+        img = airr.render_midair(cfg, *params, seed=5)
+        dr.set_flag(dr.JitFlag.KernelHistory, True)
+        try:
+            dr.kernel_history()  # clear
+            (img * weight).sum().backward()
+            history = dr.kernel_history()
+        finally:
+            dr.set_flag(dr.JitFlag.KernelHistory, False)
+        kernels.append(sum(k["type"] == dr.KernelType.JIT for k in history))
+        grads.append([p.grad.item() for p in params])
+    assert all(g != 0.0 for g in grads[0]), grads[0]
+    assert grads[1] == grads[0] and grads[2] == grads[0], grads
+    assert kernels == [1, 1, 1], kernels
+
+
 def test_new_parameter_values_compile_no_kernels():
     airr.render_midair(SMALL, A, C_MM, MU)  # warm up
     x = torch.tensor(A, requires_grad=True)
