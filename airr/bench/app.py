@@ -193,6 +193,12 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
         progress(f"{PROG}: note: OMP_WAIT_POLICY is not PASSIVE; on a busy machine torch's OpenMP threads "
                  "spin-wait and the analytic model's times grow 10-20x (measured)")
     t_start = time.perf_counter()
+    lines = [command or "python -m airr.bench (called from Python)"]
+    if sw.fit_stability.enabled or (sw.sweep and sw.param_error.enabled):  # the source the fits ran, at the start
+        from airr.bench.fitting import fit_config, git_commit
+
+        gradient = fit_config().optim.get("gradient", "n/a")
+        lines.append(f"# fits measured at commit {git_commit()} with airr-fit's default optim.gradient={gradient}")
     files: dict[str, Path] = _sweep(cfg, out, prefix, progress) if sw.sweep else {}
     titles = _titles(sw)
     if sw.stability.enabled:
@@ -213,12 +219,6 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
         files["fit_stability_csv"] = write_csv(out / f"{prefix}_fits.csv", fit_rows, FIT_STABILITY_COLUMNS)
         files["fit_stability_png"] = plot_fit_stability(fit_rows, out / f"{prefix}_fits.png",
                                                         title=_fit_stability_title(sw, fit_rows))
-    lines = [command or "python -m airr.bench (called from Python)"]
-    if sw.fit_stability.enabled or (sw.sweep and sw.param_error.enabled):
-        from airr.bench.fitting import fit_config, git_commit
-
-        gradient = fit_config().optim.get("gradient", "n/a")
-        lines.append(f"# fits measured at commit {git_commit()} with airr-fit's default optim.gradient={gradient}")
     cmd = out / f"{prefix}_command.txt"
     cmd.write_text("\n".join(lines) + "\n")
     files["command_txt"] = cmd
