@@ -4,12 +4,14 @@ A Hydra app over :func:`run`; the config is ``conf/bench.yaml`` with the schema
 :class:`BenchConfig` (registered as ``bench_schema``), the sweep in the group ``bench``
 (``bench=quick``, the default, a handful of settings in well under two minutes, run in CI by
 ``tests/bench``; ``bench=full``, the documented sweep whose files are committed in
-``data/benchmarks``) and the model whose per-scene pick is recorded in the group ``model``
-(default ``model=auto``). Examples::
+``data/benchmarks``; ``bench=stability``, only the stability study of the fit itself) and the
+model whose per-scene pick is recorded in the group ``model`` (default ``model=auto``). Examples::
 
     python -m airr.bench                                  # quick, into outputs/bench-quick
     OMP_WAIT_POLICY=PASSIVE python -m airr.bench bench=full out=data/benchmarks   # the committed files
+    OMP_WAIT_POLICY=PASSIVE python -m airr.bench bench=stability out=data/benchmarks   # the fit's stability
     python -m airr.bench bench=quick out=/tmp/b bench.spps=[16]
+    python -m airr.bench bench=quick bench.resolutions=[64] bench.param_error.enabled=true
     python -m airr.bench bench=full out=data/benchmarks charts_only=true   # redraw from the CSVs
 
 For every scene and resolution it measures a reference (:func:`airr.model.measure_reference`,
@@ -18,14 +20,18 @@ once, where valid) with :func:`airr.bench.sweep.measure_setting`, and writes
 
 * ``{prefix}_sweep.csv`` (columns :data:`airr.bench.sweep.COLUMNS`) and
   ``{prefix}_time_vs_error.png`` (log-log, Pareto front marked and labelled);
+* with ``bench.param_error.enabled``: the ``param_error`` column, from a reduced airr-fit of
+  each rendered setting on a dataset with known truth (:mod:`airr.bench.param_error`), and
+  ``{prefix}_param_error.csv`` with one row per fit and angle;
 * ``{prefix}_auto.csv``: what the ``model`` config resolves to per scene (``model=auto``:
   :func:`airr.model.select_model`'s pick, error and reason);
 * with ``bench.stability.enabled``: ``{prefix}_stability_init.csv``, ``{prefix}_stability_c.csv``
   and ``{prefix}_stability.png`` (:mod:`airr.bench.stability`, a 1-D study of Eq. 6);
-* ``{prefix}_command.txt``: the command line that made them.
-
-``param_error`` (the parameter error of a full fit) is left empty: ``airr.fit`` is not on this
-branch; the column is there for when it is.
+* with ``bench.fit_stability.enabled``: ``{prefix}_fits.csv`` and ``{prefix}_fits.png``
+  (:mod:`airr.bench.fit_stability`: success rate of airr-fit's stages against the start, spp,
+  camera noise and c / blur); ``bench.sweep=false`` skips the sweep and the pick;
+* ``{prefix}_command.txt``: the command line that made them (and, where fits ran, the commit
+  and airr-fit's default ``optim.gradient``).
 
 Bad input (a config typo or wrong type, an unknown MTF method, a bad scene or setting) exits
 with status 2 and one line on stderr; other failures with status 1, also one line
@@ -252,7 +258,7 @@ def _sweep(cfg: BenchConfig, out: Path, prefix: str, progress) -> dict[str, Path
                 new = measure_setting(s, scene, case.a, case.c_mm, case.mu, refs, scene_name=case.name,
                                       repeats=sw.repeats, gradient=sw.gradient, f_max=sw.f_max)
                 rows.extend(new)
-                if s.kind == "rendered" and (sw.param_error.variants == "all" or s == sw.variants[0].replace(spp=s.spp)):
+                if sw.param_error.enabled and _to_fit(sw, s):
                     fitted.setdefault(f"{s.name()} {res}", (s, res))
                 progress(f"{PROG}:   {s.name():34s} {new[0]['wall_time_s']:7.3f} s  error "
                          + " ".join(f"{r['mtf_method']} {r['mtf_error']:.4f}" for r in new) + (f" ({new[0]['note']})" if new[0]["note"] else ""))
@@ -280,11 +286,20 @@ def _sweep(cfg: BenchConfig, out: Path, prefix: str, progress) -> dict[str, Path
     return files
 
 
+def _to_fit(sw: SweepConfig, s: ModelSetting) -> bool:
+    """Whether the param_error fits include setting ``s`` of the sweep."""
+    from airr.bench.param_error import fittable
+
+    if not fittable(s):
+        return False
+    return s.kind == "analytic" or sw.param_error.variants == "all" or s == sw.variants[0].replace(spp=s.spp)
+
+
 def _param_error(cfg: ParamErrorConfig, rows: list[dict], settings: list[tuple[ModelSetting, int]], path: Path,
                  progress) -> Path:
     """Runs the reduced fits, fills the sweep rows' ``param_error`` (and notes), writes the fits' CSV."""
     from airr.bench.charts import write_csv
-    from airr.bench.param_error import ANALYTIC_NOTE, PARAM_COLUMNS, run_param_errors
+    from airr.bench.param_error import ANALYTIC_NOTE, PARAM_COLUMNS, fit_takes_model, run_param_errors
     from airr.fit.data import FitDataError
 
     t0 = time.perf_counter()
@@ -295,7 +310,7 @@ def _param_error(cfg: ParamErrorConfig, rows: list[dict], settings: list[tuple[M
     except (FitDataError, ValueError) as exc:
         raise BenchError(f"{PROG}: bench.param_error: {' '.join(str(exc).split())}") from None
     for r in rows:
-        if r["kind"] == "analytic":
+        if r["kind"] == "analytic" and not fit_takes_model():
             r["note"] = "; ".join(x for x in (r["note"], ANALYTIC_NOTE) if x)
             continue
         hit = found.get((r["setting"], int(r["resolution"]), r["mtf_method"], float(r["observation_angle_deg"])))

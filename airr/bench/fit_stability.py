@@ -127,9 +127,7 @@ def run_fit_stability(cfg: FitStabilityConfig, progress: Callable[[str], None] =
     Raises:
         ValueError: a bad field or override (one line).
     """
-    from omegaconf import OmegaConf
-
-    from airr.bench.fitting import compose, fit_config, git_commit, param_errors, reduced_fit
+    from airr.bench.fitting import fit_config, git_commit, param_errors, reduced_fit, synth_config
     from airr.data.synth import AngleTruth, GroundTruth, synthesize
     from airr.fit.data import FitDataError, load_fit_data
 
@@ -155,9 +153,7 @@ def run_fit_stability(cfg: FitStabilityConfig, progress: Callable[[str], None] =
                       f"distances_mm=[{','.join(f'{d:g}' for d in cfg.distances_mm)}]", *cfg.synth_overrides]
                 if photons is not None:
                     ov.append(f"noise.photons_at_bright={photons:g}")
-                import airr.synth  # noqa: F401  (registers synth_schema)
-
-                scfg = OmegaConf.to_object(compose("synth", ov))
+                scfg = synth_config(ov)
                 truth = GroundTruth(c_mm=c_mm, angles=(AngleTruth(0.0, cfg.a, cfg.mu),))
                 out = Path(tmp) / f"ds{len(datasets)}"
                 synthesize(truth, scfg.scene, list(scfg.distances_mm), list(scfg.angles_deg), out, spp=scfg.spp,
@@ -180,7 +176,7 @@ def run_fit_stability(cfg: FitStabilityConfig, progress: Callable[[str], None] =
                        "c_over_blur": cell.c_mm / blur, "blur_mm": blur, "a_true": cfg.a, "c_true_mm": cell.c_mm,
                        "mu_true": cfg.mu, "optim_gradient": gradient, "commit": commit}
                 if key not in fits:
-                    fcfg = fit_config([f"render.spp={spp}", f"render.seed={1 + seed}", *cfg.fit_overrides])
+                    fcfg = fit_config([*cfg.fit_overrides, f"render.spp={spp}", f"render.seed={1 + seed}"])
                     try:
                         est = reduced_fit(data, fcfg, a0=a0, c0_mm=c0, mu0=mu0)
                         err = param_errors(est, truth, 0.0)

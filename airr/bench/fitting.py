@@ -41,6 +41,7 @@ __all__ = [
     "param_errors",
     "reduced_fit",
     "restrict_angles",
+    "synth_config",
 ]
 
 #: Issue 5's acceptance: a within 3 %, c_mm within 5 % (relative), mu within 0.01 (absolute).
@@ -64,7 +65,7 @@ def compose(config_name: str, overrides: Sequence[str] = ()) -> Any:
     from airr._cli import one_line
     from airr.fit.app import CONF_DIR
 
-    gh = GlobalHydra.instance()
+    gh = GlobalHydra.instance()  # initialize_config_dir puts back a deep copy of it: keep the original
     saved = gh.hydra
     gh.clear()
     try:
@@ -73,6 +74,7 @@ def compose(config_name: str, overrides: Sequence[str] = ()) -> Any:
     except Exception as exc:  # Hydra's and OmegaConf's composition errors
         raise ValueError(f"airr.bench: conf/{config_name}.yaml with overrides {list(overrides)!r}: {one_line(exc)}") from None
     finally:
+        GlobalHydra.set_instance(gh)
         gh.hydra = saved
 
 
@@ -86,6 +88,20 @@ def fit_config(overrides: Sequence[str] = ()) -> Any:
     import airr.fit.config  # noqa: F401  (registers the schema nodes)
 
     return compose("fit", overrides)
+
+
+def synth_config(overrides: Sequence[str] = ()) -> Any:
+    """airr-synth's config (``conf/synth.yaml``) with ``overrides``, as its
+    :class:`airr.synth.SynthConfig` (scene, camera, fidelity of the datasets).
+
+    Raises:
+        ValueError: a bad override (one line).
+    """
+    from omegaconf import OmegaConf
+
+    import airr.synth  # noqa: F401  (registers synth_schema)
+
+    return OmegaConf.to_object(compose("synth", overrides))
 
 
 def git_commit() -> str:

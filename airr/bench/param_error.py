@@ -14,11 +14,13 @@ The fit is on the dataset's scene and truth, not on the row's scene (its a, c_mm
 geometry): the column says how well a fit that renders with the row's setting recovers a
 known sheet, the MTF error how far the same setting's image is from the reference.
 
-The analytic model cannot be fitted yet: airr-fit has no ``model=`` option on this branch,
-so analytic rows stay empty with a note saying so.
+The analytic model is fitted (at 0 degrees only, where it is valid) where airr-fit takes a
+``model=`` option (:func:`fit_takes_model`); without it analytic rows stay empty with a note
+saying so.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +28,7 @@ from typing import Callable, Optional, Sequence
 
 from airr.model import ModelSetting
 
-__all__ = ["PARAM_COLUMNS", "ParamErrorConfig", "run_param_errors", "setting_overrides"]
+__all__ = ["PARAM_COLUMNS", "ParamErrorConfig", "fit_takes_model", "fittable", "run_param_errors", "setting_overrides"]
 
 #: Columns of ``{prefix}_param_error.csv``: one row per fit and observation angle.
 PARAM_COLUMNS = (
@@ -55,19 +57,45 @@ class ParamErrorConfig:
     fit_overrides: list[str] = field(default_factory=list)  #: more airr-fit overrides for every fit
 
 
+@functools.lru_cache(maxsize=1)
+def fit_takes_model() -> bool:
+    """Whether airr-fit's config has a ``model`` group (``airr-fit model=rendered|analytic|auto``)."""
+    from airr.bench.fitting import fit_config
+
+    return "model" in fit_config()
+
+
+def fittable(setting: ModelSetting) -> bool:
+    """Whether airr-fit can fit with ``setting``: rendered always, analytic where it takes ``model=``."""
+    return setting.kind == "rendered" or (setting.kind == "analytic" and fit_takes_model())
+
+
 def setting_overrides(setting: ModelSetting, resolution: int, mtf_method: str) -> list[str]:
     """airr-fit overrides that make its renders use ``setting`` at ``resolution``.
 
+    ``render.spp`` and ``render.resolution`` set the fit's samples and grid; the model's kind
+    and terms go to ``model=<kind> model.<term>=...`` where airr-fit has the ``model`` group,
+    else (rendered only) to ``++scene.<term>=...`` (the fit scene's fields of the same name).
+
     Raises:
-        ValueError: the setting is not a rendered one (airr-fit renders only).
+        ValueError: a setting airr-fit cannot fit (:func:`fittable`).
     """
-    if setting.kind != "rendered":
-        raise ValueError(f"airr.bench.setting_overrides(): kind={setting.kind!r}; airr-fit fits rendered settings only.")
+    if not fittable(setting):
+        raise ValueError(f"airr.bench.setting_overrides(): kind={setting.kind!r}; airr-fit fits rendered settings only"
+                         + (" (it has no model= option here)" if setting.kind == "analytic" else "") + ".")
     out = [f"mtf={mtf_method}", f"render.spp={int(setting.spp)}", f"render.resolution={int(resolution)}"]
-    for name in _TERMS:
-        value = getattr(setting, name)
-        out.append(f"++scene.{name}={float(value) if name == 'k_lobes' else str(bool(value)).lower()}")
+    if not fit_takes_model():
+        for name in _TERMS:
+            out.append(f"++scene.{name}={_value(getattr(setting, name))}")
+        return out
+    out.append(f"model={setting.kind}")
+    terms = _TERMS if setting.kind == "rendered" else ("k_lobes", "effective_area", "diffraction", "ray_shift", "oversample")
+    out += [f"model.{name}={_value(getattr(setting, name))}" for name in terms]
     return out
+
+
+def _value(v) -> str:
+    return str(v).lower() if isinstance(v, bool) else f"{v:g}" if isinstance(v, float) else str(v)
 
 
 def _dataset(root: str | None):
@@ -105,11 +133,14 @@ def run_param_errors(
     commit = git_commit()
     rows: list[dict] = []
     found: dict[tuple[str, int, str, float], tuple[float, str]] = {}
+    all_angles = angles
     for setting, res in settings:
+        angles = all_angles if setting.kind == "rendered" else [0.0]  # the analytic model: 0 deg only
         for method in cfg.mtf_methods:
             overrides = [*setting_overrides(setting, res, method), *cfg.fit_overrides]
             fcfg = fit_config(overrides)
-            base = {"setting": setting.name(), "kind": setting.kind, "spp": setting.spp, "resolution": res,
+            base = {"setting": setting.name(), "kind": setting.kind,
+                    "spp": setting.spp if setting.kind == "rendered" else math.nan, "resolution": res,
                     "mtf_method": method, "dataset": name, "fit_overrides": " ".join(overrides),
                     "optim_gradient": str(fcfg.optim.get("gradient", "")), "commit": commit}
             try:

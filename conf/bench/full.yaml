@@ -1,6 +1,6 @@
 # bench=full: the documented sweep; its files are committed in data/benchmarks (README there).
 #   OMP_WAIT_POLICY=PASSIVE python -m airr.bench bench=full out=data/benchmarks
-# Writes data/benchmarks/full_{sweep.csv,time_vs_error.png,auto.csv,stability_*.csv,stability.png,command.txt}.
+# Writes data/benchmarks/full_{sweep.csv,param_error.csv,time_vs_error.png,auto.csv,stability_*.csv,stability.png,command.txt}.
 mode: full
 scenes:
   # 0 deg: the analytic model is valid; the renderer's terms barely matter
@@ -22,6 +22,12 @@ reference_spp: 1024
 reference_k_lobes: 20
 repeats: 2
 gradient: true
+param_error:         # the param_error column: a reduced airr-fit per setting on data/synthetic
+  enabled: true
+  data_root: null    # the bundled data/synthetic; truth: its ground_truth.yaml
+  angles_deg: [0, 30]   # stage 1 at 0 deg, stages 2-3 at 30 deg (the oblique scene's angle), stage 3 at 0
+  mtf_methods: [surrogate]   # airr-fit's default MTF path; the exact rows stay empty (a fit there: ~4x the time)
+  variants: first    # the first variant (all terms) at every spp and resolution
 stability:
   enabled: true
   seeds: 6           # captures per spp (and per c); each fitted from every start

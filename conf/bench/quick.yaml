@@ -14,5 +14,7 @@ reference_spp: 256
 reference_k_lobes: 20
 repeats: 1
 gradient: true
+param_error:
+  enabled: false     # tests/bench turns it on with a tiny fit (bench.param_error.enabled=true)
 stability:
   enabled: false

@@ -38,7 +38,7 @@ def test_quick_mode_writes_the_csv_charts_and_the_auto_pick(tmp_path, repo_root)
     for r in rows:
         assert r["wall_time_s"] > 0 and r["grad_time_s"] > 0 and r["peak_rss_mb"] > 0
         assert 0 <= r["mtf_error"] < 0.5
-        assert math.isnan(r["param_error"])  # airr.fit is not on this branch: left empty, not faked
+        assert math.isnan(r["param_error"])  # bench.param_error is off in quick mode: empty, not faked
     # more samples, smaller error (same seed, same scene): the MTF noise falls
     exact = {(r["setting"]): r["mtf_error"] for r in rows if r["mtf_method"] == "exact"}
     assert exact["rendered spp64 K10"] < exact["rendered spp16 K10"]
@@ -51,6 +51,42 @@ def test_quick_mode_writes_the_csv_charts_and_the_auto_pick(tmp_path, repo_root)
     proc = _run_app(f"out={out}", "charts_only=true", cwd=repo_root)
     assert proc.returncode == 0, proc.stderr
     assert "redrew 1 charts" in proc.stdout and (out / "quick_time_vs_error.png").stat().st_size > 10_000
+
+
+#: A tiny reduced fit (seconds): airr-fit overrides for bench.param_error.fit_overrides.
+TINY_FIT = '["render.reference_spp=64","render.correction_rounds=1","stages.joint.iterations=2","mtf.noise_realizations=4"]'
+
+
+@pytest.mark.slow
+def test_param_error_is_filled_when_requested(tmp_path, repo_root):
+    """One tiny reduced fit on data/synthetic fills the rows of its setting (surrogate, 0 deg)."""
+    import yaml
+
+    out = tmp_path / "p"
+    proc = _run_app(f"out={out}", "bench.resolutions=[64]", "bench.spps=[16]", "bench.param_error.enabled=true",
+                    f"bench.param_error.fit_overrides={TINY_FIT}", cwd=repo_root)
+    assert proc.returncode == 0, proc.stderr
+    fits = read_csv(out / "quick_param_error.csv")
+    assert len(fits) == 1  # the first variant at 16 spp, 64 px, mtf=surrogate, 0 deg: one fit
+    fit = fits[0]
+    assert (fit["setting"], fit["resolution"], fit["mtf_method"], fit["observation_angle_deg"]) == (
+        "rendered spp16 K10", 64, "surrogate", 0)
+    truth = yaml.safe_load((repo_root / "data" / "synthetic" / "ground_truth.yaml").read_text())
+    t0 = next(t for t in truth["angles"] if t["observation_angle_deg"] == 0)
+    assert fit["a_true"] == t0["a"] and fit["c_true_mm"] == truth["c_mm"] and fit["mu_true"] == t0["mu"]
+    assert fit["a_rel"] == pytest.approx(fit["a_hat"] / t0["a"] - 1.0, rel=1e-4)
+    assert fit["c_rel"] == pytest.approx(fit["c_hat_mm"] / truth["c_mm"] - 1.0, rel=1e-4)
+    assert fit["param_error"] == pytest.approx(max(abs(fit["a_rel"]), abs(fit["c_rel"]), abs(fit["mu_abs"])), rel=1e-4)
+    assert fit["success"] == (abs(fit["a_rel"]) <= 0.03 and abs(fit["c_rel"]) <= 0.05 and abs(fit["mu_abs"]) <= 0.01)
+    assert "render.spp=16" in fit["fit_overrides"] and fit["optim_gradient"] in ("differences", "autograd")
+    for r in read_csv(out / "quick_sweep.csv"):
+        if r["setting"] == "rendered spp16 K10" and r["mtf_method"] == "surrogate":
+            assert r["param_error"] == pytest.approx(fit["param_error"], rel=1e-5)
+        else:  # no fit for it: empty, and the analytic rows say why
+            assert math.isnan(r["param_error"])
+            assert ("no analytic fit" in r["note"]) == (r["kind"] == "analytic")
+    lines = (out / "quick_command.txt").read_text().splitlines()
+    assert lines[1].startswith("# fits measured at commit ") and "optim.gradient=" in lines[1]
 
 
 def test_charts_only_needs_the_csvs(tmp_path):
@@ -80,7 +116,29 @@ def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, override, message)
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.parametrize("bench", ["quick", "full"])
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["bench.param_error.enabled=true", "bench.param_error.variants=some"], "bench.param_error.variants='some'"),
+        (["bench.param_error.enabled=true", "bench.param_error.mtf_methods=[iso]"], "bench.param_error.mtf_methods=['iso']"),
+        (["bench.param_error.enabled=true", 'bench.param_error.fit_overrides=["render.nope=1"]'],
+         "bench.param_error.fit_overrides: airr.bench: conf/fit.yaml with overrides ['render.nope=1']"),
+        (["bench=stability", "bench.fit_stability.studies=[bogus]"], "bench.fit_stability: airr.bench.fit_stability: studies=['bogus']"),
+        (["bench.sweep=false"], "bench.sweep=false with no study enabled"),
+    ],
+)
+def test_bad_study_input_is_one_line_and_status_2(tmp_path, capsys, overrides, message):
+    from airr.bench.app import main
+
+    with pytest.raises(SystemExit) as exc:
+        main([*overrides, f"out={tmp_path / 'x'}"])
+    assert exc.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("airr-bench: ") and message in lines[0]
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("bench", ["quick", "full", "stability"])
 @pytest.mark.parametrize("model", ["rendered", "analytic", "auto"])
 def test_every_config_composes(bench, model):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="test"):
