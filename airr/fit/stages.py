@@ -446,8 +446,11 @@ class GaussNewton(torch.optim.Optimizer):
     g = 2 J^T r by autograd through render and surrogate MTF (end to end) and moves by
     ``-lr (2 J^T J)^-1 g``, at most ``max_step`` per coordinate. The metric J^T J comes from
     common-random-number forward differences of r (step ``fd_step``) once per round; it
-    only preconditions, the descent direction is the gradient's. The stages drive it
-    (:func:`_minimise`); ``step`` is not used on its own.
+    only preconditions, the descent direction is the gradient's. ``gradient`` chooses:
+    ``"autograd"`` (that reverse-mode gradient), ``"differences"`` (g = 2 J^T r with the
+    difference Jacobian, no backward pass) or ``"jvp"`` (Gauss-Newton proper: J by
+    forward-mode autograd, :func:`forward_jacobian`, recomputed at every accepted step).
+    The stages drive it (:func:`_minimise`); ``step`` is not used on its own.
 
     Args:
         params: the log-parameter tensor (one).
@@ -467,8 +470,10 @@ class GaussNewton(torch.optim.Optimizer):
         damping: float = 1e-3,
         gradient: str = "autograd",
     ):
-        if gradient not in ("autograd", "differences"):
-            raise ValueError(f"airr.fit.GaussNewton: gradient={gradient!r}; allowed: 'autograd', 'differences'.")
+        if gradient not in ("autograd", "jvp", "differences"):
+            raise ValueError(
+                f"airr.fit.GaussNewton: gradient={gradient!r}; allowed: 'jvp', 'autograd', 'differences'."
+            )
         super().__init__(
             params, dict(lr=lr, max_step=max_step, fd_step=fd_step, xtol=xtol, damping=damping, gradient=gradient)
         )
@@ -579,6 +584,26 @@ def _minimise(
         return torch.maximum(torch.minimum(theta, hi_t), lo_t).numpy().copy()
 
 
+def forward_jacobian(residual_fn: ResidualFn, x: np.ndarray) -> torch.Tensor:
+    """``(M, n)`` Jacobian of ``residual_fn`` at ``x`` by forward-mode autograd, end to end.
+
+    One forward-mode pass per parameter (a dual number through render, Dr.Jit's forward
+    derivative and the surrogate MTF). The input also requires grad: ``dr.wrap`` only
+    attaches Dr.Jit's AD to torch inputs that do.
+    """
+    import torch.autograd.forward_ad as fa
+
+    cols = []
+    with torch.enable_grad(), fa.dual_level():
+        for i in range(x.size):
+            tangent = torch.zeros(x.size, dtype=torch.float64)
+            tangent[i] = 1.0
+            primal = torch.from_numpy(x.copy()).requires_grad_(True)
+            r = residual_fn(fa.make_dual(primal, tangent))
+            cols.append(fa.unpack_dual(r).tangent.detach().double())
+    return torch.stack(cols, dim=1)
+
+
 def _gauss_newton(
     opt: GaussNewton,
     theta: torch.Tensor,
@@ -591,24 +616,24 @@ def _gauss_newton(
     """Levenberg-Marquardt on the gradient (module docstring of :class:`GaussNewton`)."""
     hp = opt.param_groups[0]
     x = theta.detach().numpy().copy()
-    n = x.size
-    with torch.no_grad():
-        r0 = residual_fn(torch.from_numpy(x)).double()
-        cols = []
-        for i in range(n):
-            h = float(hp["fd_step"]) if x[i] + float(hp["fd_step"]) <= hi[i] else -float(hp["fd_step"])
-            xh = x.copy()
-            xh[i] += h
-            cols.append((residual_fn(torch.from_numpy(xh)).double() - r0) / h)
-    jac = torch.stack(cols, dim=1)  # (M, n)
-    jtj = jac.T @ jac
-    diag = torch.diag(torch.diag(jtj)) + 1e-15 * torch.eye(n, dtype=torch.float64)
-    damping = float(hp["damping"])
+    mode = str(hp["gradient"])
+    fd_step = float(hp["fd_step"])
 
-    autograd = str(hp["gradient"]) == "autograd"
+    def jacobian(x: np.ndarray) -> torch.Tensor:
+        if mode == "jvp":
+            return forward_jacobian(residual_fn, x)
+        with torch.no_grad():
+            r0 = residual_fn(torch.from_numpy(x)).double()
+            cols = []
+            for i in range(x.size):
+                h = fd_step if x[i] + fd_step <= hi[i] else -fd_step
+                xh = x.copy()
+                xh[i] += h
+                cols.append((residual_fn(torch.from_numpy(xh)).double() - r0) / h)
+        return torch.stack(cols, dim=1)  # (M, n)
 
-    def evaluate(x: np.ndarray) -> tuple[float, torch.Tensor]:
-        if autograd:
+    def evaluate(x: np.ndarray, jac: torch.Tensor) -> tuple[float, torch.Tensor, torch.Tensor]:
+        if mode == "autograd":
             t = torch.from_numpy(x).clone().requires_grad_(True)
             r = residual_fn(t)
             loss = (r * r).sum()
@@ -619,21 +644,29 @@ def _gauss_newton(
             loss = (r * r).sum()
             g = 2.0 * jac.T @ r
         record(float(loss))
-        return float(loss), g.double()
+        return float(loss), g.double(), r.detach().double()
 
-    loss, g = evaluate(x)
+    jac = jacobian(x)
+    loss, g, _ = evaluate(x, jac)
+    damping = float(hp["damping"])
     for _ in range(int(iterations) - 1):
         # Levenberg-Marquardt: (J^T J + damping diag) dx = -g / 2, trust-limited.
+        jtj = jac.T @ jac
+        diag = torch.diag(torch.diag(jtj)) + 1e-15 * torch.eye(x.size, dtype=torch.float64)
         step = -float(hp["lr"]) * torch.linalg.solve(2.0 * (jtj + damping * diag), g).numpy()
         step = np.clip(step, -float(hp["max_step"]), float(hp["max_step"]))
         new = np.clip(x + step, lo, hi)
         moved = float(np.abs(new - x).max())
         if moved < float(hp["xtol"]):
             break
-        new_loss, new_g = evaluate(new)
+        new_loss, new_g, new_r = evaluate(new, jac)
         if new_loss < loss:
             x, loss, g = new, new_loss, new_g
             damping = max(damping / 3.0, 1e-6)
+            if mode == "jvp":
+                # Gauss-Newton proper: the exact Jacobian at every accepted point
+                jac = jacobian(x)
+                g = 2.0 * jac.T @ new_r
         else:
             damping *= 10.0
     return x

@@ -8,4 +8,5 @@ max_step: 0.3         # largest change of log a or log c_mm per step
 fd_step: 0.02         # forward-difference step of J (log-parameter)
 xtol: 0.001
 damping: 0.001
-gradient: differences # or autograd: the loss gradient through render + surrogate MTF
+gradient: differences # autograd: reverse-mode loss gradient through render + surrogate MTF;
+                      # jvp: exact Jacobian by forward-mode autograd at every accepted step
