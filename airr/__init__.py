@@ -15,6 +15,7 @@ from airr.mtf import (
     SurrogateMTF,
     SurrogateMTFModule,
     find_edge_roi,
+    mtf_difference,
     read_image,
     slanted_edge_mtf,
     surrogate_mtf,
@@ -24,8 +25,10 @@ from airr.render import (
     AIRRRenderer,
     SceneConfig,
     ensure_variant,
+    luminance_ratio,
     render_midair,
     render_source,
+    source_texel_grid,
 )
 
 __all__ = [
@@ -40,10 +43,13 @@ __all__ = [
     "__version__",
     "ensure_variant",
     "find_edge_roi",
+    "luminance_ratio",
+    "mtf_difference",
     "read_image",
     "render_midair",
     "render_source",
     "simulate_ray_shift",
     "slanted_edge_mtf",
+    "source_texel_grid",
     "surrogate_mtf",
 ]

@@ -25,7 +25,7 @@ import torch
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf  # noqa: E402
 
 ANGLES = [2.0, 3.5, 5.0, 6.5, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0, 22.0, 24.0, 28.0, 30.0]
 SIGMAS = [0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0]
@@ -61,8 +61,7 @@ def measure(img: np.ndarray, angle: float, sigma: float, estimator: str) -> tupl
         mf = surrogate_mtf(torch.as_tensor(img), frequencies=torch.as_tensor(fine), geometry=s.geometry).mtf.numpy()
         k = int(np.argmax(mf < 0.5))
         m50 = fine[k - 1] + (mf[k - 1] - 0.5) * (fine[k] - fine[k - 1]) / (mf[k - 1] - mf[k])
-    sel = f <= 0.5 + 1e-12
-    err = float(np.abs(m[sel] - edge_mtf_truth(f[sel], angle, width_px=sigma)).max())
+    err = mtf_difference((f, m), (f, edge_mtf_truth(f, angle, width_px=sigma)), f_max=0.5)
     return err, float(m50 / truth_mtf50(angle, sigma) - 1.0)
 
 

@@ -34,7 +34,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf  # noqa: E402
 from mtf_accuracy import write_rows  # noqa: E402
 
 
@@ -81,8 +81,7 @@ def _run(est: str, img: np.ndarray, c: dict, t50: float) -> dict:
             warns = slanted_edge_mtf(img).warnings
     except ValueError as e:
         return dict(status="raised", mtf50_err_pct=float("nan"), max_err=float("nan"), message=str(e))
-    sel = f <= 0.5 + 1e-12
-    err = float(np.abs(m[sel] - edge_mtf_truth(f[sel], c["angle"], width_px=c["width"], psf=c["psf"])).max())
+    err = mtf_difference((f, m), (f, edge_mtf_truth(f, c["angle"], width_px=c["width"], psf=c["psf"])), f_max=0.5)
     return dict(status="warned" if warns else "ok", mtf50_err_pct=100 * (m50 / t50 - 1), max_err=err,
                 message=" | ".join(warns))
 

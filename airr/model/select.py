@@ -90,12 +90,10 @@ def measure_mtf(image: np.ndarray | torch.Tensor, pixel_pitch_mm: float, method:
 
 def mtf_error(frequencies: np.ndarray, mtf: np.ndarray, ref_frequencies: np.ndarray, ref_mtf: np.ndarray,
               f_max: float = 1.0) -> float:
-    """max |MTF - MTF_ref| over the reference's frequencies in [0, f_max] (MTF interpolated)."""
-    sel = np.asarray(ref_frequencies) <= f_max + 1e-12
-    if not sel.any() or np.asarray(frequencies)[-1] < f_max:
-        raise ValueError(f"airr.model.mtf_error(): f_max={f_max!r} lies beyond a curve's frequency range.")
-    m = np.interp(np.asarray(ref_frequencies)[sel], frequencies, mtf)
-    return float(np.max(np.abs(m - np.asarray(ref_mtf)[sel])))
+    """max |MTF - MTF_ref| for 0 <= f <= f_max: :func:`airr.mtf.mtf_difference` on the arrays."""
+    from airr.mtf import mtf_difference
+
+    return mtf_difference((frequencies, mtf), (ref_frequencies, ref_mtf), f_max)
 
 
 @dataclass

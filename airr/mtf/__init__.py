@@ -6,9 +6,11 @@
 * :func:`read_image` (16-bit PNG/TIFF, 8-bit with linearisation) and :func:`find_edge_roi`
   for real photographs.
 * :func:`edge_image` / :func:`edge_mtf_truth`: analytic slanted edges (the tests' truth).
+* :func:`mtf_difference`: max or RMS |MTF - MTF_ref| over 0 <= f <= f_max, any two grids.
 """
 from __future__ import annotations
 
+from airr.mtf.compare import MTF_DIFFERENCE_METRICS, mtf_difference
 from airr.mtf.geometry import EdgeGeometry, fit_edge_geometry
 from airr.mtf.io import read_image
 from airr.mtf.roi import EdgeROI, find_edge_roi
@@ -17,6 +19,7 @@ from airr.mtf.surrogate import SurrogateMTF, SurrogateMTFModule, surrogate_mtf
 from airr.mtf.synthetic import edge_image, edge_mtf_crossing, edge_mtf_truth
 
 __all__ = [
+    "MTF_DIFFERENCE_METRICS",
     "EdgeGeometry",
     "EdgeROI",
     "MTFResult",
@@ -28,6 +31,7 @@ __all__ = [
     "find_edge_roi",
     "fit_edge_geometry",
     "mean_mtf",
+    "mtf_difference",
     "read_image",
     "slanted_edge_mtf",
     "surrogate_mtf",

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from airr.mtf import mtf_difference
 from airr.mtf.synthetic import edge_image, edge_mtf_crossing, edge_mtf_truth
 
 
@@ -13,8 +14,8 @@ def truth_mtf50(angle_deg: float, width_px: float, psf: str = "gaussian", level:
 
 def max_error_to_nyquist(freq_px: np.ndarray, mtf: np.ndarray, angle_deg: float, width_px: float,
                          psf: str = "gaussian") -> float:
-    sel = freq_px <= 0.5 + 1e-12
-    return float(np.abs(mtf[sel] - edge_mtf_truth(freq_px[sel], angle_deg, width_px=width_px, psf=psf)).max())
+    truth = edge_mtf_truth(freq_px, angle_deg, width_px=width_px, psf=psf)
+    return mtf_difference((freq_px, mtf), (freq_px, truth), f_max=0.5)
 
 
 __all__ = ["edge_image", "edge_mtf_truth", "truth_mtf50", "max_error_to_nyquist"]

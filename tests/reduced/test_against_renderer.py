@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import airr
-from airr.mtf import slanted_edge_mtf
+from airr.mtf import mtf_difference, slanted_edge_mtf
 from airr.reduced import render_midair_analytic
+from airr.render import luminance_ratio
 
 A, C_MM, MU = 600.0, 0.3, 0.8
 #: 256 spp on 128 x 128 px: the renderer's MTF noise below 1 lp/mm is then ~0.005.
@@ -15,10 +16,7 @@ SPP = 256
 
 
 def _mtf_gap(rendered: np.ndarray, analytic: np.ndarray, pitch: float, f_max: float = 1.0) -> float:
-    r = slanted_edge_mtf(rendered, pitch)
-    m = slanted_edge_mtf(analytic, pitch)
-    sel = r.frequencies <= f_max
-    return float(np.abs(np.interp(r.frequencies[sel], m.frequencies, m.mtf) - r.mtf[sel]).max())
+    return mtf_difference(slanted_edge_mtf(analytic, pitch), slanted_edge_mtf(rendered, pitch), f_max)
 
 
 @pytest.mark.slow
@@ -29,9 +27,10 @@ def test_reduced_model_matches_the_renderer_at_normal_incidence(floating_distanc
     rendered = airr.render_midair(scene, A, C_MM, MU).numpy()
     analytic = render_midair_analytic(scene, A, C_MM, MU).detach().numpy()
     assert _mtf_gap(rendered, analytic, scene.pixel_pitch_mm) < 0.02
-    # and the luminance: bright plateau within 1%
-    right = slice(-16, None)
-    assert analytic[:, right].mean() == pytest.approx(rendered[:, right].mean(), rel=0.01)
+    # and the luminance ratio (Eq. 8, the default bright region) within 1%
+    src = airr.render_source(scene).numpy()
+    mask = airr.render.bright_mask(src, scene.pixel_pitch_mm)
+    assert luminance_ratio(analytic, src, mask) == pytest.approx(luminance_ratio(rendered, src, mask), rel=0.01)
 
 
 @pytest.mark.slow
