@@ -5,7 +5,8 @@
 * Eq. 7, :func:`slope_loss`: the squared difference of the slopes of the least-squares lines
   of mean MTF (0 < f <= f_max) against floating distance, measured and rendered.
 * Eq. 8, :func:`reflectance_loss`: the squared difference of the luminance ratios
-  mid-air image / source (:func:`luminance_ratio`, over :func:`bright_mask`).
+  mid-air image / source (:func:`luminance_ratio`, over :func:`bright_mask`; both defined in
+  :mod:`airr.render.luminance` and re-exported here).
 
 All work on torch tensors (any dtype and device; differentiable) and, where noted, on NumPy
 arrays. Measured and rendered images must go through the same estimator over the same ROI
@@ -18,6 +19,9 @@ import math
 
 import numpy as np
 import torch
+
+# Eq. 8's bright region and ratio are defined once, next to render_source (their reference)
+from airr.render.luminance import bright_mask, luminance_ratio
 
 __all__ = [
     "SLOPE_UNIT_MM",
@@ -118,55 +122,6 @@ def slope_loss(
     d_cg = fitted_slope(distances_mm, rendered_mean) * SLOPE_UNIT_MM
     d_real = fitted_slope(distances_mm, measured_mean) * SLOPE_UNIT_MM
     return (d_cg - d_real) ** 2
-
-
-def bright_mask(source: np.ndarray, pixel_pitch_mm: float, margin_mm: float) -> np.ndarray:
-    """Pixels of the bright side of a slanted-edge view at least ``margin_mm`` from the edge.
-
-    The source view is thresholded halfway between its dark and bright levels (1st and 99th
-    percentiles); the distance to the nearest dark pixel (Euclidean, in mm) must reach
-    ``margin_mm``. The same margin in mm selects the same region of the image plane at any
-    pixel pitch, so captures and renders at different resolutions compare like with like.
-
-    Args:
-        source: ``(H, W)`` direct view of the source (linear luminance).
-        pixel_pitch_mm: its pixel pitch (mm).
-        margin_mm: distance from the edge (mm), >= 0.
-
-    Returns:
-        ``(H, W)`` bool mask.
-
-    Raises:
-        ValueError: if the view has no contrast or no pixel survives the margin.
-    """
-    from scipy.ndimage import distance_transform_edt
-
-    img = np.asarray(source, dtype=np.float64)
-    lo, hi = np.percentile(img, [1.0, 99.0])
-    if not hi > lo:
-        raise ValueError("airr.fit.bright_mask(): the source view has no contrast (no edge).")
-    bright = img > 0.5 * (lo + hi)
-    dist_mm = distance_transform_edt(bright) * float(pixel_pitch_mm)
-    mask = dist_mm >= max(float(margin_mm), 0.5 * float(pixel_pitch_mm))
-    if not mask.any():
-        raise ValueError(
-            f"airr.fit.bright_mask(): no bright pixel lies {margin_mm!r} mm from the edge; lower "
-            "stages.reflectance.margin_mm."
-        )
-    return mask
-
-
-def luminance_ratio(midair: torch.Tensor, source: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """Luminance ratio mean(mid-air[mask]) / mean(source[mask]) (DESIGN.md section 3).
-
-    Args:
-        midair: ``(H, W)`` mid-air image (differentiable).
-        source: ``(H, W)`` direct view of the source, same camera and grid.
-        mask: ``(H, W)`` bool, from :func:`bright_mask`.
-    """
-    m = torch.as_tensor(mask, device=midair.device)
-    src = torch.as_tensor(source, device=midair.device, dtype=midair.dtype)
-    return midair[m].mean() / src[m].mean()
 
 
 def reflectance_loss(rendered_ratio: torch.Tensor, measured_ratio: float | torch.Tensor) -> torch.Tensor:

@@ -274,7 +274,7 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
         src = bin_image(o.source, factor)
         t.source = src
         t.mask = bright_mask(src, pitch, margin_mm)
-        t.ratio = float(img[t.mask].mean() / src[t.mask].mean())
+        t.ratio = luminance_ratio(img, src, t.mask)
     return t
 
 

@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from airr.render.source_grid import cell_centres_mm, source_texel_grid
+
 #: Largest |observation angle| the renderer supports: beyond it the camera ray meets the
 #: beam splitter too obliquely (it grazes it at 45 degrees) and the sheet's internal angle
 #: leaves the bulk of the shift tables' validated range.
@@ -221,12 +223,9 @@ def edge_source_image(cfg: SceneConfig, resolution: int | None = None) -> np.nda
     (a linear ramp of width |cos| + |sin| texels), so the bilinear texture is continuous
     and its positions carry gradients, unlike a step.
     """
-    n = int(resolution or cfg.source_texture_resolution)
-    half = 0.5 * cfg.display_size_mm
-    texel = cfg.display_size_mm / n
-    centres = -half + texel * (np.arange(n) + 0.5)
-    x = centres[None, :]
-    y = -centres[:, None]  # row 0 at the top (+y)
+    grid = source_texel_grid(cfg, resolution)
+    texel = grid.texel_mm[1]
+    x, y = grid.x_mm[None, :], grid.y_mm[:, None]  # row 0 at the top (+y)
     th = math.radians(cfg.edge_angle_deg)
     nx, ny = math.cos(th), -math.sin(th)
     signed = (x * nx + y * ny) / texel  # distance to the edge in texels
@@ -307,9 +306,7 @@ def display_margin_mm(cfg: SceneConfig) -> float:
 
 def midair_pixel_centres_mm(cfg: SceneConfig) -> tuple[np.ndarray, np.ndarray]:
     """Image-plane x (columns) and y (rows) of the pixel centres at 0 degrees (mm)."""
-    n = cfg.resolution
-    p = cfg.pixel_pitch_mm
-    c = -0.5 * cfg.image_size_mm + p * (np.arange(n) + 0.5)
+    c = cell_centres_mm(cfg.image_size_mm, cfg.resolution)
     return c, -c
 
 

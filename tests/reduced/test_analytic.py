@@ -37,6 +37,7 @@ from airr.reduced import (
 )
 from airr.reduced.otf import HEX_CIRCUMRADIUS, HEX_INRADIUS, MEAN_SQUARE_SHIFT
 from airr.render.scene import SceneConfig, edge_source_image, midair_pixel_centres_mm
+from airr.render.source_grid import cell_centres_mm
 
 F64 = torch.float64
 
@@ -301,8 +302,7 @@ def test_otf_gradcheck():
 
 def _box_filtered_1d(values: np.ndarray, extent_mm: float, lo_mm: float, pitch_mm: float, n: int) -> np.ndarray:
     """Averages of the clamped linear interpolant over n cells, by 20000 midpoints each."""
-    t = extent_mm / values.size
-    centres = -0.5 * extent_mm + t * (np.arange(values.size) + 0.5)
+    centres = cell_centres_mm(extent_mm, values.size)
     x = lo_mm + pitch_mm * (np.arange(n)[:, None] + (np.arange(20000)[None, :] + 0.5) / 20000)
     return np.interp(x, centres, values).mean(axis=1)  # np.interp clamps at the ends
 

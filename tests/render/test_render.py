@@ -108,9 +108,7 @@ def test_luminance_ratio_at_normal_incidence():
     scene = SMALL.replace(diffraction=False, ray_shift=False, spp=16)
     mid = airr.render_midair(scene, A, C_MM, MU).numpy()
     src = airr.render_source(scene).numpy()
-    bright = src > 0.5 * (scene.dark_level + scene.bright_level)
-    bright[:, : scene.resolution // 2 + 4] = False  # well clear of the edge
-    ratio = mid[bright].mean() / src[bright].mean()
+    ratio = airr.luminance_ratio(mid, src, pixel_pitch_mm=scene.pixel_pitch_mm, margin_mm=0.5)  # clear of the edge
     F = ((scene.eta - 1.0) / (scene.eta + 1.0)) ** 2
     expected = scene.bs_reflectance * scene.bs_transmittance * MU * (2.0 / 3.0) * (1.0 - F) ** 2
     assert relative_error(ratio, expected, floor=1e-9) < 0.01, (ratio, expected)
