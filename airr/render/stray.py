@@ -1,0 +1,235 @@
+"""What the stray paths do to the MTF, measured with a stated noise floor.
+
+With ``stray_paths=True`` the integrator traces every path (``airr.render.integrator``); its
+expected image splits into three parts, by which sheet component the path uses:
+
+* **I**, the image-forming path (beam splitter T, retro lobe, beam splitter R): the render
+  with ``stray_paths=False``;
+* **G**, the surface-reflection ghost: every path that never uses the retro lobe, i.e. the
+  sheet's GGX surface term f_R (and beam-splitter-only paths). With ``mu = 0`` the retro
+  lobe has zero weight and the BSDF samples only the surface, so the stray-path render at
+  ``mu = 0`` estimates G alone, efficiently. f_R does not depend on mu, so this is G at any mu;
+* **B**, the other beam-splitter branch: retro paths other than I (camera -> beam splitter R
+  -> sheet -> beam splitter T -> source). It forms a second mid-air image where the
+  reflected camera ray reaches the sheet (oblique views); at 0 degrees it is empty.
+
+The stray-path render is far noisier than I (its beam-splitter choices are random), so its
+MTF against I's is dominated by Monte Carlo noise. :func:`surface_reflection_effect` instead
+measures G's effect with **common random numbers**: for each seed k it renders I_k and G_k
+and takes Delta_k(f) = MTF(I_k + G_k) - MTF(I_k), so I_k's own noise cancels to first order
+and only the (small) ghost's noise is left; the effect is the mean of Delta_k over seeds and
+its noise floor the standard error of that mean, both per frequency.
+:func:`stray_path_effect` measures the whole stray render (I + G + B) against I, averaging
+images over seeds, with the floor from the spread of two halves: it is what resolves B.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from airr.render.api import render_midair, render_source
+from airr.render.luminance import DEFAULT_MARGIN_MM, bright_mask, luminance_ratio
+from airr.render.scene import SceneConfig
+
+__all__ = ["GHOST_SEED_OFFSET", "StrayEffect", "stray_path_effect", "surface_reflection_effect"]
+
+#: The ghost renders use seed + this offset, so that they share no samples with I's.
+GHOST_SEED_OFFSET = 100_000
+
+
+@dataclass
+class StrayEffect:
+    """The MTF and luminance effect of a stray-path term, with its Monte Carlo floor.
+
+    Attributes:
+        term: what was added (``surface reflection`` or ``stray paths``).
+        frequencies: ``(K,)`` the band's frequencies, 0 <= f <= f_max (lp/mm).
+        delta: ``(K,)`` MTF(with the term) - MTF(without) (estimate).
+        delta_se: ``(K,)`` its standard error.
+        max_abs_delta: max over the band of |delta|.
+        noise_floor: max over the band of ``delta_se`` (one standard error).
+        d_mean: change of the mean MTF over 0 < f <= f_max; ``d_mean_se`` its standard error.
+        luminance_change: relative change of the luminance ratio (Eq. 8, default bright
+            region); ``luminance_change_se`` its standard error.
+        seeds: the seeds used; ``spp``: spp of the image-forming renders; ``term_spp``: of
+            the term's renders (per seed).
+        wall_time_s: time of the renders and MTFs.
+    """
+
+    term: str
+    frequencies: np.ndarray
+    delta: np.ndarray
+    delta_se: np.ndarray
+    d_mean: float
+    d_mean_se: float
+    luminance_change: float
+    luminance_change_se: float
+    seeds: tuple[int, ...]
+    spp: int
+    term_spp: int
+    wall_time_s: float
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def max_abs_delta(self) -> float:
+        return float(np.abs(self.delta).max())
+
+    @property
+    def noise_floor(self) -> float:
+        return float(self.delta_se.max())
+
+    def resolved(self, factor: float = 2.0) -> bool:
+        """Whether the largest change exceeds ``factor`` x the floor (else it is a bound)."""
+        return self.max_abs_delta > factor * self.noise_floor
+
+    def bound(self, factor: float = 2.0) -> float:
+        """An upper bound of the largest true change: |delta| + factor x its SE, maximised."""
+        return float((np.abs(self.delta) + factor * self.delta_se).max())
+
+
+def _mtf_on(image: np.ndarray, pitch: float, grid: np.ndarray) -> tuple[np.ndarray, float]:
+    from airr.mtf import slanted_edge_mtf
+
+    r = slanted_edge_mtf(np.asarray(image, np.float64), pitch)
+    return np.interp(grid, r.frequencies, r.mtf), r
+
+
+def _band(pitch: float, image: np.ndarray, f_max: float) -> np.ndarray:
+    from airr.mtf import slanted_edge_mtf
+
+    f = slanted_edge_mtf(np.asarray(image, np.float64), pitch).frequencies
+    if f[-1] < f_max:
+        raise ValueError(f"airr.render.stray: f_max={f_max!r} lies beyond the MTF's range ({f[-1]:.4g}).")
+    return np.concatenate([f[f < f_max], [f_max]])
+
+
+def _mean_mtf(grid: np.ndarray, m: np.ndarray) -> float:
+    return float(np.sum(0.5 * (m[1:] + m[:-1]) * np.diff(grid)) / grid[-1])
+
+
+def _check(api: str, seeds, spp: int, term_spp: int, min_seeds: int) -> tuple[int, ...]:
+    seeds = tuple(int(s) for s in seeds)
+    if len(seeds) < min_seeds:
+        raise ValueError(f"{api}: seeds={seeds!r}: at least {min_seeds} are needed for a noise floor.")
+    for name, v in (("spp", spp), ("term_spp", term_spp)):
+        if isinstance(v, bool) or int(v) != v or v < 1:
+            raise ValueError(f"{api}: {name}={v!r} must be an integer >= 1.")
+    return seeds
+
+
+def surface_reflection_effect(
+    scene: SceneConfig,
+    a: float,
+    c_mm: float,
+    mu: float,
+    *,
+    seeds=(0, 1, 2, 3),
+    spp: int = 256,
+    term_spp: int = 512,
+    f_max: float = 1.0,
+    margin_mm: float = DEFAULT_MARGIN_MM,
+) -> StrayEffect:
+    """MTF effect of the sheet's surface reflection (G), by common random numbers.
+
+    Args:
+        scene: the scene (its ``stray_paths`` is ignored: I is rendered without, G with).
+        a, c_mm, mu: the sheet's parameters (G is rendered at mu = 0, see the module).
+        seeds: at least 2 seeds; seed k renders I with seed k and G with
+            k + :data:`GHOST_SEED_OFFSET`.
+        spp: samples per pixel of I; term_spp: of G.
+        f_max: the band (lp/mm).
+        margin_mm: bright region of the luminance ratio (:func:`airr.render.bright_mask`).
+
+    Returns:
+        :class:`StrayEffect` (term ``surface reflection``); delta = MTF(I + G) - MTF(I).
+    """
+    api = "airr.render.stray.surface_reflection_effect()"
+    seeds = _check(api, seeds, spp, term_spp, 2)
+    t0 = time.perf_counter()
+    plain, stray = scene.replace(stray_paths=False), scene.replace(stray_paths=True)
+    pitch = scene.pixel_pitch_mm
+    src = render_source(plain).numpy()
+    mask = bright_mask(src, pitch, margin_mm)
+    deltas, d_means, lums, grid = [], [], [], None
+    for seed in seeds:
+        img = render_midair(plain, a, c_mm, mu, spp=spp, seed=seed).numpy().astype(np.float64)
+        ghost = render_midair(stray, a, c_mm, 0.0, spp=term_spp, seed=seed + GHOST_SEED_OFFSET).numpy()
+        both = img + ghost
+        if grid is None:
+            grid = _band(pitch, img, f_max)
+        m0, _ = _mtf_on(img, pitch, grid)
+        m1, _ = _mtf_on(both, pitch, grid)
+        deltas.append(m1 - m0)
+        d_means.append(_mean_mtf(grid, m1) - _mean_mtf(grid, m0))
+        lums.append(luminance_ratio(both, src, mask) / luminance_ratio(img, src, mask) - 1.0)
+    return _effect("surface reflection", grid, deltas, d_means, lums, seeds, spp, term_spp, t0)
+
+
+def stray_path_effect(
+    scene: SceneConfig,
+    a: float,
+    c_mm: float,
+    mu: float,
+    *,
+    seeds=(0, 1, 2, 3),
+    spp: int = 1024,
+    term_spp: int = 1024,
+    f_max: float = 1.0,
+    margin_mm: float = DEFAULT_MARGIN_MM,
+) -> StrayEffect:
+    """MTF effect of all stray paths (G + B): the stray render against the image-forming one.
+
+    Both are averaged over the seeds (images, not MTFs: a noisy image's MTF is biased high),
+    the change is taken between the two means, and its standard error from the two halves
+    of the seeds (an even number of at least 2): SE = |Delta_1 - Delta_2| / 2 per frequency.
+    That SE is itself a noisy (two-sample) estimate; quote it as such.
+
+    Args:
+        seeds: an even number of seeds (>= 2); the stray renders use seed +
+            :data:`GHOST_SEED_OFFSET`.
+        spp: spp of each image-forming render; term_spp: of each stray render.
+        Others: as :func:`surface_reflection_effect`.
+    """
+    api = "airr.render.stray.stray_path_effect()"
+    seeds = _check(api, seeds, spp, term_spp, 2)
+    if len(seeds) % 2:
+        raise ValueError(f"{api}: seeds={seeds!r}: an even number is needed (two halves).")
+    t0 = time.perf_counter()
+    plain, stray = scene.replace(stray_paths=False), scene.replace(stray_paths=True)
+    pitch = scene.pixel_pitch_mm
+    src = render_source(plain).numpy()
+    mask = bright_mask(src, pitch, margin_mm)
+    imgs = [render_midair(plain, a, c_mm, mu, spp=spp, seed=s).numpy().astype(np.float64) for s in seeds]
+    strays = [render_midair(stray, a, c_mm, mu, spp=term_spp, seed=s + GHOST_SEED_OFFSET).numpy().astype(np.float64)
+              for s in seeds]
+    h = len(seeds) // 2
+    grid = _band(pitch, imgs[0], f_max)
+    parts = []
+    for sel in (slice(0, h), slice(h, None), slice(None)):
+        i_mean, s_mean = np.mean(imgs[sel], axis=0), np.mean(strays[sel], axis=0)
+        m0, _ = _mtf_on(i_mean, pitch, grid)
+        m1, _ = _mtf_on(s_mean, pitch, grid)
+        lum = luminance_ratio(s_mean, src, mask) / luminance_ratio(i_mean, src, mask) - 1.0
+        parts.append((m1 - m0, _mean_mtf(grid, m1) - _mean_mtf(grid, m0), lum))
+    (d1, dm1, l1), (d2, dm2, l2), (d, dm, lum) = parts
+    return StrayEffect(
+        term="stray paths", frequencies=grid, delta=d, delta_se=np.abs(d1 - d2) / 2.0, d_mean=dm,
+        d_mean_se=abs(dm1 - dm2) / 2.0, luminance_change=lum, luminance_change_se=abs(l1 - l2) / 2.0,
+        seeds=seeds, spp=int(spp), term_spp=int(term_spp), wall_time_s=time.perf_counter() - t0,
+        notes=["standard errors from two halves (a two-sample estimate)"],
+    )
+
+
+def _effect(term, grid, deltas, d_means, lums, seeds, spp, term_spp, t0) -> StrayEffect:
+    n = len(deltas)
+    d = np.asarray(deltas)
+    se = d.std(axis=0, ddof=1) / math.sqrt(n)
+    return StrayEffect(
+        term=term, frequencies=grid, delta=d.mean(axis=0), delta_se=se, d_mean=float(np.mean(d_means)),
+        d_mean_se=float(np.std(d_means, ddof=1) / math.sqrt(n)), luminance_change=float(np.mean(lums)),
+        luminance_change_se=float(np.std(lums, ddof=1) / math.sqrt(n)), seeds=tuple(seeds), spp=int(spp),
+        term_spp=int(term_spp), wall_time_s=time.perf_counter() - t0,
+    )

@@ -1,0 +1,97 @@
+"""What the stray paths do to the MTF of notebook 3's scenes, with measured noise floors.
+
+Run: ``OMP_WAIT_POLICY=PASSIVE python benchmarks/mtf_stray_paths.py`` (the committed
+``data/benchmarks/mtf_stray_paths.csv``; WALL minutes on 2 shared cores). ``--scenes 0,1,2`` runs
+every scene of ``conf/notebooks/full.yaml``; the default is the oblique one (index 2), the
+only one where the other beam-splitter branch carries light (19 % of the luminance ratio at
+30 degrees, 0.15 % at 0 degrees, where its MTF change is bounded by that fraction).
+
+For each scene (``ablation.scenes``, a and mu from its truth, 128 px over 12.8 mm), two rows
+(``airr.render.stray``):
+
+* ``surface reflection``: MTF(I + G) - MTF(I) with common random numbers, I the
+  image-forming render (``--spp``) and G the surface ghost (stray paths at mu = 0,
+  ``--ghost-spp``), over ``--ghost-seeds`` seeds; the floor is the standard error of the mean;
+* ``stray paths``: the full stray render (surface ghost and the other beam-splitter branch)
+  against the image-forming render, both averaged over ``--seeds`` seeds at ``--stray-spp``;
+  the floor from the two halves of the seeds.
+
+Columns: ``max_abs_delta`` (max over 0 <= f <= 1 lp/mm of |Delta MTF|), ``f_at_max``,
+``se_at_max`` (the standard error there), ``noise_floor`` (the largest standard error over the
+band), ``bound`` (max of |Delta| + 2 SE: an upper bound of the true change), ``d_mean`` and
+``d_mean_se`` (mean MTF below 1 lp/mm), ``luminance_change`` and its SE (Eq. 8, 2 mm margin),
+``resolved`` (max |Delta| above twice the floor), seeds, spp, wall time.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from airr.render.scene import config_from_mapping  # noqa: E402
+from airr.render.stray import stray_path_effect, surface_reflection_effect  # noqa: E402
+from airr.synth import CONF_DIR  # noqa: E402
+
+
+def row_of(scene_name: str, e) -> dict:
+    k = int(np.argmax(np.abs(e.delta)))
+    return dict(scene=scene_name, term=e.term, max_abs_delta=e.max_abs_delta, f_at_max=float(e.frequencies[k]),
+                se_at_max=float(e.delta_se[k]), noise_floor=e.noise_floor, bound=e.bound(), d_mean=e.d_mean,
+                d_mean_se=e.d_mean_se, luminance_change=e.luminance_change,
+                luminance_change_se=e.luminance_change_se, resolved=e.resolved(), n_seeds=len(e.seeds),
+                spp=e.spp, term_spp=e.term_spp, wall_time_s=e.wall_time_s)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(ROOT / "data" / "benchmarks"))
+    ap.add_argument("--spp", type=int, default=256, help="image-forming renders of the surface term")
+    ap.add_argument("--ghost-spp", type=int, default=512)
+    ap.add_argument("--ghost-seeds", type=int, default=4)
+    ap.add_argument("--seeds", type=int, default=16, help="even: two halves give the floor")
+    ap.add_argument("--stray-spp", type=int, default=1024)
+    ap.add_argument("--scenes", default="2", help="comma-separated indices into ablation.scenes")
+    args = ap.parse_args(argv)
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="notebooks/full")
+    base = config_from_mapping(cfg.scene)
+    truth = {t.observation_angle_deg: t for t in cfg.truth.angles}
+    specs = [list(cfg.ablation.scenes)[int(i)] for i in args.scenes.split(",")]
+    rows, t0 = [], time.time()
+    for spec in specs:
+        scene = base.replace(**spec)
+        name = f"L = {scene.floating_distance_mm:g} mm, {scene.observation_angle_deg:g} deg"
+        a, mu = truth[scene.observation_angle_deg].a, truth[scene.observation_angle_deg].mu
+        surf = surface_reflection_effect(scene, a, cfg.truth.c_mm, mu, seeds=range(args.ghost_seeds), spp=args.spp,
+                                         term_spp=args.ghost_spp)
+        rows.append(row_of(name, surf))
+        stray = stray_path_effect(scene, a, cfg.truth.c_mm, mu, seeds=range(args.seeds), spp=args.stray_spp,
+                                  term_spp=args.stray_spp)
+        rows.append(row_of(name, stray))
+        for r in rows[-2:]:
+            print(f"{name:<22} {r['term']:<19} max|dMTF| {r['max_abs_delta']:.4f} (f {r['f_at_max']:.3f}, SE "
+                  f"{r['se_at_max']:.4f}) floor {r['noise_floor']:.4f} bound {r['bound']:.4f} d mean "
+                  f"{r['d_mean']:+.4f}±{r['d_mean_se']:.4f} lum {r['luminance_change']:+.2%} "
+                  f"{'resolved' if r['resolved'] else 'below the floor'} ({r['wall_time_s']:.0f} s)", flush=True)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "mtf_stray_paths.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows({k: f"{v:.6g}" if isinstance(v, float) else v for k, v in r.items()} for r in rows)
+    print(f"wrote {path} ({time.time() - t0:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

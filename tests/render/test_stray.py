@@ -1,0 +1,50 @@
+"""airr.render.stray: the stray paths' MTF effect, measured with a stated noise floor."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import airr
+from airr.render.stray import StrayEffect, stray_path_effect, surface_reflection_effect
+
+#: The notebook scenes' geometry (d_rr = 400 mm), a smaller view so that the test is quick.
+SCENE = airr.SceneConfig(floating_distance_mm=50.0, retroreflector_distance_mm=400.0, image_size_mm=6.4,
+                         resolution=64, dark_level=0.1)
+A, C_MM, MU = 1400.0, 0.5, 0.85
+
+
+@pytest.mark.slow
+def test_common_random_numbers_resolve_what_the_stray_render_cannot():
+    """Same seeds, a quarter of the stray samples: the surface ghost's effect by common random
+    numbers has a floor several times below the plain stray-path render's; the two agree on the
+    light the stray paths add (at 0 degrees the other beam-splitter branch adds only ~0.15 %;
+    the stray render's luminance SE here is ~0.2 %), and the surface reflection's MTF change
+    is far below the ablation tolerance (0.01). Renders are deterministic per seed."""
+    seeds = range(4)
+    crn = surface_reflection_effect(SCENE, A, C_MM, MU, seeds=seeds, spp=64, term_spp=64, margin_mm=1.0)
+    plain = stray_path_effect(SCENE, A, C_MM, MU, seeds=seeds, spp=64, term_spp=256, margin_mm=1.0)
+    assert crn.term == "surface reflection" and plain.term == "stray paths"
+    assert crn.frequencies[-1] == pytest.approx(1.0) and crn.delta.shape == crn.frequencies.shape
+    assert crn.noise_floor < plain.noise_floor / 3, (crn.noise_floor, plain.noise_floor)
+    assert crn.luminance_change == pytest.approx(0.016, abs=0.003)  # the ghost's light
+    assert plain.luminance_change == pytest.approx(crn.luminance_change + 0.0015, abs=0.004)
+    assert crn.bound() < 0.01 and abs(crn.d_mean) < 0.003
+
+
+def test_resolved_and_bound():
+    f = np.linspace(0.0, 1.0, 5)
+    e = StrayEffect("t", f, np.array([0, 0.01, -0.03, 0.0, 0.0]), np.array([0, 0.001, 0.004, 0.02, 0.0]),
+                    0.0, 0.0, 0.0, 0.0, (0, 1), 1, 1, 0.0)
+    assert e.max_abs_delta == pytest.approx(0.03) and e.noise_floor == pytest.approx(0.02)
+    assert not e.resolved()  # 0.03 is not above 2 x 0.02
+    assert e.resolved(factor=1.0)
+    assert e.bound() == pytest.approx(0.04)  # the 0.02 SE at f = 0.75: 0 + 2 x 0.02
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match=r"surface_reflection_effect\(\): seeds=\(0,\): at least 2"):
+        surface_reflection_effect(SCENE, A, C_MM, MU, seeds=[0])
+    with pytest.raises(ValueError, match=r"stray_path_effect\(\): seeds=\(0, 1, 2\): an even number"):
+        stray_path_effect(SCENE, A, C_MM, MU, seeds=range(3))
+    with pytest.raises(ValueError, match=r"term_spp=0 must be an integer >= 1"):
+        surface_reflection_effect(SCENE, A, C_MM, MU, term_spp=0)
