@@ -110,6 +110,13 @@ def _mean_mtf(grid: np.ndarray, m: np.ndarray) -> float:
     return float(np.sum(0.5 * (m[1:] + m[:-1]) * np.diff(grid)) / grid[-1])
 
 
+def _setup(scene: SceneConfig, margin_mm: float):
+    """The scene without and with stray paths, the pitch, the direct view and Eq. 8's region."""
+    plain, stray = scene.replace(stray_paths=False), scene.replace(stray_paths=True)
+    src = render_source(plain).numpy()
+    return plain, stray, scene.pixel_pitch_mm, src, bright_mask(src, scene.pixel_pitch_mm, margin_mm)
+
+
 def _check(api: str, seeds, spp: int, term_spp: int, min_seeds: int) -> tuple[int, ...]:
     seeds = tuple(int(s) for s in seeds)
     if len(seeds) < min_seeds:
@@ -149,10 +156,7 @@ def surface_reflection_effect(
     api = "airr.render.stray.surface_reflection_effect()"
     seeds = _check(api, seeds, spp, term_spp, 2)
     t0 = time.perf_counter()
-    plain, stray = scene.replace(stray_paths=False), scene.replace(stray_paths=True)
-    pitch = scene.pixel_pitch_mm
-    src = render_source(plain).numpy()
-    mask = bright_mask(src, pitch, margin_mm)
+    plain, stray, pitch, src, mask = _setup(scene, margin_mm)
     deltas, d_means, lums, grid = [], [], [], None
     for seed in seeds:
         img = render_midair(plain, a, c_mm, mu, spp=spp, seed=seed).numpy().astype(np.float64)
@@ -198,10 +202,7 @@ def stray_path_effect(
     if len(seeds) % 2:
         raise ValueError(f"{api}: seeds={seeds!r}: an even number is needed (two halves).")
     t0 = time.perf_counter()
-    plain, stray = scene.replace(stray_paths=False), scene.replace(stray_paths=True)
-    pitch = scene.pixel_pitch_mm
-    src = render_source(plain).numpy()
-    mask = bright_mask(src, pitch, margin_mm)
+    plain, stray, pitch, src, mask = _setup(scene, margin_mm)
     imgs = [render_midair(plain, a, c_mm, mu, spp=spp, seed=s).numpy().astype(np.float64) for s in seeds]
     strays = [render_midair(stray, a, c_mm, mu, spp=term_spp, seed=s + GHOST_SEED_OFFSET).numpy().astype(np.float64)
               for s in seeds]
