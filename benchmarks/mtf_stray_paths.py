@@ -1,10 +1,11 @@
 """What the stray paths do to the MTF of notebook 3's scenes, with measured noise floors.
 
 Run: ``OMP_WAIT_POLICY=PASSIVE python benchmarks/mtf_stray_paths.py`` (the committed
-``data/benchmarks/mtf_stray_paths.csv``; WALL minutes on 2 shared cores). ``--scenes 0,1,2`` runs
-every scene of ``conf/notebooks/full.yaml``; the default is the oblique one (index 2), the
-only one where the other beam-splitter branch carries light (19 % of the luminance ratio at
-30 degrees, 0.15 % at 0 degrees, where its MTF change is bounded by that fraction).
+``data/benchmarks/mtf_stray_paths.csv``; 13 minutes on 2 cores shared with other jobs).
+``--scenes 0,1,2`` runs every scene of ``conf/notebooks/full.yaml``; the default is the oblique
+one (index 2), the only one where the other beam-splitter branch carries light (19 % of the
+luminance ratio at 30 degrees; at 0 degrees under 0.2 %, within the stray render's noise,
+which bounds its MTF change to about that fraction of the edge step).
 
 For each scene (``ablation.scenes``, a and mu from its truth, 128 px over 12.8 mm), two rows
 (``airr.render.stray``):

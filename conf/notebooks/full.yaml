@@ -49,7 +49,12 @@ ablation:
     ray shift: {ray_shift: false}
     angle-dependent tables: {angle_dependent_shift: false}   # normal-incidence tables only
     effective area: {effective_area: false}
-  # surface reflection: the stray-path render (stray_paths: true: the sheet's GGX surface and
+  # surface reflection, by common random numbers (airr.render.stray.surface_reflection_effect):
+  # per seed MTF(I + G) - MTF(I), I the image-forming render (scene.spp), G the surface ghost
+  # (the stray-path render at mu = 0); the floor is the standard error over the seeds.
+  surface_seeds: 4
+  surface_spp: 512            # spp of each ghost render
+  # stray paths: the whole stray-path render (stray_paths: true: the sheet's GGX surface and
   # the other beam-splitter branches) against the image-forming path alone; it is stochastic
   # (about 5x the pixel noise and time), so it has its own noise floor.
   stray_spp: 512              # spp of the stray-path renders (they spend ~3/4 of it elsewhere)

@@ -23,6 +23,8 @@ mtf_compare:
 
 ablation:
   stray_spp: 128
+  surface_seeds: 2
+  surface_spp: 64
 
 speed:
   resolutions: [32, 64]

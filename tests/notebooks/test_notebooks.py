@@ -58,6 +58,18 @@ def test_committed_notebook_is_executed_in_full_mode_and_small(path):
     assert summary_of(nb)["mode"] == "full"
 
 
+def test_committed_surface_reflection_is_resolved_below_the_tolerance():
+    """Notebook 3's full-mode outputs back the README: at 0 degrees the surface reflection's
+    MTF change is bounded (|change| + 2 SE) below the 0.01 tolerance, by a floor well below it."""
+    s = summary_of(nbformat.read(REPO_ROOT / "notebooks" / "03_model_term_ablation.ipynb", as_version=4))
+    normal = [sc for sc in s["surface"] if sc.endswith(" 0 deg")]
+    assert normal
+    for scene in normal:
+        surf = s["surface"][scene]
+        assert surf["bound"] < 0.01 and surf["noise_floor"] < 0.002, (scene, surf)
+        assert abs(surf["d_mean"]) < 0.002, (scene, surf)
+
+
 @pytest.mark.parametrize("name", ["notebooks/full", "notebooks/quick"])
 def test_notebook_configs_compose_into_valid_scenes(name):
     from hydra import compose, initialize_config_dir
@@ -90,6 +102,8 @@ def test_01_forward_model_tour(monkeypatch):
     assert s["max_gap_reduced"] < 0.08
     # Eq. 8 against R_bs T_bs mu A0 (1 - F0)^2 within 2 % (measured: 0.4 %; quick-mode noise)
     assert s["luminance_ratio"] == pytest.approx(s["luminance_factor"], rel=0.02)
+    # renderer and reduced model over the same bright region (airr.render.bright_mask)
+    assert s["luminance_ratio"] == pytest.approx(s["luminance_ratio_reduced"], rel=0.02)
 
 
 @pytest.mark.slow
@@ -118,6 +132,13 @@ def test_03_model_term_ablation(monkeypatch):
     # the shift blur (c = 0.5 mm) is visible next to the narrowest diffraction blur
     shortest = min(normal, key=lambda sc: float(sc.split()[2]))
     assert rows[shortest, "ray shift"]["mtf_verdict"] == "matters", rows[shortest, "ray shift"]
+    # surface reflection by common random numbers: never "matters" for the MTF, even at quick
+    # mode's noise (the full-mode figures: test_committed_surface_reflection_is_resolved...);
+    # its ghost adds 1.6 % light at 50 mm
+    for scene in normal:
+        assert rows[scene, "surface reflection"]["mtf_verdict"] != "matters", s["surface"][scene]
+    assert rows[shortest, "surface reflection"]["luminance_matters"]
+    assert rows[shortest, "surface reflection"]["rel_lum"] == pytest.approx(-0.016, abs=0.003)
 
 
 @pytest.mark.slow
@@ -131,6 +152,10 @@ def test_04_speed_vs_accuracy(monkeypatch):
                         key=lambda p: p["spp"])
         assert by_spp[-1]["error"] < by_spp[0]["error"], f"more spp, smaller error at {res} px: {by_spp}"
     assert any(p["model"] == "reduced image" for p in pts) and any(p["model"] == "analytic MTF" for p in pts)
+    # the committed airr-bench sweep is read by its real column names (data/benchmarks/README.md)
+    assert "analytic os2 K10 64px" in s["bench_front"]["normal"], s["bench_front"]
+    assert s["bench_front"]["oblique"] and all(p.startswith("rendered") for p in s["bench_front"]["oblique"])
+    assert s["bench_stability"]["a_success_256spp"] > s["bench_stability"]["a_success_16spp"]
 
 
 @pytest.mark.slow
