@@ -3,6 +3,8 @@
 defaults:
   - fit_schema               # the structured schema (dataclasses in the ConfigStore)
   - data: bundled            # where the captures come from (data.root=DIR for a folder)
+  - scene: default           # the dataset's scene, changed only where conf/scene/NAME says
+  - model: rendered          # how the fit images it: rendered | analytic (0 deg) | auto
   - retroreflector: default  # initial a, c_mm, mu
   - mtf: surrogate           # surrogate (default) | exact (the paper's, with a search)
   - optim: gauss_newton      # optimiser of stages 1-2: gauss_newton | lbfgs | adam | sgd
@@ -17,16 +19,23 @@ progress: true
 
 # The fit's own, cheaper render of the captures' scene (same field of view).
 render:
-  resolution: 64             # 0.2 mm pixels over 12.8 mm: Nyquist 2.5 lp/mm >= f_max
-  spp: 32                    # the optimiser's renders (common random numbers, seed below)
+  resolution: 64             # 0.2 mm pixels over 12.8 mm: Nyquist 2.5 lp/mm >= f_max (= model.resolution)
+  spp: 32                    # the optimiser's renders (common random numbers, seed below) (= model.spp)
   seed: 1
   reference_spp: 1024        # control variate: MTF(1024 spp) - MTF(32 spp) at the estimate
   correction_rounds: 2        # each: a new correction at the estimate, then a short round
   source_spp: 64             # the direct source view (denominator of Eq. 8)
   display_size_mm: null
 
-scene:                       # SceneConfig fields overriding the dataset's scene
-  source_texture_resolution: 4096   # the texel of airr-synth's captures (0.03 mm)
+# The model's knobs (conf/model, airr.model.ModelSetting) reach every fit render. In the fit
+# its samples and grid default to render.spp and render.resolution (the group files' own
+# spp: 64 is for airr-bench); model.spp=N or model.resolution=N (null: the captures' grid)
+# overrides them. model=analytic images 0 deg only: oblique angles use the renderer with the
+# same knobs (logged, and in results.json's `model`). model=auto picks per capture
+# (airr.model.select_model at the retroreflector/ initial values, within model.tolerance).
+model:
+  spp: ${render.spp}
+  resolution: ${render.resolution}
 
 hydra:
   run:

@@ -3,11 +3,15 @@
     airr-fit                                  # the bundled dataset (data/synthetic)
     airr-fit data.root=DIR                    # the dataset in DIR
     airr-fit mtf=exact                        # the paper's MTF outside the graph + search
+    airr-fit model=analytic                   # the reduced model at 0 deg (oblique: rendered)
+    airr-fit model=auto                       # per capture, the cheapest model within tolerance
+    airr-fit scene.source_texture_resolution=2048   # change one field of the dataset's scene
     airr-fit -m mtf=surrogate,exact           # both, as a sweep (basic launcher)
     airr-fit -m experiment=smoke hydra/launcher=submitit_local render.seed=1,2
 
 Outputs go to the run folder (``outputs/fit/<run_name>``; sweeps: ``multirun/fit/<run_name>/<n>``):
-``results.json``, the PNG plots, ``checkpoint.json`` and Hydra's log. Run the same command
+``results.json`` (with the fit's ``scene`` and, under ``model``, the setting that imaged each
+capture and why), the PNG plots, ``checkpoint.json`` and Hydra's log. Run the same command
 again after a crash and it resumes from the checkpoint, ending with the same results.
 
 Bad input (a config typo, a wrong type, a missing or unreadable dataset, captures the
@@ -16,6 +20,7 @@ the run folder is then removed if it holds nothing but Hydra's own files.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import pathlib
@@ -103,14 +108,19 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         raise FitAbort(one_line(err)) from None
     t_load = time.perf_counter() - t_start
     log.info(
-        "%s: %d captures; fit renders %d^2 px at %d spp (reference %d), mtf=%s",
+        "%s: %d captures; fit renders %d^2 px at %d spp (reference %d), mtf=%s, model=%s",
         data.name,
         len(data.observations),
         problem.scene.resolution,
         problem.scene.spp,
         problem.reference_spp,
         problem.mtf_kind,
+        problem.model_requested,
     )
+    from airr.fit.models import describe
+
+    for line in describe(problem.models):
+        log.info("%s", line)
     ckpt = Checkpoint(out, config_fingerprint(resolved), resume=bool(cfg.resume))
     try:
         results = _fit_all(problem, cfg, ckpt)
@@ -121,6 +131,11 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     results["resumed"] = ckpt.resumed
     results["config"] = resolved
     results["dataset"] = data.name
+    results["scene"] = dataclasses.asdict(problem.scene)
+    results["model"] = {
+        "requested": problem.model_requested,
+        "captures": [pm.to_dict() for pm in problem.models.values()],
+    }
     from airr.fit.outputs import write_plots, write_results
 
     write_results(out, results)
@@ -330,9 +345,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if not any(a in ("--help", "-h", "--hydra-help") or a.startswith("--cfg") or a.startswith("--info") for a in args):
         try:
-            check_config(args)
+            cfg = check_config(args)
         except Exception as err:  # composition, validation, parse errors
-            print(f"{APP}: error: config: {one_line(err)}", file=sys.stderr)
+            from airr.fit.config import misplaced_scene_key_hint
+
+            msg = one_line(err)
+            hint = misplaced_scene_key_hint(msg)
+            print(f"{APP}: error: config: {msg}{'; ' + hint if hint else ''}", file=sys.stderr)
+            return 2
+        try:
+            from airr.fit.stages import requested_model
+
+            requested_model(cfg)
+        except ValueError as err:  # a model knob out of range (model.kind=..., model.spp=0)
+            msg = str(err)
+            msg = msg[len(APP) + 2 :] if msg.startswith(f"{APP}: ") else msg
+            print(f"{APP}: error: config: {msg}", file=sys.stderr)
             return 2
     old = sys.argv
     sys.argv = [APP, *args]

@@ -10,6 +10,10 @@ Config tree (``conf/``)::
 
     fit.yaml            primary config: defaults list, run name, render settings, hydra dirs
     data/               where the captures come from (root: a folder with a manifest; null: bundled)
+    scene/              default | dataset: changes to the dataset's scene (:class:`SceneOverrides`)
+    model/              rendered | analytic | auto: how the fit images the scene
+                        (:class:`airr.model.ModelSetting`, resolved per capture by
+                        :mod:`airr.fit.models`)
     retroreflector/     initial values of a, c_mm, mu
     mtf/                surrogate (gradients through the torch estimator) | exact (search)
     optim/              gauss_newton | lbfgs | adam | sgd: the gradient optimiser of stages 1-2
@@ -18,11 +22,14 @@ Config tree (``conf/``)::
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
+
+from airr.model.settings import ModelSetting  # also registers conf/model's schema
 
 
 @dataclass
@@ -32,6 +39,77 @@ class RetroreflectorConfig:
     a: float = 1000.0  #: diffraction lobe parameter (1/rad), larger is narrower
     c_mm: float = 0.4  #: corner size (mm)
     mu: float = 0.7  #: retroreflectance in (0, 1)
+
+
+@dataclass
+class SceneOverrides:
+    """``conf/scene``: changes to the dataset's scene (:class:`airr.render.scene.SceneConfig`).
+
+    The fit images the scene its captures were taken in (the manifest's ``scene``, or the
+    inline dataset's). Each field here is a SceneConfig field of the same name and unit;
+    ``None`` (the default) keeps the dataset's value, anything else replaces it, so
+    ``scene=default`` with one line changes one field and nothing else. The SceneConfig
+    fields not listed here are not the scene group's to set (:data:`SCENE_FIELDS_SET_BY_FIT`,
+    :data:`SCENE_FIELDS_OF_THE_MODEL`): a key naming one is a one-line error saying where it
+    belongs.
+    """
+
+    # --- geometry (mm) ------------------------------------------------------------------
+    retroreflector_distance_mm: Optional[float] = None  #: d_rr: sheet -> beam splitter
+    camera_distance_mm: Optional[float] = None  #: pinhole -> image centre
+    display_size_mm: Optional[float] = None  #: side of the source display (render.display_size_mm wins)
+    # --- source pattern -----------------------------------------------------------------
+    edge_angle_deg: Optional[float] = None  #: slanted edge, degrees off vertical
+    dark_level: Optional[float] = None  #: source luminance, dark side
+    bright_level: Optional[float] = None  #: source luminance, bright side
+    source_image: Optional[str] = None  #: an image file replacing the edge
+    source_texture_resolution: Optional[int] = None  #: texels per side of the edge texture
+    # --- beam splitter ------------------------------------------------------------------
+    bs_reflectance: Optional[float] = None
+    bs_transmittance: Optional[float] = None
+    # --- the sheet's fixed properties (the fitted a, c_mm, mu are in retroreflector/) ----
+    alpha: Optional[float] = None  #: GGX roughness of the coating
+    eta: Optional[float] = None  #: refractive index of the coating / prism
+    lattice_azimuth_deg: Optional[float] = None  #: azimuth of the corner-cube lattice
+    shift_table: Optional[str] = None  #: ray-shift table file (None here: the dataset's, i.e. bundled)
+
+    def changes(self) -> dict[str, Any]:
+        """The fields that are set (not None): the changes to apply to the dataset's scene."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
+
+
+#: SceneConfig fields the fit sets itself: per capture (distance, angle), from the captures'
+#: field of view (image_size_mm) and from render/model (resolution, spp, seed).
+SCENE_FIELDS_SET_BY_FIT = {
+    "floating_distance_mm": "each capture's own (the manifest's per image)",
+    "observation_angle_deg": "each capture's own (the manifest's per image)",
+    "image_size_mm": "the captures' field of view (resolution x pixel pitch)",
+    "resolution": "set render.resolution (or model.resolution)",
+    "spp": "set render.spp (or model.spp)",
+    "seed": "set render.seed",
+}
+#: SceneConfig fields that are knobs of the model (``conf/model``, ModelSetting fields of the
+#: same name): how the scene is imaged, not what it is.
+SCENE_FIELDS_OF_THE_MODEL = ("k_lobes", "diffraction", "ray_shift", "effective_area", "angle_dependent_shift",
+                             "stray_paths")
+
+
+def misplaced_scene_key_hint(message: str) -> str:
+    """Where a ``scene.<key>`` that the scene group does not hold belongs, or ``""``.
+
+    ``message`` is a composition error's text (it names ``scene.<key>``).
+    """
+    import re
+
+    m = re.search(r"\bscene\.([A-Za-z_]\w*)", message)
+    if m is None:
+        return ""
+    key = m.group(1)
+    if key in SCENE_FIELDS_OF_THE_MODEL:
+        return f"scene.{key} is a knob of the model: set model.{key}"
+    if key in SCENE_FIELDS_SET_BY_FIT:
+        return f"scene.{key} is not the scene group's: {SCENE_FIELDS_SET_BY_FIT[key]}"
+    return ""
 
 
 @dataclass
@@ -45,8 +123,8 @@ class RenderConfig:
     parameters and a resumed run reproduces).
     """
 
-    resolution: int = 64  #: pixels per side of the fit's renders
-    spp: int = 32  #: samples per pixel of the optimiser's renders
+    resolution: int = 64  #: pixels per side of the fit's renders (the default of model.resolution)
+    spp: int = 32  #: samples per pixel of the optimiser's renders (the default of model.spp)
     seed: int = 1  #: Monte Carlo seed of every fit render
     #: spp of the control-variate reference renders (0: off): after each optimisation round the
     #: MTF difference reference - fit spp at the estimate corrects the cheap renders
@@ -207,8 +285,9 @@ class FitConfig:
     mtf: MTFConfig = MISSING
     optim: Any = MISSING
     stages: StagesConfig = MISSING
+    scene: SceneOverrides = MISSING  #: changes to the dataset's scene (conf/scene)
+    model: ModelSetting = MISSING  #: how the fit images it (conf/model; airr.fit.models)
     render: RenderConfig = field(default_factory=RenderConfig)
-    scene: Any = field(default_factory=dict)  #: SceneConfig fields overriding the data's scene
     resume: bool = True  #: continue from the run folder's checkpoint when it matches
     plots: bool = True
     progress: bool = True  #: tqdm bars on stderr
@@ -219,6 +298,7 @@ def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="fit_schema", node=FitConfig)
     cs.store(group="data", name="data_schema", node=DataConfig)
+    cs.store(group="scene", name="scene_schema", node=SceneOverrides)
     cs.store(group="retroreflector", name="retroreflector_schema", node=RetroreflectorConfig)
     cs.store(group="mtf", name="mtf_schema", node=MTFConfig)
     cs.store(group="optim", name="adam_schema", node=AdamConfig)
@@ -243,8 +323,12 @@ __all__ = [
     "ReflectanceStageConfig",
     "RenderConfig",
     "RetroreflectorConfig",
+    "SCENE_FIELDS_OF_THE_MODEL",
+    "SCENE_FIELDS_SET_BY_FIT",
     "SGDConfig",
+    "SceneOverrides",
     "SearchConfig",
     "StagesConfig",
+    "misplaced_scene_key_hint",
     "register_configs",
 ]

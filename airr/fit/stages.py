@@ -108,6 +108,10 @@ class FitProblem:
     #: (angle, distance) -> (K + 1,) detached MTF(reference spp) - MTF(fit spp) at the last
     #: corrected point; added to the fit's rendered curves (see :func:`update_corrections`).
     corrections: dict[tuple[float, float], torch.Tensor] = field(default_factory=dict)
+    #: (angle, distance) -> the model that images that capture (:mod:`airr.fit.models`);
+    #: a capture without an entry is rendered with :attr:`scene` as it is.
+    models: dict[tuple[float, float], Any] = field(default_factory=dict)
+    model_requested: str = "rendered"  #: the config's model.kind (rendered | analytic | auto)
 
     @property
     def shortest_mm(self) -> float:
@@ -118,6 +122,11 @@ class FitProblem:
 
     def scene_for(self, angle: float, distance: float) -> SceneConfig:
         return self.scene.replace(observation_angle_deg=float(angle), floating_distance_mm=float(distance))
+
+    def setting_for(self, angle: float, distance: float) -> Any:
+        """The :class:`airr.model.ModelSetting` of the capture at (angle, distance), or None."""
+        pm = self.models.get((_key(angle), _key(distance)))
+        return None if pm is None else pm.setting
 
     def measured_means(self) -> torch.Tensor:
         return torch.tensor([self.target(0.0, d).mean_mtf for d in self.distances_mm], dtype=torch.float64)
@@ -130,20 +139,24 @@ def _key(x: float) -> float:
 def build_problem(data: FitData, cfg: Any) -> FitProblem:
     """The fit scene and the measured targets from captures and the fit config.
 
-    The fit renders the data's scene at ``render.resolution`` over the captures' field of view
-    (resolution x pitch of the capture), ``render.spp`` and ``render.seed``, with ``scene``
-    overrides. Captures whose side is a multiple of the fit resolution are binned to it;
-    otherwise the fit uses the capture's grid divided by its largest divisor that keeps at
-    least ``render.resolution`` pixels (or the capture's own grid).
+    The fit renders the data's scene, changed where ``scene`` (conf/scene) says, at
+    ``model.resolution`` (default ``render.resolution``; None: the captures' grid) over the
+    captures' field of view (resolution x pitch of the capture), with ``render.seed``, and
+    images every capture with the model ``model`` (conf/model) resolves to there
+    (:mod:`airr.fit.models`; its spp defaults to ``render.spp``). Captures whose side is a
+    multiple of the fit resolution are binned to it; otherwise the fit uses the capture's grid
+    divided by its largest divisor that keeps at least that many pixels (or the capture's own
+    grid).
 
     Raises:
-        FitDataError: for non-square captures, captures of different fields of view, or a
-            grid whose Nyquist frequency is below ``mtf.f_max_lpmm``.
+        FitDataError: for non-square captures, captures of different fields of view, a
+            grid whose Nyquist frequency is below ``mtf.f_max_lpmm``, or a bad ``model``.
     """
     data.check()
     kind = str(cfg.mtf.kind)
     if kind not in ("surrogate", "exact"):
         raise FitDataError(f"airr-fit: mtf.kind={kind!r} is unknown; allowed: 'surrogate', 'exact'.")
+    requested = requested_model(cfg)
     obs0 = data.get(0.0, data.distances(0.0)[0])
     shape = obs0.midair.shape
     for o in data.observations:
@@ -157,7 +170,7 @@ def build_problem(data: FitData, cfg: Any) -> FitProblem:
     if shape[0] != shape[1]:
         raise FitDataError(f"airr-fit: captures are {shape[0]}x{shape[1]}; the fit renders square images.")
     n_cap = shape[0]
-    factor = _bin_factor(n_cap, int(cfg.render.resolution))
+    factor = _bin_factor(n_cap, n_cap if requested.resolution is None else int(requested.resolution))
     n_fit = n_cap // factor
     image_size = n_cap * obs0.pixel_pitch_mm
     pitch = image_size / n_fit
@@ -165,13 +178,13 @@ def build_problem(data: FitData, cfg: Any) -> FitProblem:
     if 0.5 / pitch < f_max:
         raise FitDataError(
             f"airr-fit: the fit grid's Nyquist frequency {0.5 / pitch:.3g} lp/mm is below mtf.f_max_lpmm={f_max:g}; "
-            "raise render.resolution."
+            "raise render.resolution (or model.resolution)."
         )
-    overrides = dict(cfg.scene or {})
+    overrides = scene_changes(cfg)
     scene = data.scene.replace(
         image_size_mm=image_size,
         resolution=n_fit,
-        spp=int(cfg.render.spp),
+        spp=int(requested.spp),
         seed=int(cfg.render.seed),
         observation_angle_deg=0.0,
         floating_distance_mm=float(data.distances(0.0)[0]),
@@ -182,6 +195,7 @@ def build_problem(data: FitData, cfg: Any) -> FitProblem:
         scene = scene.replace(**overrides)
     except TypeError as err:
         raise FitDataError(f"airr-fit: scene overrides: {err}.") from None
+    scene = _model_terms(scene, requested, data.scene)
     scene = _clear_display_edge(scene, data, cfg)
     try:
         scene.validate()
@@ -202,9 +216,59 @@ def build_problem(data: FitData, cfg: Any) -> FitProblem:
     )
     needed = [(0.0, d) for d in problem.distances_mm] + [(t, problem.shortest_mm) for t in problem.angles_deg]
     margin = float(cfg.stages.reflectance.margin_mm)
-    for angle, dist in dict.fromkeys((_key(t), _key(d)) for t, d in needed):
+    points = list(dict.fromkeys((_key(t), _key(d)) for t, d in needed))
+    for angle, dist in points:
         problem.targets[(angle, dist)] = _make_target(problem, data.get(angle, dist), factor, pitch, margin)
+    from airr.fit.models import resolve_point_models
+
+    init = cfg.retroreflector
+    try:
+        problem.models = resolve_point_models(
+            requested, {p: problem.scene_for(*p) for p in points}, n_fit, float(init.a), float(init.c_mm),
+            float(init.mu), method=kind, f_max=f_max,
+        )
+    except ValueError as err:
+        raise FitDataError(f"airr-fit: model={requested.kind}: {' '.join(str(err).split())}") from None
+    problem.model_requested = requested.kind
     return problem
+
+
+def requested_model(cfg: Any) -> Any:
+    """The config's ``model`` as a validated :class:`airr.model.ModelSetting` (kind may be auto).
+
+    Raises:
+        FitDataError: naming the bad field (:meth:`airr.model.ModelSetting.validate`).
+    """
+    from airr.model import setting_from_mapping
+
+    try:
+        return setting_from_mapping(cfg.model)
+    except ValueError as err:
+        raise FitDataError(f"airr-fit: model: {' '.join(str(err).split())}") from None
+
+
+def scene_changes(cfg: Any) -> dict[str, Any]:
+    """The ``scene`` group's changes to the dataset's scene: its fields that are not None."""
+    return {k: v for k, v in dict(cfg.scene or {}).items() if v is not None}
+
+
+def _model_terms(scene: SceneConfig, requested: Any, data_scene: SceneConfig) -> SceneConfig:
+    """The fit scene with the model's K and terms (what its renders use; auto: the widest K).
+
+    The dataset's scene may carry such switches (how airr-synth made the captures); the fit
+    images with its ``model``, and says so where they differ.
+    """
+    from airr.fit.config import SCENE_FIELDS_OF_THE_MODEL
+    from airr.fit.models import clearance_k_lobes
+
+    terms = {name: getattr(requested, name) for name in SCENE_FIELDS_OF_THE_MODEL}
+    terms["k_lobes"] = clearance_k_lobes(requested)
+    if requested.kind == "auto":  # each capture's pick sets its own terms; K only clears the display
+        terms = {"k_lobes": terms["k_lobes"]}
+    differ = [f"{n}={getattr(data_scene, n)!r}" for n, v in terms.items() if n != "k_lobes" and getattr(data_scene, n) != v]
+    if differ and requested.kind != "auto":
+        log.info("the dataset's scene has %s; the fit images with model.* (%s)", ", ".join(differ), requested.name())
+    return scene.replace(**terms)
 
 
 def _bin_factor(n_cap: int, n_want: int) -> int:
@@ -347,9 +411,26 @@ def _interp_curve(res: Any, freqs: torch.Tensor) -> np.ndarray:
 def _render(
     problem: FitProblem, angle: float, distance: float, a: Any, c_mm: Any, mu: Any, spp: int | None = None
 ) -> torch.Tensor:
-    from airr.render.api import render_midair
+    """The mid-air image of the capture at (angle, distance) by its model (``problem.models``);
+    ``spp`` replaces a rendered model's samples (the control variate's reference renders)."""
+    setting = problem.setting_for(angle, distance)
+    if setting is None:
+        from airr.render.api import render_midair
 
-    return render_midair(problem.scene_for(angle, distance), a, c_mm, mu, spp=spp)
+        return render_midair(problem.scene_for(angle, distance), a, c_mm, mu, spp=spp)
+    from airr.model import render
+
+    if spp is not None and setting.kind == "rendered":
+        setting = setting.replace(spp=int(spp))
+    return render(setting, problem.scene_for(angle, distance), a, c_mm, mu)
+
+
+def _has_mc_noise(problem: FitProblem, angle: float, distance: float) -> bool:
+    """Whether the capture's fit render has Monte Carlo noise a reference render would reduce."""
+    setting = problem.setting_for(angle, distance)
+    if setting is None:  # a problem built without models: the scene's render, always corrected
+        return problem.reference_spp > 0
+    return setting.kind == "rendered" and setting.spp < problem.reference_spp
 
 
 def rendered_curve(
@@ -396,6 +477,8 @@ def update_corrections(problem: FitProblem, points: list[tuple[float, float]], a
         return
     with torch.no_grad():
         for angle, dist in points:
+            if not _has_mc_noise(problem, angle, dist):
+                continue  # analytic, or already at the reference's spp: nothing to correct
             ref = rendered_curve(problem, angle, dist, a, c_mm, spp=problem.reference_spp, corrected=False)
             low = rendered_curve(problem, angle, dist, a, c_mm, corrected=False)
             delta = (ref - low).detach()
@@ -654,6 +737,8 @@ def _rounds(
     """A first round, then ``render.correction_rounds`` rounds each after a new correction."""
     history: list[float] = []
     x = _minimise(problem, cfg, loss_fn, x0, lo, hi, int(st.iterations), st.lr, history, progress)
+    # The rounds also restart the optimiser (a new metric at the estimate), so they run for
+    # captures without Monte Carlo noise too (the analytic model: no correction to make).
     extra = int(cfg.render.correction_rounds) if problem.reference_spp > 0 else 0
     for _ in range(extra):
         update_corrections(problem, points, *to_params(x))

@@ -30,6 +30,10 @@ def _assert_nothing_written(out: pathlib.Path):
         ("stages.joint.iteratons=3", ["iteratons"]),
         ("render.spp=many", ["spp", "many"]),
         ("mtf=exakt", ["exakt"]),
+        ("scene.sourc_texture_resolution=2048", ["sourc_texture_resolution"]),
+        ("scene.k_lobes=20", ["scene.k_lobes", "set model.k_lobes"]),
+        ("model=autoo", ["autoo"]),
+        ("model.kind=bogus", ["kind='bogus'", "rendered, analytic, auto"]),
     ],
 )
 def test_config_typo_is_one_line(tmp_path, override, words):

@@ -1,6 +1,7 @@
 """Configs are tested like code: compose the real tree, instantiate every group, catch typos."""
 from __future__ import annotations
 
+import dataclasses
 import pathlib
 
 import pytest
@@ -11,7 +12,10 @@ from omegaconf import OmegaConf
 from omegaconf.errors import ConfigKeyError, ValidationError
 
 from airr.fit.app import CONF_DIR, check_config, one_line
-from airr.fit.stages import GaussNewton
+from airr.fit.config import SCENE_FIELDS_OF_THE_MODEL, SCENE_FIELDS_SET_BY_FIT, SceneOverrides, misplaced_scene_key_hint
+from airr.fit.stages import GaussNewton, requested_model, scene_changes
+from airr.model import ModelSetting
+from airr.render.scene import SceneConfig
 
 
 def _compose(overrides=()):
@@ -73,3 +77,98 @@ def test_launcher_configs_compose(launcher, target):
         cfg = compose(config_name="fit", overrides=[f"hydra/launcher={launcher}"], return_hydra_config=True)
     assert cfg.hydra.launcher._target_.endswith(target)
     assert cfg.hydra.run.dir == "outputs/fit/default"
+
+
+# --- scene and model groups -------------------------------------------------------------------
+
+
+def test_the_default_resolved_config_is_unchanged():
+    """The default fit's scene changes and model are what airr-fit used before the groups:
+    the dataset's scene with a 4096-texel source texture, rendered at render.spp (32) on
+    render.resolution (64) with every term but the stray paths, K = 10."""
+    cfg = _compose()
+    assert scene_changes(cfg) == {"source_texture_resolution": 4096}
+    assert requested_model(cfg) == ModelSetting(kind="rendered", spp=32, resolution=64, k_lobes=10.0)
+    assert OmegaConf.to_container(cfg.render) == {
+        "resolution": 64, "spp": 32, "seed": 1, "reference_spp": 1024, "correction_rounds": 2,
+        "source_spp": 64, "display_size_mm": None,
+    }
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in (CONF_DIR / "scene").glob("*.yaml")))
+def test_every_scene_option_composes_and_changes_only_scene_fields(name):
+    changes = scene_changes(_compose([f"scene={name}"]))
+    fields = {f.name for f in dataclasses.fields(SceneConfig)}
+    assert set(changes) <= fields
+    SceneConfig().replace(**changes).validate()  # values a SceneConfig accepts
+    assert changes == ({"source_texture_resolution": 4096} if name == "default" else {})
+
+
+def test_a_scene_field_changes_from_the_command_line():
+    cfg = _compose(["scene.source_texture_resolution=2048", "scene.retroreflector_distance_mm=300"])
+    assert scene_changes(cfg) == {"source_texture_resolution": 2048, "retroreflector_distance_mm": 300.0}
+    assert scene_changes(_compose(["scene=dataset", "scene.eta=1.5"])) == {"eta": 1.5}
+
+
+def test_the_scene_schema_covers_every_scene_field_once():
+    """Each SceneConfig field is the scene group's, set by the fit, or a model knob: a new
+    field must be placed (and the model's knobs are ModelSetting fields of the same name)."""
+    ours = {f.name for f in dataclasses.fields(SceneOverrides)}
+    fit = set(SCENE_FIELDS_SET_BY_FIT)
+    model = set(SCENE_FIELDS_OF_THE_MODEL)
+    assert not (ours & fit) and not (ours & model) and not (fit & model)
+    assert ours | fit | model == {f.name for f in dataclasses.fields(SceneConfig)}
+    assert model <= {f.name for f in dataclasses.fields(ModelSetting)}
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in (CONF_DIR / "model").glob("*.yaml")))
+def test_every_model_option_composes_with_the_fits_samples_and_grid(name):
+    cfg = _compose([f"model={name}"])
+    setting = requested_model(cfg)
+    assert setting.kind == name
+    assert (setting.spp, setting.resolution) == (32, 64)  # render.spp, render.resolution
+    cfg = _compose([f"model={name}", "render.spp=8", "render.resolution=32"])
+    assert (requested_model(cfg).spp, requested_model(cfg).resolution) == (8, 32)
+    cfg = _compose([f"model={name}", "model.spp=256", "model.resolution=null", "model.k_lobes=20"])
+    assert (requested_model(cfg).spp, requested_model(cfg).resolution, requested_model(cfg).k_lobes) == (256, None, 20.0)
+
+
+def test_model_auto_keeps_its_tolerance():
+    assert requested_model(_compose(["model=auto", "model.tolerance=0.03"])).tolerance == 0.03
+
+
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        ("scene.sourc_texture_resolution=2048", ["sourc_texture_resolution"]),
+        ("scene.eta=glass", ["eta", "glass"]),
+        ("scene=datset", ["datset"]),
+        ("model=autoo", ["autoo"]),
+        ("model.sp=16", ["sp"]),
+        ("model.spp=many", ["spp", "many"]),
+    ],
+)
+def test_scene_and_model_typos_fail_at_composition(override, words):
+    with pytest.raises(Exception) as err:
+        check_config([override])
+    for w in words:
+        assert w in one_line(err.value)
+
+
+def test_a_model_knob_or_a_fit_field_under_scene_says_where_it_belongs():
+    with pytest.raises(Exception) as err:
+        check_config(["scene.k_lobes=20"])
+    assert misplaced_scene_key_hint(one_line(err.value)) == "scene.k_lobes is a knob of the model: set model.k_lobes"
+    with pytest.raises(Exception) as err:
+        check_config(["scene.spp=64"])
+    assert "render.spp" in misplaced_scene_key_hint(one_line(err.value))
+    assert misplaced_scene_key_hint("Key 'foo' not in 'SceneOverrides'; full_key: scene.foo") == ""
+
+
+def test_a_bad_model_value_is_refused_naming_it():
+    from airr.fit.data import FitDataError
+
+    with pytest.raises(FitDataError, match="kind='bogus' is unknown"):
+        requested_model(_compose(["model.kind=bogus"]))
+    with pytest.raises(FitDataError, match="stray_paths"):
+        requested_model(_compose(["model=analytic", "model.stray_paths=true"]))
