@@ -3,6 +3,8 @@
     python benchmarks/bench_fit.py                      # default airr-fit on data/synthetic
     python benchmarks/bench_fit.py --synth              # + a fresh airr-synth dataset, other truth
     python benchmarks/bench_fit.py --mtf exact          # the paper's MTF path (search) instead
+    python benchmarks/bench_fit.py --model analytic     # model=analytic (0 deg; oblique: rendered)
+    python benchmarks/bench_fit.py --model auto         # model=auto (per capture, within tolerance)
     python benchmarks/bench_fit.py --record out.json    # also write the figures as JSON
 
 Each fit runs as the user would (``python -m airr.fit``, a fresh process, no checkpoint to
@@ -77,16 +79,23 @@ def report(name: str, wall: float, cmp: dict, res: dict) -> None:
         print(f"  {r['observation_angle_deg']:5.1f} deg  a {r['a']:8.1f} (truth {r['a_true']:7.1f}, "
               f"{100 * r['a_rel_err']:+.2f} %)   mu {r['mu']:.4f} (truth {r['mu_true']:.3f}, {r['mu_abs_err']:+.4f})")
     print("within tolerance" if cmp["pass"] else "OUT OF TOLERANCE", "(a 3 %, c 5 %, mu 0.01)")
+    by_name: dict = {}
+    for c in res.get("model", {}).get("captures", []):
+        by_name.setdefault(c["name"], []).append(f"{c['observation_angle_deg']:g}/{c['floating_distance_mm']:g}")
+    for name, where in by_name.items():
+        print(f"  model {name!r} at (deg/mm) {', '.join(where)}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--synth", action="store_true", help="also fit a fresh airr-synth dataset (other truth)")
     ap.add_argument("--mtf", default="surrogate", choices=["surrogate", "exact"])
+    ap.add_argument("--model", default="rendered", choices=["rendered", "analytic", "auto"])
     ap.add_argument("--record", help="write the figures to this JSON file")
     ns = ap.parse_args()
-    extra = [f"mtf={ns.mtf}"]
-    figures = {"date": time.strftime("%Y-%m-%dT%H:%M:%S"), "cpu_count": os.cpu_count(), "mtf": ns.mtf, "runs": {}}
+    extra = [f"mtf={ns.mtf}", f"model={ns.model}"]
+    figures = {"date": time.strftime("%Y-%m-%dT%H:%M:%S"), "cpu_count": os.cpu_count(), "mtf": ns.mtf,
+               "model": ns.model, "runs": {}}
     with tempfile.TemporaryDirectory(prefix="bench_fit_") as tmp:
         tmp = pathlib.Path(tmp)
         truth = yaml.safe_load((REPO / "data" / "synthetic" / "ground_truth.yaml").read_text())

@@ -15,6 +15,8 @@ i.e. per (observation angle, floating distance) the stages render, as a :class:`
   the cheapest setting whose MTF stays within ``model.tolerance`` of a 1024-spp K = 20
   reference), judged at the initial values (``retroreflector/``) with the fit's own MTF
   estimator and band, on the fit's grid. The sentence saying why is logged and recorded.
+  The choice is not checkpointed: a resumed run chooses again, with the same seeds and so the
+  same picks (about 2.5 minutes for the bundled dataset on a loaded 2-core machine).
 
 Every concrete setting carries the fit grid as its ``resolution``; its other knobs (kind,
 spp, K, the terms) are what :func:`airr.fit.stages.rendered_curve` renders with.
