@@ -66,9 +66,9 @@ class FitStabilityConfig:
     studies: list[str] = field(default_factory=lambda: ["init", "spp", "noise", "c"])
     init_factors: list[float] = field(default_factory=lambda: [0.5, 0.7, 1.0, 1.4, 2.0])
     init_directions: list[str] = field(default_factory=lambda: ["same", "opposite"])
-    spps: list[int] = field(default_factory=lambda: [8, 16, 32, 128])
-    photons_at_bright: list[float] = field(default_factory=lambda: [20000.0, 5000.0, 1250.0, 300.0])
-    c_values_mm: list[float] = field(default_factory=lambda: [0.08, 0.15, 0.3, 0.5, 0.9])
+    spps: list[int] = field(default_factory=lambda: [8, 32, 128])
+    photons_at_bright: list[float] = field(default_factory=lambda: [20000.0, 2500.0, 500.0])
+    c_values_mm: list[float] = field(default_factory=lambda: [0.1, 0.2, 0.35, 0.5, 0.8])
 
 
 STUDIES = ("init", "spp", "noise", "c")

@@ -59,32 +59,40 @@ TINY_FIT = '["render.reference_spp=64","render.correction_rounds=1","stages.join
 
 @pytest.mark.slow
 def test_param_error_is_filled_when_requested(tmp_path, repo_root):
-    """One tiny reduced fit on data/synthetic fills the rows of its setting (surrogate, 0 deg)."""
+    """A tiny reduced fit per fitted setting on data/synthetic fills its rows (surrogate, 0 deg):
+    the first variant at 16 spp, and the analytic model where airr-fit takes model=."""
     import yaml
+
+    from airr.bench.param_error import fit_takes_model
 
     out = tmp_path / "p"
     proc = _run_app(f"out={out}", "bench.resolutions=[64]", "bench.spps=[16]", "bench.param_error.enabled=true",
                     f"bench.param_error.fit_overrides={TINY_FIT}", cwd=repo_root)
     assert proc.returncode == 0, proc.stderr
-    fits = read_csv(out / "quick_param_error.csv")
-    assert len(fits) == 1  # the first variant at 16 spp, 64 px, mtf=surrogate, 0 deg: one fit
-    fit = fits[0]
-    assert (fit["setting"], fit["resolution"], fit["mtf_method"], fit["observation_angle_deg"]) == (
-        "rendered spp16 K10", 64, "surrogate", 0)
+    fits = {f["setting"]: f for f in read_csv(out / "quick_param_error.csv")}
+    expected = {"rendered spp16 K10", *(["analytic os2 K10"] if fit_takes_model() else [])}
+    assert set(fits) == expected  # not the second variant, one row each (64 px, surrogate, 0 deg)
     truth = yaml.safe_load((repo_root / "data" / "synthetic" / "ground_truth.yaml").read_text())
     t0 = next(t for t in truth["angles"] if t["observation_angle_deg"] == 0)
-    assert fit["a_true"] == t0["a"] and fit["c_true_mm"] == truth["c_mm"] and fit["mu_true"] == t0["mu"]
-    assert fit["a_rel"] == pytest.approx(fit["a_hat"] / t0["a"] - 1.0, rel=1e-4)
-    assert fit["c_rel"] == pytest.approx(fit["c_hat_mm"] / truth["c_mm"] - 1.0, rel=1e-4)
-    assert fit["param_error"] == pytest.approx(max(abs(fit["a_rel"]), abs(fit["c_rel"]), abs(fit["mu_abs"])), rel=1e-4)
-    assert fit["success"] == (abs(fit["a_rel"]) <= 0.03 and abs(fit["c_rel"]) <= 0.05 and abs(fit["mu_abs"]) <= 0.01)
-    assert "render.spp=16" in fit["fit_overrides"] and fit["optim_gradient"] in ("differences", "autograd")
+    for fit in fits.values():
+        assert (fit["resolution"], fit["mtf_method"], fit["observation_angle_deg"]) == (64, "surrogate", 0)
+        assert fit["a_true"] == t0["a"] and fit["c_true_mm"] == truth["c_mm"] and fit["mu_true"] == t0["mu"]
+        # the CSV keeps 6 significant digits: a_hat to ~4e-6 relative
+        assert fit["a_rel"] == pytest.approx(fit["a_hat"] / t0["a"] - 1.0, abs=1e-5)
+        assert fit["c_rel"] == pytest.approx(fit["c_hat_mm"] / truth["c_mm"] - 1.0, abs=1e-5)
+        assert fit["param_error"] == pytest.approx(max(abs(fit["a_rel"]), abs(fit["c_rel"]), abs(fit["mu_abs"])),
+                                                   rel=1e-4)
+        assert fit["success"] == (abs(fit["a_rel"]) <= 0.03 and abs(fit["c_rel"]) <= 0.05
+                                  and abs(fit["mu_abs"]) <= 0.01)
+        assert fit["optim_gradient"] in ("differences", "autograd", "jvp")
+    assert "render.spp=16" in fits["rendered spp16 K10"]["fit_overrides"]
     for r in read_csv(out / "quick_sweep.csv"):
-        if r["setting"] == "rendered spp16 K10" and r["mtf_method"] == "surrogate":
-            assert r["param_error"] == pytest.approx(fit["param_error"], rel=1e-5)
-        else:  # no fit for it: empty, and the analytic rows say why
+        if r["setting"] in fits and r["mtf_method"] == "surrogate":
+            assert r["param_error"] == pytest.approx(fits[r["setting"]]["param_error"], rel=1e-5)
+        else:  # no fit for it: empty; analytic rows without a fit say why
             assert math.isnan(r["param_error"])
-            assert ("no analytic fit" in r["note"]) == (r["kind"] == "analytic")
+            note = r["note"] if isinstance(r["note"], str) else ""  # an empty cell reads back as NaN
+            assert ("no analytic fit" in note) == (r["kind"] == "analytic" and not fit_takes_model())
     lines = (out / "quick_command.txt").read_text().splitlines()
     assert lines[1].startswith("# fits measured at commit ") and "optim.gradient=" in lines[1]
 
