@@ -28,7 +28,10 @@ def one_line(err: BaseException) -> str:
         seen.add(id(e))
         for raw in str(e).splitlines():
             line = " ".join(raw.split())
-            if line and not line.startswith(_NOISE) and "$VALUE" not in line and not any(line in p for p in parts):
+            # a cause often repeats its parent's message: drop lines contained in an earlier
+            # one, but keep short ones (a list of options: 'auto' is inside 'model/autoo')
+            repeated = any(line == p or (len(line) > 24 and line in p) for p in parts)
+            if line and not line.startswith(_NOISE) and "$VALUE" not in line and not repeated:
                 parts.append(line)
         e = e.__cause__ if e.__cause__ is not None else (None if e.__suppress_context__ else e.__context__)
     return "; ".join(parts) or type(err).__name__

@@ -178,8 +178,9 @@ class GaussNewtonConfig:
     xtol: float = 1e-3
     damping: float = 1e-3  #: initial Levenberg-Marquardt damping (relative to diag J^T J)
     #: how the step gets the loss gradient: "differences" (CRN forward differences of the
-    #: surrogate curves, J^T r; the default: measured more accurate and twice as fast here)
-    #: or "autograd" (through render and surrogate MTF)
+    #: surrogate curves, 2 J^T r; the default, the most robust in the README's runs),
+    #: "autograd" (reverse mode through render and surrogate MTF) or "jvp" (Gauss-Newton
+    #: with the Jacobian by forward-mode autograd at every accepted step)
     gradient: str = "differences"
 
 

@@ -143,7 +143,7 @@ def test_model_auto_keeps_its_tolerance():
         ("scene.sourc_texture_resolution=2048", ["sourc_texture_resolution"]),
         ("scene.eta=glass", ["eta", "glass"]),
         ("scene=datset", ["datset"]),
-        ("model=autoo", ["autoo"]),
+        ("model=autoo", ["autoo", "; auto;", "analytic", "rendered"]),  # every option, 'auto' too
         ("model.sp=16", ["sp"]),
         ("model.spp=many", ["spp", "many"]),
     ],
