@@ -23,7 +23,6 @@ import math
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from airr.render.scene import SceneConfig, edge_source_image
 
@@ -99,11 +98,15 @@ def box_average_bilinear(
     h, w = source.shape
     ix, wx = axis_weights(w, float(extent_mm), float(cell_lo_mm), float(cell_mm), int(n_cells))
     iy, wy = axis_weights(h, float(extent_mm), float(cell_lo_mm), float(cell_mm), int(n_cells))
-    padded = F.pad(source[None, None], (1, 1, 1, 1), mode="replicate")[0, 0]
     r0, r1 = int(iy.min()), int(iy.max()) + 1
     c0, c1 = int(ix.min()), int(ix.max()) + 1
-    block = padded[r0:r1, c0:c1]
     dev, dt = source.device, source.dtype
+    # The block of the texels padded by one (replicate) that the cells touch, gathered
+    # with clamped indices: padding the whole texture first copied all of it (4096^2) on
+    # every call, most of the reduced model's time in a fit.
+    rows_idx = torch.clamp(torch.arange(r0, r1, device=dev) - 1, 0, h - 1)
+    cols_idx = torch.clamp(torch.arange(c0, c1, device=dev) - 1, 0, w - 1)
+    block = source.index_select(0, rows_idx).index_select(1, cols_idx)
     ix_t = torch.as_tensor(ix - c0, device=dev)
     iy_t = torch.as_tensor(iy - r0, device=dev)
     wx_t = torch.as_tensor(wx, dtype=dt, device=dev)
