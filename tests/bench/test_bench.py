@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -44,7 +45,9 @@ def test_quick_mode_writes_the_csv_charts_and_the_auto_pick(tmp_path, repo_root)
     assert exact["rendered spp64 K10"] < exact["rendered spp16 K10"]
     auto = read_csv(out / "quick_auto.csv")
     assert auto[0]["picked"] == "analytic os2 K10" and auto[0]["reason"].startswith("Picked 'analytic os2 K10'")
-    assert (out / "quick_command.txt").read_text().startswith("python -m airr.bench out=")
+    # the recorded command, with the OMP setting it ran under when there was one
+    command = (out / "quick_command.txt").read_text()
+    assert re.match(r"(OMP_WAIT_POLICY=\S+ )?python -m airr\.bench out=", command), command
     assert (out / "quick_time_vs_error.png").stat().st_size > 10_000
     # the charts again from the CSVs, nothing measured
     (out / "quick_time_vs_error.png").unlink()
