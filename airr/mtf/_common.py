@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -12,14 +13,19 @@ MIN_ROI_PX = 16
 # ---------------------------------------------------------------------------------------------
 
 
-def check_pixel_pitch(api: str, pixel_pitch: float) -> float:
+def check_positive_number(api: str, name: str, value: Any) -> float:
+    """``value`` as a float, refusing non-numbers, NaN, infinities and values <= 0."""
     try:
-        pitch = float(pixel_pitch)
+        x = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{api}: pixel_pitch must be a positive number; got {pixel_pitch!r}.") from None
-    if not (math.isfinite(pitch) and pitch > 0):
-        raise ValueError(f"{api}: pixel_pitch must be a positive finite number; got {pixel_pitch!r}.")
-    return pitch
+        raise ValueError(f"{api}: {name} must be a positive number; got {value!r}.") from None
+    if not (math.isfinite(x) and x > 0):
+        raise ValueError(f"{api}: {name} must be a positive finite number; got {value!r}.")
+    return x
+
+
+def check_pixel_pitch(api: str, pixel_pitch: float) -> float:
+    return check_positive_number(api, "pixel_pitch", pixel_pitch)
 
 
 def check_oversampling(api: str, oversampling: int) -> int:

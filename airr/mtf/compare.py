@@ -18,6 +18,8 @@ from typing import Any, Union
 
 import numpy as np
 
+from airr.mtf._common import check_positive_number
+
 __all__ = ["MTF_DIFFERENCE_METRICS", "mtf_difference"]
 
 _API = "airr.mtf.mtf_difference()"
@@ -86,12 +88,7 @@ def mtf_difference(curve: Curve, reference: Curve, f_max: float = 1.0, metric: s
     """
     if metric not in MTF_DIFFERENCE_METRICS:
         raise ValueError(f"{_API}: metric={metric!r} is unknown; allowed: {', '.join(MTF_DIFFERENCE_METRICS)}.")
-    try:
-        f_max = float(f_max)
-    except (TypeError, ValueError):
-        raise ValueError(f"{_API}: f_max must be a positive number; got {f_max!r}.") from None
-    if not (math.isfinite(f_max) and f_max > 0):
-        raise ValueError(f"{_API}: f_max must be a positive finite number; got {f_max!r}.")
+    f_max = check_positive_number(_API, "f_max", f_max)
     f, m = _curve("curve", curve)
     fr, mr = _curve("reference", reference)
     for name, g in (("curve", f), ("reference", fr)):
