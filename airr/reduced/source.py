@@ -124,7 +124,7 @@ def box_average_bilinear(
 
 @functools.lru_cache(maxsize=4)
 def _edge_image(
-    display_size_mm: float, resolution: int, edge_angle_deg: float, dark: float, bright: float
+    display_size_mm: float, resolution: int, edge_angle_deg: float, dark: float, bright: float, blur_mm: float
 ) -> np.ndarray:
     cfg = SceneConfig(
         display_size_mm=display_size_mm,
@@ -132,6 +132,7 @@ def _edge_image(
         edge_angle_deg=edge_angle_deg,
         dark_level=dark,
         bright_level=bright,
+        edge_blur_mm=blur_mm,
     )
     img = edge_source_image(cfg)
     img.setflags(write=False)
@@ -154,15 +155,16 @@ def _edge_key(scene: SceneConfig) -> tuple:
         float(scene.edge_angle_deg),
         float(scene.dark_level),
         float(scene.bright_level),
+        float(scene.edge_blur_mm),
     )
 
 
 @functools.lru_cache(maxsize=4)
 def _default_source_cached(
-    display_size_mm, resolution, edge_angle_deg, dark, bright, dtype, device
+    display_size_mm, resolution, edge_angle_deg, dark, bright, blur_mm, dtype, device
 ) -> torch.Tensor:
     """Shared, read-only use only (the renderer path never writes to it)."""
-    img = _edge_image(display_size_mm, resolution, edge_angle_deg, dark, bright)
+    img = _edge_image(display_size_mm, resolution, edge_angle_deg, dark, bright, blur_mm)
     return torch.as_tensor(np.array(img), dtype=dtype, device=device)
 
 

@@ -61,6 +61,7 @@ class SceneConfig:
     bright_level: float = 1.0  #: source luminance on the bright side
     source_image: str | None = None  #: optional image file replacing the edge (covers the display)
     source_texture_resolution: int = 2048  #: texels per side of the edge texture
+    edge_blur_mm: float = 0.0  #: Gaussian sigma (mm) across the source edge (0: the texel ramp)
     # --- beam splitter --------------------------------------------------------------------
     bs_reflectance: float = 0.5
     bs_transmittance: float = 0.5
@@ -125,6 +126,7 @@ class SceneConfig:
                 "SceneConfig: bs_reflectance + bs_transmittance = "
                 f"{self.bs_reflectance + self.bs_transmittance!r} must not exceed 1."
             )
+        _check_finite("edge_blur_mm", self.edge_blur_mm, low=0.0)
         _check_finite("dark_level", self.dark_level, low=0.0)
         _check_finite("bright_level", self.bright_level, low=0.0)
         if self.dark_level > self.bright_level:
@@ -221,7 +223,10 @@ def edge_source_image(cfg: SceneConfig, resolution: int | None = None) -> np.nda
     Bright where x cos(theta_e) - y sin(theta_e) > 0 (theta_e = ``edge_angle_deg`` off
     vertical). Texel values are the bright fraction of a texel-wide box across the edge
     (a linear ramp of width |cos| + |sin| texels), so the bilinear texture is continuous
-    and its positions carry gradients, unlike a step.
+    and its positions carry gradients, unlike a step. With ``edge_blur_mm`` = sigma > 0 the
+    ramp is convolved with a Gaussian of that sigma across the edge (exactly, in closed
+    form): the mid-air image is then the sharp edge's, blurred by sigma (unit
+    magnification), and its MTF the sharp one's times :func:`edge_blur_mtf`.
     """
     grid = source_texel_grid(cfg, resolution)
     texel = grid.texel_mm[1]
@@ -230,9 +235,47 @@ def edge_source_image(cfg: SceneConfig, resolution: int | None = None) -> np.nda
     nx, ny = math.cos(th), -math.sin(th)
     signed = (x * nx + y * ny) / texel  # distance to the edge in texels
     w = abs(nx) + abs(ny)
-    frac = np.clip(signed / w + 0.5, 0.0, 1.0)
+    if cfg.edge_blur_mm > 0:
+        frac = _blurred_ramp(signed * texel, w * texel, float(cfg.edge_blur_mm))
+    else:
+        frac = np.clip(signed / w + 0.5, 0.0, 1.0)
     img = cfg.dark_level + (cfg.bright_level - cfg.dark_level) * frac
     return img.astype(np.float32)
+
+
+def _blurred_ramp(d: np.ndarray, w: float, sigma: float) -> np.ndarray:
+    """The unit ramp of width ``w`` (0 at -w/2, 1 at +w/2) convolved with N(0, sigma^2), at ``d``.
+
+    (1/w) [Psi(d + w/2) - Psi(d - w/2)] with Psi(z) = z Phi(z/sigma) + sigma phi(z/sigma),
+    the antiderivative of the Gaussian CDF, tabulated over 9 sigma either side (4097 points,
+    spacing < sigma / 200) and interpolated: 0 and 1 beyond.
+    """
+    from scipy.special import ndtr
+
+    reach = 0.5 * w + 9.0 * sigma
+    t = np.linspace(-reach, reach, 4097)
+
+    def psi(z: np.ndarray) -> np.ndarray:
+        u = z / sigma
+        return z * ndtr(u) + sigma * np.exp(-0.5 * u * u) / math.sqrt(2.0 * math.pi)
+
+    table = np.clip((psi(t + 0.5 * w) - psi(t - 0.5 * w)) / w, 0.0, 1.0)
+    frac = (d > 0).astype(np.float64)
+    near = np.abs(d) < reach  # a band of texels along the edge: the rest is 0 or 1
+    frac[near] = np.interp(d[near], t, table)
+    return frac
+
+
+def edge_blur_mtf(frequencies: Any, sigma_mm: float, observation_angle_deg: float = 0.0) -> np.ndarray:
+    """MTF of the source edge's Gaussian blur (``edge_blur_mm``) in the camera's image.
+
+    ``exp(-2 pi^2 (sigma cos(theta))^2 f^2)``: the blur is in the image plane, which the
+    camera at ``observation_angle_deg`` sees foreshortened by cos(theta) across the
+    near-vertical edge (measured: sigma 0.2 mm is 0.14-0.16 mm in the 40 deg view).
+    """
+    f = np.asarray(frequencies, dtype=np.float64)
+    s = float(sigma_mm) * math.cos(math.radians(float(observation_angle_deg)))
+    return np.exp(-2.0 * math.pi**2 * s * s * f * f)
 
 
 def blocked_view(scene: "SceneConfig") -> str | None:
@@ -320,6 +363,7 @@ __all__ = [
     "config_from_mapping",
     "display_margin_mm",
     "lobe_reach_mm",
+    "edge_blur_mtf",
     "edge_source_image",
     "midair_pixel_centres_mm",
 ]
