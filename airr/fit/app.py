@@ -154,7 +154,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
 def _fit_all(problem: Any, cfg: DictConfig, ckpt: Checkpoint) -> dict[str, Any]:
     from tqdm.auto import tqdm
 
-    from airr.fit.stages import StageResult, fit_angle, fit_joint, fit_reflectance, rendered_curve, mean_mtf
+    from airr.fit.stages import StageResult, blur_mtf, fit_angle, fit_joint, fit_reflectance, rendered_curve, mean_mtf
 
     init = cfg.retroreflector
     angles = problem.angles_deg
@@ -226,27 +226,31 @@ def _fit_all(problem: Any, cfg: DictConfig, ckpt: Checkpoint) -> dict[str, Any]:
     import torch
 
     items = []
-    fitted_means = []
+    fitted_means, measured_means = [], []
     with torch.no_grad():
         pts = [(0.0, d) for d in problem.distances_mm] + [
             (t, problem.shortest_mm) for t in angles if abs(t) > 1e-9
         ]
         for angle, dist in pts:
             a = per_angle[angle].params["a"]
-            y = rendered_curve(problem, angle, dist, a, c_mm)
+            # reported without the fit's source blur: the captures' MTF and the sharp edge's
+            g = torch.from_numpy(blur_mtf(problem, angle))
+            y = rendered_curve(problem, angle, dist, a, c_mm) / g
             t = problem.target(angle, dist)
+            m = torch.from_numpy(t.mtf) / g
             items.append(
                 {
                     "observation_angle_deg": angle,
                     "floating_distance_mm": dist,
-                    "measured": t.mtf.tolist(),
+                    "measured": m.tolist(),
                     "fitted": y.tolist(),
-                    "measured_mean_mtf": t.mean_mtf,
+                    "measured_mean_mtf": float(mean_mtf(problem.frequencies, m)),
                     "fitted_mean_mtf": float(mean_mtf(problem.frequencies, y)),
                 }
             )
             if abs(angle) < 1e-9:
-                fitted_means.append(float(mean_mtf(problem.frequencies, y)))
+                fitted_means.append(items[-1]["fitted_mean_mtf"])
+                measured_means.append(items[-1]["measured_mean_mtf"])
     return {
         "c_mm": c_mm,
         "angles": [
@@ -273,7 +277,7 @@ def _fit_all(problem: Any, cfg: DictConfig, ckpt: Checkpoint) -> dict[str, Any]:
             "items": items,
             "mean_mtf_lines": {
                 "floating_distances_mm": problem.distances_mm,
-                "measured": [problem.target(0.0, d).mean_mtf for d in problem.distances_mm],
+                "measured": measured_means,
                 "fitted": fitted_means,
             },
         },

@@ -87,6 +87,7 @@ SCENE_FIELDS_SET_BY_FIT = {
     "resolution": "set render.resolution (or model.resolution)",
     "spp": "set render.spp (or model.spp)",
     "seed": "set render.seed",
+    "edge_blur_mm": "set render.edge_blur_mm (the fit's; the dataset's own is kept in quadrature)",
 }
 #: SceneConfig fields that are knobs of the model (``conf/model``, ModelSetting fields of the
 #: same name): how the scene is imaged, not what it is.
@@ -130,6 +131,9 @@ class RenderConfig:
     #: MTF difference reference - fit spp at the estimate corrects the cheap renders
     reference_spp: int = 1024
     correction_rounds: int = 2  #: optimisation rounds after the first, each with a new correction
+    #: Gaussian sigma (mm) the fit adds to the source edge in its renders, with its MTF on the
+    #: captures' curves: smooths the common-random-number loss (0: off; see README)
+    edge_blur_mm: float = 0.2
     source_spp: int = 64  #: samples per pixel of the rendered source view (Eq. 8 denominator)
     display_size_mm: Optional[float] = None  #: override of the display size (None: the data's)
 
@@ -177,11 +181,13 @@ class GaussNewtonConfig:
     fd_step: float = 0.02
     xtol: float = 1e-3
     damping: float = 1e-3  #: initial Levenberg-Marquardt damping (relative to diag J^T J)
-    #: how the step gets the loss gradient: "differences" (CRN forward differences of the
-    #: surrogate curves, 2 J^T r; the default, the most robust in the README's runs),
-    #: "autograd" (reverse mode through render and surrogate MTF) or "jvp" (Gauss-Newton
-    #: with the Jacobian by forward-mode autograd at every accepted step)
-    gradient: str = "differences"
+    #: how the step gets the loss gradient: "autograd" (the default: reverse mode through
+    #: render and surrogate MTF, end to end), "differences" (CRN forward differences of the
+    #: surrogate curves, 2 J^T r, no backward pass) or "jvp" (Gauss-Newton with the Jacobian
+    #: by forward-mode autograd at every accepted step)
+    gradient: str = "autograd"
+    #: Broyden updates of J^T J between difference Jacobians, from the trial steps' residuals
+    secant: bool = True
 
 
 @dataclass

@@ -43,7 +43,7 @@ from airr.fit.losses import (
     reflectance_loss,
     slope_loss,
 )
-from airr.render.scene import SceneConfig, display_margin_mm, lobe_reach_mm
+from airr.render.scene import SceneConfig, display_margin_mm, edge_blur_mtf, lobe_reach_mm
 
 log = logging.getLogger("airr.fit")
 
@@ -105,6 +105,10 @@ class FitProblem:
     mu_render: float = 0.8  #: mu of the MTF stages' renders (the MTF does not depend on it)
     reference_spp: int = 0  #: spp of the control-variate reference renders (0: none)
     noise_realizations: int = 0  #: draws of the camera-noise bias estimate (0: no correction)
+    #: Gaussian sigma (mm) the fit adds to the source edge (render.edge_blur_mm): the fit's
+    #: renders show the edge blurred by it, the targets' curves carry its MTF
+    #: (:func:`airr.render.scene.edge_blur_mtf`), so both are the same blurred scene's
+    edge_blur_mm: float = 0.0
     #: (angle, distance) -> (K + 1,) detached MTF(reference spp) - MTF(fit spp) at the last
     #: corrected point; added to the fit's rendered curves (see :func:`update_corrections`).
     corrections: dict[tuple[float, float], torch.Tensor] = field(default_factory=dict)
@@ -181,7 +185,12 @@ def build_problem(data: FitData, cfg: Any) -> FitProblem:
             "raise render.resolution (or model.resolution)."
         )
     overrides = scene_changes(cfg)
+    blur = float(cfg.render.edge_blur_mm)
+    if not (math.isfinite(blur) and blur >= 0):
+        raise FitDataError(f"airr-fit: render.edge_blur_mm={blur!r} must be a finite number >= 0.")
     scene = data.scene.replace(
+        # the captures' own source blur (0 for a real display) and the fit's, in quadrature
+        edge_blur_mm=math.hypot(float(data.scene.edge_blur_mm), blur),
         image_size_mm=image_size,
         resolution=n_fit,
         spp=int(requested.spp),
@@ -213,6 +222,7 @@ def build_problem(data: FitData, cfg: Any) -> FitProblem:
         mu_render=float(cfg.retroreflector.mu),
         reference_spp=int(cfg.render.reference_spp),
         noise_realizations=int(cfg.mtf.noise_realizations),
+        edge_blur_mm=blur,
     )
     needed = [(0.0, d) for d in problem.distances_mm] + [(t, problem.shortest_mm) for t in problem.angles_deg]
     margin = float(cfg.stages.reflectance.margin_mm)
@@ -326,6 +336,7 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
         geometry = None
     if problem.noise_realizations > 0:
         curve = _remove_noise_bias(img, curve, pitch, problem.frequencies, res.geometry, problem.noise_realizations)
+    curve = curve * blur_mtf(problem, o.observation_angle_deg)
     t = Target(
         floating_distance_mm=o.floating_distance_mm,
         observation_angle_deg=o.observation_angle_deg,
@@ -340,6 +351,11 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
         t.mask = bright_mask(src, pitch, margin_mm)
         t.ratio = luminance_ratio(img, src, t.mask)
     return t
+
+
+def blur_mtf(problem: FitProblem, angle: float) -> np.ndarray:
+    """``(K + 1,)`` MTF of the fit's source blur at ``angle`` (ones without blur)."""
+    return edge_blur_mtf(problem.frequencies.numpy(), problem.edge_blur_mm, angle)
 
 
 def camera_noise_variance(img: np.ndarray, pitch: float, margin_mm: float = 2.0) -> np.ndarray:
@@ -528,8 +544,11 @@ class GaussNewton(torch.optim.Optimizer):
     slope difference) over one or two log-parameters x. Each step takes the loss gradient
     g = 2 J^T r by autograd through render and surrogate MTF (end to end) and moves by
     ``-lr (2 J^T J)^-1 g``, at most ``max_step`` per coordinate. The metric J^T J comes from
-    common-random-number forward differences of r (step ``fd_step``) once per round; it
-    only preconditions, the descent direction is the gradient's. ``gradient`` chooses:
+    common-random-number forward differences of r (step ``fd_step``) once per round; with
+    ``secant`` it follows the iterate by Broyden's rank-one update from every trial step of
+    at least ``fd_step / 2`` (the residuals are evaluated there anyway: no extra render), so
+    it stays right along the curved a-c valley. It only preconditions, the descent
+    direction is the gradient's. ``gradient`` chooses:
     ``"autograd"`` (that reverse-mode gradient), ``"differences"`` (g = 2 J^T r with the
     difference Jacobian, no backward pass) or ``"jvp"`` (Gauss-Newton proper: J by
     forward-mode autograd, :func:`forward_jacobian`, recomputed at every accepted step).
@@ -541,6 +560,8 @@ class GaussNewton(torch.optim.Optimizer):
         max_step: largest change of any log-parameter per step.
         fd_step: forward-difference step of the metric (log-parameter).
         xtol: stop when every coordinate moves less than this.
+        damping: initial Levenberg-Marquardt damping (relative to diag J^T J).
+        secant: Broyden updates of the metric between difference Jacobians (not with "jvp").
     """
 
     def __init__(
@@ -552,13 +573,18 @@ class GaussNewton(torch.optim.Optimizer):
         xtol: float = 1e-3,
         damping: float = 1e-3,
         gradient: str = "autograd",
+        secant: bool = True,
     ):
         if gradient not in ("autograd", "jvp", "differences"):
             raise ValueError(
                 f"airr.fit.GaussNewton: gradient={gradient!r}; allowed: 'jvp', 'autograd', 'differences'."
             )
         super().__init__(
-            params, dict(lr=lr, max_step=max_step, fd_step=fd_step, xtol=xtol, damping=damping, gradient=gradient)
+            params,
+            dict(
+                lr=lr, max_step=max_step, fd_step=fd_step, xtol=xtol, damping=damping, gradient=gradient,
+                secant=bool(secant),
+            ),
         )
 
     def step(self, closure: Any = None) -> Any:  # pragma: no cover - driven by _minimise
@@ -687,6 +713,12 @@ def forward_jacobian(residual_fn: ResidualFn, x: np.ndarray) -> torch.Tensor:
     return torch.stack(cols, dim=1)
 
 
+def broyden_update(jac: torch.Tensor, dx: np.ndarray, dr: torch.Tensor) -> torch.Tensor:
+    """Broyden's rank-one update of ``jac`` ``(M, n)``: the least change with ``J dx = dr``."""
+    d = torch.from_numpy(np.asarray(dx, dtype=np.float64))
+    return jac + torch.outer(dr - jac @ d, d) / float(d @ d)
+
+
 def _gauss_newton(
     opt: GaussNewton,
     theta: torch.Tensor,
@@ -726,12 +758,15 @@ def _gauss_newton(
                 r = residual_fn(torch.from_numpy(x)).double()
             loss = (r * r).sum()
             g = 2.0 * jac.T @ r
-        record(float(loss))
-        return float(loss), g.double(), r.detach().double()
+        loss = float(loss.detach())
+        record(loss)
+        return loss, g.double(), r.detach().double()
 
     jac = jacobian(x)
-    loss, g, _ = evaluate(x, jac)
+    loss, g, r = evaluate(x, jac)
     damping = float(hp["damping"])
+    secant = bool(hp.get("secant", False)) and mode != "jvp"
+    min_secant = 0.5 * fd_step
     for _ in range(int(iterations) - 1):
         # Levenberg-Marquardt: (J^T J + damping diag) dx = -g / 2, trust-limited.
         jtj = jac.T @ jac
@@ -743,15 +778,23 @@ def _gauss_newton(
         if moved < float(hp["xtol"]):
             break
         new_loss, new_g, new_r = evaluate(new, jac)
+        if secant and float(np.abs(new - x).max()) >= min_secant:
+            # A secant over at least half the difference step: the Monte Carlo roughness of
+            # the CRN residuals (a ~3 % scale in a) stays out of the metric.
+            jac = broyden_update(jac, new - x, new_r - r)
         if new_loss < loss:
-            x, loss, g = new, new_loss, new_g
+            x, loss, g, r = new, new_loss, new_g, new_r
             damping = max(damping / 3.0, 1e-6)
             if mode == "jvp":
                 # Gauss-Newton proper: the exact Jacobian at every accepted point
                 jac = jacobian(x)
                 g = 2.0 * jac.T @ new_r
+            elif mode == "differences":
+                g = 2.0 * jac.T @ r
         else:
             damping *= 10.0
+            if secant and mode == "differences":
+                g = 2.0 * jac.T @ r
     return x
 
 

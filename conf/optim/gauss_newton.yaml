@@ -8,5 +8,7 @@ max_step: 0.3         # largest change of log a or log c_mm per step
 fd_step: 0.02         # forward-difference step of J (log-parameter)
 xtol: 0.001
 damping: 0.001
-gradient: differences # autograd: reverse-mode loss gradient through render + surrogate MTF;
+secant: true          # Broyden updates of the metric from the trial steps (no extra render)
+gradient: autograd    # reverse-mode loss gradient through render + surrogate MTF (end to end);
+                      # differences: 2 J^T r with the difference Jacobian, no backward pass;
                       # jvp: exact Jacobian by forward-mode autograd at every accepted step

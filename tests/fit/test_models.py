@@ -38,11 +38,12 @@ def bundled_default():
 
 def test_the_default_fit_scene_is_the_datasets_with_the_fits_sampling(bundled_default):
     """Same resolved scene as before conf/scene and model= existed (the manifest's scene,
-    the captures' field of view at 64 px, 32 spp, seed 1, a 4096-texel source)."""
+    the captures' field of view at 64 px, 32 spp, seed 1, a 4096-texel source), with the
+    fit's source blur (render.edge_blur_mm)."""
     data, problem = bundled_default
     expected = data.scene.replace(
         image_size_mm=12.8, resolution=64, spp=32, seed=1, observation_angle_deg=0.0, floating_distance_mm=50.0,
-        source_texture_resolution=4096,
+        source_texture_resolution=4096, edge_blur_mm=0.2,
     )
     assert problem.scene == expected
     assert problem.model_requested == "rendered"
@@ -171,3 +172,21 @@ def test_model_analytic_records_and_logs_the_oblique_fallback(analytic_run):
     assert res["scene"]["source_texture_resolution"] == 4096 and res["scene"]["resolution"] == 32
     log = (analytic_run / "airr-fit.log").read_text()
     assert "uses the renderer with the same knobs" in log
+
+
+def test_the_fit_blurs_its_source_edge_and_puts_the_blur_mtf_on_the_targets(bundled_default):
+    """render.edge_blur_mm: the fit's scene shows the edge blurred by sigma and every target
+    curve is the capture's times exp(-2 pi^2 (sigma cos theta)^2 f^2); 0 turns both off."""
+    import numpy as np
+
+    from airr.fit.data import FitDataError
+    from airr.render.scene import edge_blur_mtf
+
+    data, problem = bundled_default
+    sharp = build_problem(data, _compose(["render.edge_blur_mm=0"]))
+    assert problem.scene.edge_blur_mm == 0.2 and sharp.scene.edge_blur_mm == 0.0
+    f = problem.frequencies.numpy()
+    for (angle, dist), t in problem.targets.items():
+        assert np.allclose(t.mtf, sharp.targets[(angle, dist)].mtf * edge_blur_mtf(f, 0.2, angle), atol=1e-12)
+    with pytest.raises(FitDataError, match="render.edge_blur_mm"):
+        build_problem(data, _compose(["render.edge_blur_mm=-0.1"]))
