@@ -24,7 +24,8 @@ render:
   seed: 1
   reference_spp: 1024        # control variate: MTF(1024 spp) - MTF(32 spp) at the estimate
   correction_rounds: 2        # each: a new correction at the estimate, then a short round
-  edge_blur_mm: 0.2          # source edge blurred by this sigma in fit renders, its MTF on the captures'
+  edge_blur_mm: null         # sigma of the fit's source-edge blur (its MTF on the captures' curves);
+                             # null: 0.2 mm with mtf=surrogate, 0 with mtf=exact
   source_spp: 64             # the direct source view (denominator of Eq. 8)
   display_size_mm: null
 

@@ -132,8 +132,9 @@ class RenderConfig:
     reference_spp: int = 1024
     correction_rounds: int = 2  #: optimisation rounds after the first, each with a new correction
     #: Gaussian sigma (mm) the fit adds to the source edge in its renders, with its MTF on the
-    #: captures' curves: smooths the common-random-number loss (0: off; see README)
-    edge_blur_mm: float = 0.2
+    #: captures' curves: smooths the common-random-number loss the gradient steps on (see
+    #: README). None: 0.2 with mtf=surrogate, 0 with mtf=exact (its search did worse with it)
+    edge_blur_mm: Optional[float] = None
     source_spp: int = 64  #: samples per pixel of the rendered source view (Eq. 8 denominator)
     display_size_mm: Optional[float] = None  #: override of the display size (None: the data's)
 

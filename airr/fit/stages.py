@@ -140,6 +140,10 @@ def _key(x: float) -> float:
     return round(float(x), 6)
 
 
+#: render.edge_blur_mm when null, with mtf=surrogate (one fit pixel; README "Gradient paths")
+DEFAULT_EDGE_BLUR_MM = 0.2
+
+
 def build_problem(data: FitData, cfg: Any) -> FitProblem:
     """The fit scene and the measured targets from captures and the fit config.
 
@@ -185,7 +189,8 @@ def build_problem(data: FitData, cfg: Any) -> FitProblem:
             "raise render.resolution (or model.resolution)."
         )
     overrides = scene_changes(cfg)
-    blur = float(cfg.render.edge_blur_mm)
+    blur = cfg.render.edge_blur_mm
+    blur = (DEFAULT_EDGE_BLUR_MM if kind == "surrogate" else 0.0) if blur is None else float(blur)
     if not (math.isfinite(blur) and blur >= 0):
         raise FitDataError(f"airr-fit: render.edge_blur_mm={blur!r} must be a finite number >= 0.")
     scene = data.scene.replace(

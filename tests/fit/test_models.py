@@ -185,6 +185,9 @@ def test_the_fit_blurs_its_source_edge_and_puts_the_blur_mtf_on_the_targets(bund
     data, problem = bundled_default
     sharp = build_problem(data, _compose(["render.edge_blur_mm=0"]))
     assert problem.scene.edge_blur_mm == 0.2 and sharp.scene.edge_blur_mm == 0.0
+    # null (the default) is 0.2 with the surrogate and 0 with the exact estimator's search
+    assert build_problem(data, _compose(["mtf=exact"])).scene.edge_blur_mm == 0.0
+    assert build_problem(data, _compose(["mtf=exact", "render.edge_blur_mm=0.1"])).scene.edge_blur_mm == 0.1
     f = problem.frequencies.numpy()
     for (angle, dist), t in problem.targets.items():
         assert np.allclose(t.mtf, sharp.targets[(angle, dist)].mtf * edge_blur_mtf(f, 0.2, angle), atol=1e-12)
