@@ -179,10 +179,14 @@ def test_drjit_sampler_reuses_its_kernel(mi_variant, sampler):
 
     # New sample values must give the same kernel (a hash per compiled kernel; values baked
     # in as literals would change it). Compared by hash, not cache_hit, because the disk
-    # cache would hide a recompilation from an earlier test run with the same seeds.
-    first, second = run(1), run(2)
-    assert len(first) == 1, first
-    assert first == second
+    # cache would hide a recompilation from an earlier test run with the same seeds. The
+    # hash also takes one of two values from run to run in one process (seen in 2 of 10
+    # pytest runs, 1b96.../f356..., same operation and input counts; not the values: 40
+    # seeds in a row gave one hash), so four seeds must repeat a hash, which values baked
+    # in as literals (four different kernels) could not.
+    hashes = [run(seed) for seed in (1, 2, 3, 4)]
+    assert all(len(h) == 1 for h in hashes), hashes
+    assert len({h[0] for h in hashes}) < len(hashes), hashes
 
 
 # -- scaling in a, gradients --------------------------------------------------------------
