@@ -97,11 +97,13 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     out = pathlib.Path(HydraConfig.get().runtime.output_dir)
     warnings.filterwarnings("ignore", message="Converting a tensor with requires_grad")
     resolved = OmegaConf.to_container(cfg, resolve=True)
+    # read (never written) before the models are resolved: model=auto's picks resume from it
+    ckpt = Checkpoint(out, config_fingerprint(resolved), resume=bool(cfg.resume))
     try:
         from airr.fit.stages import build_problem
 
         data = _load_data(cfg)
-        problem = build_problem(data, cfg)
+        problem = build_problem(data, cfg, known_models=ckpt.get("models"))
     except (FitDataError, ValueError, OSError) as err:
         if not (out / CHECKPOINT_NAME).exists():
             _clean_failed_run(out)
@@ -117,11 +119,15 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         problem.mtf_kind,
         problem.model_requested,
     )
-    from airr.fit.models import describe
+    from airr.fit.models import describe, model_records
 
     for line in describe(problem.models):
         log.info("%s", line)
-    ckpt = Checkpoint(out, config_fingerprint(resolved), resume=bool(cfg.resume))
+    if problem.model_requested == "auto":
+        if ckpt.get("models"):
+            log.info("model=auto: the picks recorded in %s, not chosen again", ckpt.path)
+        else:
+            ckpt.put("models", model_records(problem.models))
     try:
         results = _fit_all(problem, cfg, ckpt)
     except FitDataError as err:

@@ -15,8 +15,8 @@ i.e. per (observation angle, floating distance) the stages render, as a :class:`
   the cheapest setting whose MTF stays within ``model.tolerance`` of a 1024-spp K = 20
   reference), judged at the initial values (``retroreflector/``) with the fit's own MTF
   estimator and band, on the fit's grid. The sentence saying why is logged and recorded.
-  The choice is not checkpointed: a resumed run chooses again, with the same seeds and so the
-  same picks (about 2.5 minutes for the bundled dataset on a loaded 2-core machine).
+  The picks are checkpointed (``checkpoint.json``: ``models``): a resumed run takes them
+  from there instead of choosing again (about 2.5 minutes for the bundled dataset).
 
 Every concrete setting carries the fit grid as its ``resolution``; its other knobs (kind,
 spp, K, the terms) are what :func:`airr.fit.stages.rendered_curve` renders with.
@@ -47,6 +47,7 @@ class PointModel:
         setting: a concrete setting (``rendered`` or ``analytic``), ``resolution`` = the fit grid.
         reason: one sentence: why this setting at this capture.
         choice: ``model=auto``'s :class:`airr.model.ModelChoice` (its table), else None.
+        record: the :meth:`to_dict` record this pick was restored from (a checkpoint), else None.
     """
 
     observation_angle_deg: float
@@ -54,9 +55,12 @@ class PointModel:
     setting: ModelSetting
     reason: str
     choice: ModelChoice | None = None
+    record: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready record (``results.json``: ``model.captures``)."""
+        if self.record is not None:
+            return dict(self.record)
         out: dict[str, Any] = {
             "observation_angle_deg": self.observation_angle_deg,
             "floating_distance_mm": self.floating_distance_mm,
@@ -100,6 +104,7 @@ def resolve_point_models(
     *,
     method: str,
     f_max: float,
+    known: Mapping[str, dict[str, Any]] | None = None,
 ) -> dict[Key, PointModel]:
     """A :class:`PointModel` for every capture the fit renders (module docstring).
 
@@ -110,6 +115,8 @@ def resolve_point_models(
         a, c_mm, mu: the parameters ``model=auto`` judges the candidates at.
         method: the fit's MTF estimator (``surrogate`` or ``exact``), for ``model=auto``.
         f_max: the fit's band (lp/mm), for ``model=auto``.
+        known: ``model=auto``'s earlier picks (:func:`model_records` of a checkpoint): a
+            capture found there is not chosen again.
 
     Returns:
         (angle, distance) -> PointModel, in the order of ``scenes``.
@@ -119,7 +126,10 @@ def resolve_point_models(
     for key, scene in scenes.items():
         angle, dist = key
         where = f"{angle:g} deg, {dist:g} mm"
-        if requested.kind == "auto":
+        old = (known or {}).get(point_key(key)) if requested.kind == "auto" else None
+        if old is not None:
+            pm = PointModel(angle, dist, ModelSetting(**old["setting"]), old["reason"], None, dict(old))
+        elif requested.kind == "auto":
             setting, choice = resolve_setting(requested, scene, a, c_mm, mu, method=method, f_max=f_max)
             pm = PointModel(angle, dist, setting.replace(resolution=resolution),
                             f"model=auto at {where} (a={a:g}, c_mm={c_mm:g}): {choice.reason}", choice)
@@ -134,6 +144,16 @@ def resolve_point_models(
             pm = PointModel(angle, dist, concrete, f"model={requested.kind} at {where}: {concrete.name()!r} as configured.")
         out[key] = pm
     return out
+
+
+def point_key(key: Key) -> str:
+    """The checkpoint's key of a capture: ``"angle|distance"``."""
+    return f"{key[0]:.6g}|{key[1]:.6g}"
+
+
+def model_records(models: Mapping[Key, PointModel]) -> dict[str, dict[str, Any]]:
+    """``model=auto``'s picks as the checkpoint keeps them (``point_key`` -> ``to_dict``)."""
+    return {point_key(k): pm.to_dict() for k, pm in models.items()}
 
 
 def describe(models: Mapping[Key, PointModel]) -> list[str]:

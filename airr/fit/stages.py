@@ -144,7 +144,7 @@ def _key(x: float) -> float:
 DEFAULT_EDGE_BLUR_MM = 0.2
 
 
-def build_problem(data: FitData, cfg: Any) -> FitProblem:
+def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProblem:
     """The fit scene and the measured targets from captures and the fit config.
 
     The fit renders the data's scene, changed where ``scene`` (conf/scene) says, at
@@ -154,7 +154,8 @@ def build_problem(data: FitData, cfg: Any) -> FitProblem:
     (:mod:`airr.fit.models`; its spp defaults to ``render.spp``). Captures whose side is a
     multiple of the fit resolution are binned to it; otherwise the fit uses the capture's grid
     divided by its largest divisor that keeps at least that many pixels (or the capture's own
-    grid).
+    grid). ``known_models``: ``model=auto``'s picks from a checkpoint
+    (:func:`airr.fit.models.model_records`), not chosen again.
 
     Raises:
         FitDataError: for non-square captures, captures of different fields of view, a
@@ -240,7 +241,7 @@ def build_problem(data: FitData, cfg: Any) -> FitProblem:
     try:
         problem.models = resolve_point_models(
             requested, {p: problem.scene_for(*p) for p in points}, n_fit, float(init.a), float(init.c_mm),
-            float(init.mu), method=kind, f_max=f_max,
+            float(init.mu), method=kind, f_max=f_max, known=known_models,
         )
     except ValueError as err:
         raise FitDataError(f"airr-fit: model={requested.kind}: {' '.join(str(err).split())}") from None

@@ -2,6 +2,8 @@
 reach the renders (airr/fit/models.py, airr.fit.stages.build_problem)."""
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
@@ -11,6 +13,7 @@ from airr.fit.data import load_fit_data
 from airr.fit.stages import _render, build_problem
 from airr.model import ModelSetting
 from airr.render.api import render_midair
+from airr.render.scene import SceneConfig
 from tests.fit.conftest import needs_mtf, read_results, run_fit
 
 pytestmark = needs_mtf
@@ -193,3 +196,53 @@ def test_the_fit_blurs_its_source_edge_and_puts_the_blur_mtf_on_the_targets(bund
         assert np.allclose(t.mtf, sharp.targets[(angle, dist)].mtf * edge_blur_mtf(f, 0.2, angle), atol=1e-12)
     with pytest.raises(FitDataError, match="render.edge_blur_mm"):
         build_problem(data, _compose(["render.edge_blur_mm=-0.1"]))
+
+
+@pytest.mark.slow
+def test_auto_picks_are_checkpointed_and_a_rerun_takes_them(tmp_path):
+    """model=auto chooses once: the picks go into checkpoint.json, and the same command run
+    again takes them from there (it says so) and ends with the same results."""
+    import json
+
+    out = tmp_path / "run"
+    args = [*TINY, "model=auto", "model.tolerance=0.03", f"hydra.run.dir={out}"]
+    first = run_fit(args, tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    r1 = read_results(out)
+    ck = json.loads((out / "checkpoint.json").read_text())
+    assert set(ck["models"]) == {"0|50", "0|250", "20|50"}
+    assert ck["models"]["0|50"] == r1["model"]["captures"][0]
+    # a rerun after a crash in stage 1: the picks stay, the stages run again
+    ck["joint"], ck["per_angle"], ck["reflectance"] = None, {}, {}
+    (out / "checkpoint.json").write_text(json.dumps(ck))
+    (out / "results.json").unlink()
+    again = run_fit(args, tmp_path)
+    assert again.returncode == 0, again.stderr[-3000:]
+    log = (out / "airr-fit.log").read_text()
+    assert "the picks recorded in" in log and "not chosen again" in log
+    r2 = read_results(out)
+    assert r2["model"]["captures"] == r1["model"]["captures"]
+    assert r2["c_mm"] == pytest.approx(r1["c_mm"], rel=1e-6)
+    for e1, e2 in zip(r1["angles"], r2["angles"]):
+        assert e2 == pytest.approx(e1, rel=1e-6)
+
+
+def test_known_auto_picks_are_not_chosen_again(monkeypatch):
+    import airr.fit.models as fm
+
+    scene = SceneConfig(resolution=32)
+    record = {"observation_angle_deg": 0.0, "floating_distance_mm": 50.0, "name": "analytic os2 K10 32px",
+              "setting": dataclasses.asdict(ModelSetting(kind="analytic", resolution=32)),
+              "reason": "model=auto at 0 deg, 50 mm: picked before."}
+
+    def no_choosing(*args, **kwargs):
+        raise AssertionError("chose again")
+
+    monkeypatch.setattr(fm, "resolve_setting", no_choosing)
+    models = fm.resolve_point_models(ModelSetting(kind="auto"), {(0.0, 50.0): scene}, 32, 1000.0, 0.4, 0.7,
+                                     method="surrogate", f_max=1.0, known={"0|50": record})
+    pm = models[(0.0, 50.0)]
+    assert pm.setting == ModelSetting(kind="analytic", resolution=32) and pm.to_dict() == record
+    with pytest.raises(AssertionError, match="chose again"):  # an unknown capture is chosen
+        fm.resolve_point_models(ModelSetting(kind="auto"), {(0.0, 250.0): scene}, 32, 1000.0, 0.4, 0.7,
+                                method="surrogate", f_max=1.0, known={"0|50": record})
