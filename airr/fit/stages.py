@@ -784,7 +784,7 @@ def _gauss_newton(
         if moved < float(hp["xtol"]):
             break
         new_loss, new_g, new_r = evaluate(new, jac)
-        if secant and float(np.abs(new - x).max()) >= min_secant:
+        if secant and moved >= min_secant:
             # A secant over at least half the difference step: the Monte Carlo roughness of
             # the CRN residuals (a ~3 % scale in a) stays out of the metric.
             jac = broyden_update(jac, new - x, new_r - r)
