@@ -795,12 +795,10 @@ def _gauss_newton(
                 # Gauss-Newton proper: the exact Jacobian at every accepted point
                 jac = jacobian(x)
                 g = 2.0 * jac.T @ new_r
-            elif mode == "differences":
-                g = 2.0 * jac.T @ r
         else:
             damping *= 10.0
-            if secant and mode == "differences":
-                g = 2.0 * jac.T @ r
+        if secant and mode == "differences":
+            g = 2.0 * jac.T @ r  # the updated metric's model gradient at the current point
     return x
 
 
