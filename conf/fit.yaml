@@ -9,6 +9,7 @@ defaults:
   - mtf: surrogate           # surrogate (default) | exact (the paper's, with a search)
   - optim: gauss_newton      # optimiser of stages 1-2: gauss_newton | lbfgs | adam | sgd
   - stages: default          # iterations, loss weight, bounds of the three stages
+  - loss: paper              # loss of stages 1-2: paper (Eq. 6 + lambda Eq. 7) | likelihood (chi^2)
   - _self_
   - experiment: null         # +experiment=NAME presets (conf/experiment/), applied last
 
@@ -28,6 +29,15 @@ render:
                              # null: 0.2 mm with mtf=surrogate, 0 with mtf=exact
   source_spp: 64             # the direct source view (denominator of Eq. 8)
   display_size_mm: null
+
+# The loss (conf/loss sets fit.loss) and the uncertainty of every result (airr/fit/config.py FitOptions).
+fit:
+  identified_rel_width: 0.05 # c_identified: the 90 % interval's half-width <= this fraction of c_mm
+  interval_level: 0.9        # confidence level of every *_interval
+  noise_draws: 128           # draws of each capture's own noise: the covariance of its MTF
+  variance_seeds: 4          # extra render seeds: the renders' Monte Carlo variance
+  profile: true              # profile-likelihood interval of c_mm (a re-minimised per point)
+  profile_span: 2.5          # its grid's half-width in curvature standard errors of log c_mm
 
 # The model's knobs (conf/model, airr.model.ModelSetting) reach every fit render. In the fit
 # its samples and grid default to render.spp and render.resolution (the group files' own

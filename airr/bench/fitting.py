@@ -6,16 +6,12 @@ overrides, :func:`fit_config`), on a dataset whose ground truth is known. A full
 (every angle) costs about a minute here, so the benchmarks run a **reduced fit**
 (:func:`reduced_fit`), the same stages on fewer captures:
 
-1. stage 1 (:func:`airr.fit.stages.fit_joint`): ``a`` and ``c_mm`` jointly at 0 degrees over
-   every 0-degree floating distance of the dataset (Eq. 6 at the shortest + Eq. 7);
-2. stage 2 (:func:`airr.fit.stages.fit_angle`): ``a`` at each requested oblique angle (shortest
-   distance, ``c_mm`` from stage 1), each started from the ``a`` of the nearest angle fitted
-   before it, as airr-fit starts them;
-3. stage 3 (:func:`airr.fit.stages.fit_reflectance`): ``mu`` at 0 degrees and at each requested
-   angle.
+1. stage 1: ``a`` and ``c_mm`` jointly at 0 degrees over every 0-degree floating distance;
+2. stage 2: ``a`` at each requested oblique angle (shortest distance, ``c_mm`` from stage 1);
+3. stage 3: ``mu`` at 0 degrees and at each requested angle,
 
-Captures at other angles are dropped before :func:`airr.fit.stages.build_problem`, so nothing
-is fitted or measured there. Everything else (iterations, control-variate rounds, bounds,
+i.e. :func:`airr.fit.fit` itself (the one stage sequence) on the dataset with the captures at
+other angles dropped, so nothing is fitted or measured there. Everything else (iterations, control-variate rounds, bounds,
 optimiser, MTF path) is the composed fit config's.
 
 The parameter error (:class:`ParamErrors`, :func:`param_errors`) of an estimate at an angle:
@@ -155,6 +151,8 @@ class FitEstimate:
     resolution: int = 0
     spp: int = 0
     evaluations: int = 0
+    c_mm_interval: list[float] = field(default_factory=list)  #: the fit's 90 % interval of c_mm (mm)
+    c_identified: bool = False  #: the fit's verdict on c_mm (airr.fit.FitResult.c_identified)
 
 
 @dataclass
@@ -210,30 +208,28 @@ def reduced_fit(data: Any, cfg: Any, angles_deg: Sequence[float] = (), *, a0: fl
     Raises:
         airr.fit.FitDataError: the data cannot be fitted (the message names why).
     """
-    import warnings
+    from omegaconf import OmegaConf
 
-    from airr.fit.stages import build_problem, fit_angle, fit_joint, fit_reflectance
+    from airr.fit.core import fit
 
     oblique = [float(t) for t in angles_deg if abs(float(t)) > 1e-9]
     data = restrict_angles(data, oblique)
+    cfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True)) if not isinstance(cfg, dict) else OmegaConf.create(cfg)
     init = cfg.retroreflector
-    a0 = float(init.a if a0 is None else a0)
-    c0 = float(init.c_mm if c0_mm is None else c0_mm)
-    mu0 = float(init.mu if mu0 is None else mu0)
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="Converting a tensor with requires_grad")
-        problem = build_problem(data, cfg)
-        t0 = time.perf_counter()
-        joint = fit_joint(problem, cfg, a0, c0)
-        c_mm = joint.params["c_mm"]
-        est = FitEstimate(c_mm=c_mm, a={0.0: joint.params["a"]}, resolution=problem.scene.resolution,
-                          spp=problem.scene.spp, evaluations=joint.evaluations)
-        a_prev = joint.params["a"]  # warm start from the nearest angle fitted before, as airr-fit does
-        for angle in sorted(oblique, key=abs):
-            r2 = fit_angle(problem, cfg, angle, a_prev, c_mm)
-            est.a[angle] = a_prev = r2.params["a"]
-            est.evaluations += r2.evaluations
-        for angle, a in est.a.items():
-            est.mu[angle] = fit_reflectance(problem, cfg, angle, a, c_mm, mu0).params["mu"]
-        est.seconds = time.perf_counter() - t0
+    init.a = float(init.a if a0 is None else a0)
+    init.c_mm = float(init.c_mm if c0_mm is None else c0_mm)
+    init.mu = float(init.mu if mu0 is None else mu0)
+    res = fit(data, cfg)
+    est = FitEstimate(
+        c_mm=res.c_mm,
+        a={e.observation_angle_deg: e.a for e in res.angles},
+        mu={e.observation_angle_deg: e.mu for e in res.angles if e.mu is not None},
+        resolution=int(res.scene["resolution"]),
+        spp=int(res.scene["spp"]),
+        evaluations=len(res.loss_history.get("stage 1", [])) + 1
+        + sum(len(v) + 1 for k, v in res.loss_history.items() if k.startswith("stage 2")),
+        c_mm_interval=list(res.c_mm_interval),
+        c_identified=res.c_identified,
+    )
+    est.seconds = float(res.timings_s["total_this_process"]) - float(res.timings_s["load"])
     return est

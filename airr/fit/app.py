@@ -20,13 +20,10 @@ the run folder is then removed if it holds nothing but Hydra's own files.
 """
 from __future__ import annotations
 
-import dataclasses
 import logging
-import math
 import pathlib
 import shutil
 import sys
-import time
 import warnings
 from typing import Any, Sequence
 
@@ -83,211 +80,85 @@ def _clean_failed_run(out: pathlib.Path) -> None:
 
 
 def run(cfg: DictConfig) -> dict[str, Any]:
-    """The job: load, fit the three stages with checkpoints, write results and plots.
+    """The job: compose -> :func:`airr.fit.fit` (with a checkpoint and progress bars) -> outputs.
 
     Returns:
-        The results dict (also written to ``results.json``).
+        The results dict (also written to ``results.json``; :meth:`airr.fit.FitResult.to_dict`).
 
     Raises:
         FitAbort: on bad input, with a one-line message.
     """
     from hydra.core.hydra_config import HydraConfig
 
-    t_start = time.perf_counter()
+    from airr.fit.core import fit
+
     out = pathlib.Path(HydraConfig.get().runtime.output_dir)
     warnings.filterwarnings("ignore", message="Converting a tensor with requires_grad")
     resolved = OmegaConf.to_container(cfg, resolve=True)
     # read (never written) before the models are resolved: model=auto's picks resume from it
     ckpt = Checkpoint(out, config_fingerprint(resolved), resume=bool(cfg.resume))
     try:
-        from airr.fit.stages import build_problem
-
         data = _load_data(cfg)
-        problem = build_problem(data, cfg, known_models=ckpt.get("models"))
     except (FitDataError, ValueError, OSError) as err:
         if not (out / CHECKPOINT_NAME).exists():
             _clean_failed_run(out)
         raise FitAbort(one_line(err)) from None
-    t_load = time.perf_counter() - t_start
-    log.info(
-        "%s: %d captures; fit renders %d^2 px at %d spp (reference %d), mtf=%s, model=%s",
-        data.name,
-        len(data.observations),
-        problem.scene.resolution,
-        problem.scene.spp,
-        problem.reference_spp,
-        problem.mtf_kind,
-        problem.model_requested,
-    )
-    from airr.fit.models import describe, model_records
-
-    for line in describe(problem.models):
-        log.info("%s", line)
-    if problem.model_requested == "auto":
-        if ckpt.get("models"):
-            log.info("model=auto: the picks recorded in %s, not chosen again", ckpt.path)
-        else:
-            ckpt.put("models", model_records(problem.models))
+    log.info("%s: %d captures; mtf=%s, model=%s, loss=%s", data.name, len(data.observations), cfg.mtf.kind,
+             cfg.model.kind, cfg.fit.loss)
+    bars = _Bars(bool(cfg.progress))
     try:
-        results = _fit_all(problem, cfg, ckpt)
-    except FitDataError as err:
+        result = fit(data, cfg, checkpoint=ckpt, progress=bars)
+    except (FitDataError, ValueError, OSError) as err:
+        bars.close()
+        if not (out / CHECKPOINT_NAME).exists():
+            _clean_failed_run(out)
         raise FitAbort(one_line(err)) from None
-    results["timings_s"]["load"] = t_load
-    results["timings_s"]["total_this_process"] = time.perf_counter() - t_start
-    results["resumed"] = ckpt.resumed
-    results["config"] = resolved
-    results["dataset"] = data.name
-    results["scene"] = dataclasses.asdict(problem.scene)
-    results["model"] = {
-        "requested": problem.model_requested,
-        "captures": [pm.to_dict() for pm in problem.models.values()],
-    }
-    from airr.fit.outputs import write_plots, write_results
+    bars.close()
+    from airr.fit.outputs import write_plots
 
-    write_results(out, results)
+    result.to_json(out / "results.json")
+    results = result.to_dict()
     if cfg.plots:
         write_plots(out, results)
     log.info(
-        "c_mm=%.5g; %s; results in %s (%.1f s)",
-        results["c_mm"],
-        ", ".join(f"{r['observation_angle_deg']:g} deg: a={r['a']:.5g} mu={r['mu']:.4f}" for r in results["angles"]),
+        "c_mm=%.5g [%.4g, %.4g] (%s); %s; results in %s (%.1f s)",
+        result.c_mm,
+        *result.c_mm_interval,
+        "identified" if result.c_identified else "NOT identified",
+        ", ".join(
+            f"{e.observation_angle_deg:g} deg: a={e.a:.5g} mu=" + ("null" if e.mu is None else f"{e.mu:.4f}")
+            for e in result.angles
+        ),
         out,
-        results["timings_s"]["total_this_process"],
+        result.timings_s["total_this_process"],
     )
     return results
 
 
-def _fit_all(problem: Any, cfg: DictConfig, ckpt: Checkpoint) -> dict[str, Any]:
-    from tqdm.auto import tqdm
+class _Bars:
+    """tqdm bars on stderr for :data:`airr.fit.core.FitProgress` events: one per stage/angle."""
 
-    from airr.fit.stages import StageResult, blur_mtf, fit_angle, fit_joint, fit_reflectance, rendered_curve, mean_mtf
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.label: str | None = None
+        self.bar: Any = None
 
-    init = cfg.retroreflector
-    angles = problem.angles_deg
-    steps = 1 + sum(1 for t in angles if abs(t) > 1e-9) + len(angles)
-    outer = tqdm(total=steps, desc="airr-fit stages", disable=not cfg.progress, leave=True, file=sys.stderr)
+    def __call__(self, label: str, evaluation: int, loss: float) -> None:
+        if not self.enabled:
+            return
+        from tqdm.auto import tqdm
 
-    def bar(desc: str) -> tuple[Any, Any]:
-        inner = tqdm(desc=desc, disable=not cfg.progress, leave=False, file=sys.stderr, unit="eval")
+        if label != self.label:
+            self.close()
+            self.bar = tqdm(desc=label, leave=False, file=sys.stderr, unit="eval")
+            self.label = label
+        self.bar.update(1)
+        self.bar.set_postfix(loss=f"{loss:.3e}")
 
-        def progress(i: int, loss: float) -> None:
-            inner.update(1)
-            inner.set_postfix(loss=f"{loss:.3e}")
-
-        return inner, progress
-
-    # Stage 1 -----------------------------------------------------------------------------
-    rec = ckpt.get("joint")
-    if rec is None:
-        inner, progress = bar("stage 1: a, c_mm at 0 deg")
-        res = fit_joint(problem, cfg, float(init.a), float(init.c_mm), progress)
-        inner.close()
-        ckpt.put("joint", res.to_dict())
-        log.info("stage 1: a=%.5g c_mm=%.5g loss=%.3e (%.1f s)", res.params["a"], res.params["c_mm"], res.loss, res.seconds)
-    else:
-        res = StageResult.from_dict(rec)
-    joint = res
-    outer.update(1)
-    a0, c_mm = joint.params["a"], joint.params["c_mm"]
-
-    # Stage 2 -----------------------------------------------------------------------------
-    per_angle: dict[float, StageResult] = {}
-    a_prev = a0  # warm start: each angle from the nearest one fitted before it
-    for angle in sorted(angles, key=abs):
-        if abs(angle) < 1e-9:
-            per_angle[angle] = StageResult(
-                params={"a": a0}, loss=joint.components.get("eq6", math.nan), method="stage 1"
-            )
-            continue
-        rec = ckpt.get("per_angle", angle)
-        if rec is None:
-            inner, progress = bar(f"stage 2: a at {angle:g} deg")
-            r2 = fit_angle(problem, cfg, angle, a_prev, c_mm, progress)
-            inner.close()
-            ckpt.put("per_angle", r2.to_dict(), angle)
-            log.info("stage 2 (%g deg): a=%.5g loss=%.3e (%.1f s)", angle, r2.params["a"], r2.loss, r2.seconds)
-        else:
-            r2 = StageResult.from_dict(rec)
-        per_angle[angle] = r2
-        a_prev = r2.params["a"]
-        outer.update(1)
-
-    # Stage 3 -----------------------------------------------------------------------------
-    refl: dict[float, StageResult] = {}
-    for angle in angles:
-        rec = ckpt.get("reflectance", angle)
-        if rec is None:
-            inner, progress = bar(f"stage 3: mu at {angle:g} deg")
-            r3 = fit_reflectance(problem, cfg, angle, per_angle[angle].params["a"], c_mm, float(init.mu), progress)
-            inner.close()
-            ckpt.put("reflectance", r3.to_dict(), angle)
-            log.info("stage 3 (%g deg): mu=%.5f loss=%.3e (%.1f s)", angle, r3.params["mu"], r3.loss, r3.seconds)
-        else:
-            r3 = StageResult.from_dict(rec)
-        refl[angle] = r3
-        outer.update(1)
-    outer.close()
-
-    # Curves behind the plots (fit renders at the estimates, corrected) -----------------------
-    import torch
-
-    items = []
-    fitted_means, measured_means = [], []
-    with torch.no_grad():
-        pts = [(0.0, d) for d in problem.distances_mm] + [
-            (t, problem.shortest_mm) for t in angles if abs(t) > 1e-9
-        ]
-        for angle, dist in pts:
-            a = per_angle[angle].params["a"]
-            # reported without the fit's source blur: the captures' MTF and the sharp edge's
-            g = torch.from_numpy(blur_mtf(problem, angle))
-            y = rendered_curve(problem, angle, dist, a, c_mm) / g
-            t = problem.target(angle, dist)
-            m = torch.from_numpy(t.mtf) / g
-            items.append(
-                {
-                    "observation_angle_deg": angle,
-                    "floating_distance_mm": dist,
-                    "measured": m.tolist(),
-                    "fitted": y.tolist(),
-                    "measured_mean_mtf": float(mean_mtf(problem.frequencies, m)),
-                    "fitted_mean_mtf": float(mean_mtf(problem.frequencies, y)),
-                }
-            )
-            if abs(angle) < 1e-9:
-                fitted_means.append(items[-1]["fitted_mean_mtf"])
-                measured_means.append(items[-1]["measured_mean_mtf"])
-    return {
-        "c_mm": c_mm,
-        "angles": [
-            {"observation_angle_deg": t, "a": per_angle[t].params["a"], "mu": refl[t].params["mu"]} for t in angles
-        ],
-        "losses": {
-            "stage1": {"total": joint.loss, **joint.components},
-            "stage2": {f"{t:g}": per_angle[t].loss for t in angles},
-            "stage3": {f"{t:g}": refl[t].loss for t in angles},
-        },
-        "loss_history": {
-            "stage 1": joint.history,
-            **{f"stage 2 ({t:g} deg)": per_angle[t].history for t in angles if per_angle[t].history},
-            **{f"stage 3 ({t:g} deg)": refl[t].history for t in angles},
-        },
-        "timings_s": {
-            "stage1": joint.seconds,
-            "stage2": {f"{t:g}": per_angle[t].seconds for t in angles},
-            "stage3": {f"{t:g}": refl[t].seconds for t in angles},
-        },
-        "methods": {"stage1": joint.method, "stage2": {f"{t:g}": per_angle[t].method for t in angles}},
-        "curves": {
-            "frequencies_lpmm": problem.frequencies.tolist(),
-            "items": items,
-            "mean_mtf_lines": {
-                "floating_distances_mm": problem.distances_mm,
-                "measured": measured_means,
-                "fitted": fitted_means,
-            },
-        },
-    }
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        self.bar, self.label = None, None
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="fit")
@@ -364,7 +235,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{APP}: error: config: {msg}{'; ' + hint if hint else ''}", file=sys.stderr)
             return 2
         try:
-            from airr.fit.stages import requested_model
+            from airr.fit.problem import requested_model
 
             requested_model(cfg)
         except ValueError as err:  # a model knob out of range (model.kind=..., model.spp=0)
@@ -378,7 +249,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         _hydra_app()
     except FitAbort as err:
         msg = str(err)
-        msg = msg[len(APP) + 2 :] if msg.startswith(f"{APP}: ") else msg
+        for prefix in (f"{APP}: ", "airr.fit.fit(): "):
+            msg = msg[len(prefix):] if msg.startswith(prefix) else msg
         print(f"{APP}: error: {msg}", file=sys.stderr)
         return 2
     finally:

@@ -17,6 +17,7 @@ Config tree (``conf/``)::
     retroreflector/     initial values of a, c_mm, mu
     mtf/                surrogate (gradients through the torch estimator) | exact (search)
     optim/              gauss_newton | lbfgs | adam | sgd: the gradient optimiser of stages 1-2
+    loss/               paper | likelihood: the loss of stages 1-2 (sets fit.loss)
     stages/             iterations, learning rates, loss weights, bounds of the three stages
     experiment/         whole-run presets (``+experiment=smoke``)
 """
@@ -173,9 +174,9 @@ class AdamConfig:
 
 @dataclass
 class GaussNewtonConfig:
-    """:class:`airr.fit.stages.GaussNewton`: gradient steps preconditioned by J^T J."""
+    """:class:`airr.fit.optimiser.GaussNewton`: gradient steps preconditioned by J^T J."""
 
-    _target_: str = "airr.fit.stages.GaussNewton"
+    _target_: str = "airr.fit.optimiser.GaussNewton"
     _partial_: bool = True
     lr: float = 1.0
     max_step: float = 0.3
@@ -255,6 +256,30 @@ class StagesConfig:
 
 
 @dataclass
+class FitOptions:
+    """``fit``: the loss of stages 1-2 and how every result reports its uncertainty.
+
+    ``loss`` (``conf/loss``: ``airr-fit loss=paper`` or ``loss=likelihood``): ``paper`` is
+    Eq. 6 at the shortest distance + lambda Eq. 7 (stage 1) and Eq. 6 (stage 2);
+    ``likelihood`` the chi^2 of the MTF curves at every capture, each residual whitened by
+    its covariance from the capture's own noise and the renders' Monte Carlo noise
+    (:mod:`airr.fit.likelihood`). Either way the intervals come from that chi^2 at the
+    estimate (:mod:`airr.fit.uncertainty`).
+    """
+
+    loss: str = "paper"  #: 'paper' | 'likelihood'
+    #: c_mm is identified when its interval's half-width is at most this fraction of c_mm
+    identified_rel_width: float = 0.05
+    interval_level: float = 0.9  #: confidence level of every ``*_interval``
+    noise_draws: int = 128  #: draws of each capture's noise for its MTF covariance
+    variance_seeds: int = 4  #: extra render seeds for the renders' Monte Carlo variance
+    #: profile-likelihood interval of c_mm (a re-minimised on each point) beside the curvature's
+    profile: bool = True
+    #: half-width of the profile's grid in standard errors of log c_mm (from the curvature)
+    profile_span: float = 2.5
+
+
+@dataclass
 class DataConfig:
     """Where the captures come from.
 
@@ -296,6 +321,7 @@ class FitConfig:
     scene: SceneOverrides = MISSING  #: changes to the dataset's scene (conf/scene)
     model: ModelSetting = MISSING  #: how the fit images it (conf/model; airr.fit.models)
     render: RenderConfig = field(default_factory=RenderConfig)
+    fit: FitOptions = field(default_factory=FitOptions)  #: loss and uncertainty (conf/loss)
     resume: bool = True  #: continue from the run folder's checkpoint when it matches
     plots: bool = True
     progress: bool = True  #: tqdm bars on stderr
@@ -323,6 +349,7 @@ __all__ = [
     "AngleStageConfig",
     "DataConfig",
     "FitConfig",
+    "FitOptions",
     "InlineDataConfig",
     "GaussNewtonConfig",
     "JointStageConfig",

@@ -22,6 +22,7 @@ __all__ = [
     "FitDataError",
     "Observation",
     "bundled_dataset_root",
+    "from_dataset",
     "load_fit_data",
     "render_inline_dataset",
 ]
@@ -57,6 +58,7 @@ class FitData:
     scene: SceneConfig
     observations: list[Observation] = field(default_factory=list)
     name: str = "dataset"
+    dataset: Any = None  #: the :class:`airr.data.Dataset` it was made from, if any
 
     def angles(self) -> list[float]:
         """Observation angles present, sorted, 0 first if present."""
@@ -75,7 +77,11 @@ class FitData:
         raise FitDataError(f"airr-fit: no mid-air capture at {angle:g} deg and {distance:g} mm in {self.name}.")
 
     def check(self) -> "FitData":
-        """What the three stages need, or a :class:`FitDataError` naming what is missing."""
+        """What stages 1 and 2 need, or a :class:`FitDataError` naming what is missing.
+
+        Source views are optional: an angle without one gets no mu (Eq. 8 cannot be formed
+        there) and the fit says why (:attr:`airr.fit.FitResult.mu_reason`).
+        """
         if not self.observations:
             raise FitDataError(f"airr-fit: {self.name} has no mid-air captures.")
         for o in self.observations:
@@ -109,12 +115,12 @@ class FitData:
                     f"airr-fit: {self.name} has no capture at {angle:g} deg and the shortest floating "
                     f"distance {shortest:g} mm (stages 2 and 3 fit each angle there)."
                 )
-            if o.source is None:
-                raise FitDataError(
-                    f"airr-fit: {self.name} has no source capture for {angle:g} deg at {shortest:g} mm "
-                    "(Eq. 8 needs the direct view of the source)."
-                )
         return self
+
+    def has_source(self, angle: float) -> bool:
+        """Whether the capture at ``angle`` and the shortest distance has its source view (Eq. 8)."""
+        o = self.get(angle, self.distances(0.0)[0])
+        return o.source is not None
 
 
 def _same(x: float, y: float) -> bool:
@@ -136,12 +142,27 @@ def load_fit_data(root: str | pathlib.Path | None) -> FitData:
     path = bundled_dataset_root() if root is None else pathlib.Path(str(root)).expanduser()
     if not path.exists():
         raise FitDataError(f"airr-fit: dataset folder {str(path)!r} does not exist (data.root).")
-    try:
-        from airr.data import load_dataset
-    except ImportError as err:  # the data package lands separately
-        raise FitDataError(f"airr-fit: the dataset loader airr.data.load_dataset is unavailable ({err}).") from None
+    from airr.data import load_dataset
+
     try:
         ds = load_dataset(path)
+    except (ValueError, OSError, KeyError, TypeError) as err:
+        msg = " ".join(str(err).split()) or type(err).__name__
+        raise FitDataError(msg if msg.startswith("airr") else f"airr-fit: {msg}") from None
+    return from_dataset(ds, name=str(path))
+
+
+def from_dataset(ds: Any, name: str | None = None) -> FitData:
+    """The :class:`FitData` of an :class:`airr.data.Dataset` (a loaded or in-memory one).
+
+    Each mid-air capture is paired with its source view (:meth:`airr.data.Dataset.source_for`)
+    where there is one; None where there is none.
+
+    Raises:
+        FitDataError: a dataset the stages cannot fit (:meth:`FitData.check`).
+    """
+    name = str(getattr(ds, "root", "dataset")) if name is None else name
+    try:
         obs = []
         for cap in ds.midair():
             try:
@@ -158,12 +179,10 @@ def load_fit_data(root: str | pathlib.Path | None) -> FitData:
                 )
             )
         scene = ds.scene
-    except FitDataError:
-        raise
     except (ValueError, OSError, KeyError, TypeError) as err:
         msg = " ".join(str(err).split()) or type(err).__name__
         raise FitDataError(msg if msg.startswith("airr") else f"airr-fit: {msg}") from None
-    return FitData(scene=scene, observations=obs, name=str(path)).check()
+    return FitData(scene=scene, observations=obs, name=name, dataset=ds).check()
 
 
 def render_inline_dataset(spec: Mapping[str, Any]) -> FitData:

@@ -19,7 +19,7 @@ i.e. per (observation angle, floating distance) the stages render, as a :class:`
   from there instead of choosing again (about 2.5 minutes for the bundled dataset).
 
 Every concrete setting carries the fit grid as its ``resolution``; its other knobs (kind,
-spp, K, the terms) are what :func:`airr.fit.stages.rendered_curve` renders with.
+spp, K, the terms) are what :func:`airr.fit.rendering.rendered_curve` renders with.
 """
 from __future__ import annotations
 
@@ -85,7 +85,7 @@ def clearance_k_lobes(requested: ModelSetting) -> float:
     """The widest lobe truncation K any render of the fit may use under ``requested``.
 
     The fit enlarges its display until that lobe cannot reach the display's edge
-    (:func:`airr.fit.stages.build_problem`); ``model=auto`` may pick any of its candidates or
+    (:func:`airr.fit.problem.build_problem`); ``model=auto`` may pick any of its candidates or
     render its reference, so it takes the widest of those.
     """
     if requested.kind != "auto":

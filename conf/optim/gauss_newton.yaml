@@ -1,7 +1,7 @@
-# Levenberg-Marquardt steps on the stages' least-squares losses (airr.fit.stages.GaussNewton).
+# Levenberg-Marquardt steps on the stages' least-squares losses (airr.fit.optimiser.GaussNewton).
 defaults:
   - gauss_newton_schema
-_target_: airr.fit.stages.GaussNewton
+_target_: airr.fit.optimiser.GaussNewton
 _partial_: true
 lr: 1.0
 max_step: 0.3         # largest change of log a or log c_mm per step

@@ -100,24 +100,20 @@ def test_restrict_angles_keeps_0_and_the_asked_angles(smoke):
 
 @pytest.mark.slow
 def test_reduced_fit_is_airr_fits_own_stages(smoke):
-    """The reduced fit gives what airr.fit's stages give when called on the same problem."""
-    from airr.fit.stages import build_problem, fit_angle, fit_joint, fit_reflectance
+    """The reduced fit is airr.fit.fit itself on the captures it keeps."""
+    from airr.fit import fit
 
     cfg, data = smoke
     est = reduced_fit(data, cfg, [20.0])
     assert sorted(est.a) == [0.0, 20.0] and sorted(est.mu) == [0.0, 20.0]
     assert est.resolution == 32 and est.spp == 8 and est.seconds > 0 and est.evaluations > 0
-    problem = build_problem(data, cfg)
-    init = cfg.retroreflector
-    joint = fit_joint(problem, cfg, init.a, init.c_mm)
-    assert est.c_mm == joint.params["c_mm"] and est.a[0.0] == joint.params["a"]
-    a20 = fit_angle(problem, cfg, 20.0, joint.params["a"], joint.params["c_mm"]).params["a"]
-    assert est.a[20.0] == a20
-    mu20 = fit_reflectance(problem, cfg, 20.0, a20, joint.params["c_mm"], init.mu).params["mu"]
-    assert est.mu[20.0] == mu20
+    res = fit(data, cfg)
+    assert est.c_mm == res.c_mm and est.c_mm_interval == res.c_mm_interval
+    for e in res.angles:
+        assert est.a[e.observation_angle_deg] == e.a and est.mu[e.observation_angle_deg] == e.mu
     # a 0-degree-only reduced fit drops the 20-degree captures before the problem is built
     only0 = reduced_fit(data, cfg)
-    assert sorted(only0.a) == [0.0] and only0.c_mm == joint.params["c_mm"]
+    assert sorted(only0.a) == [0.0] and only0.c_mm == res.c_mm
 
 
 def _fake_rows():

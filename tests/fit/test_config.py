@@ -13,7 +13,8 @@ from omegaconf.errors import ConfigKeyError, ValidationError
 
 from airr.fit.app import CONF_DIR, check_config, one_line
 from airr.fit.config import SCENE_FIELDS_OF_THE_MODEL, SCENE_FIELDS_SET_BY_FIT, SceneOverrides, misplaced_scene_key_hint
-from airr.fit.stages import GaussNewton, requested_model, scene_changes
+from airr.fit.optimiser import GaussNewton
+from airr.fit.problem import requested_model, scene_changes
 from airr.model import ModelSetting
 from airr.render.scene import SceneConfig
 
@@ -26,7 +27,7 @@ def _compose(overrides=()):
 def test_default_config_composes_with_the_documented_defaults():
     cfg = _compose()
     assert cfg.mtf.kind == "surrogate" and cfg.data.root is None
-    assert cfg.optim._target_ == "airr.fit.stages.GaussNewton"
+    assert cfg.optim._target_ == "airr.fit.optimiser.GaussNewton"
     assert OmegaConf.is_missing(cfg, "run_name") is False
 
 

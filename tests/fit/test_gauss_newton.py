@@ -1,4 +1,4 @@
-"""The stages' Levenberg-Marquardt (``airr.fit.stages.GaussNewton``) on small torch problems.
+"""The stages' Levenberg-Marquardt (``airr.fit.optimiser.GaussNewton``) on small torch problems.
 
 No render here: residual functions of two parameters with a curved valley, where the
 metric J^T J taken at the start point is wrong at the minimum (as along the a-c valley of
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import torch
 
-from airr.fit.stages import GaussNewton, _gauss_newton, broyden_update
+from airr.fit.optimiser import GaussNewton, _gauss_newton, broyden_update
 
 LO, HI = np.array([-3.0, -3.0]), np.array([3.0, 3.0])
 X_MIN = np.array([1.0, np.sinh(1.0)])

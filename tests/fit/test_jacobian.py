@@ -14,7 +14,7 @@ import pytest
 import torch
 
 from airr.fit.losses import frequency_grid
-from airr.fit.stages import forward_jacobian
+from airr.fit.optimiser import forward_jacobian
 from airr.mtf import slanted_edge_mtf, surrogate_mtf
 from airr.render import SceneConfig, render_midair
 

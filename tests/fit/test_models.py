@@ -1,5 +1,5 @@
 """``model=`` and ``scene`` in the fit: which model images each capture, and that its knobs
-reach the renders (airr/fit/models.py, airr.fit.stages.build_problem)."""
+reach the renders (airr/fit/models.py, airr.fit.problem.build_problem)."""
 from __future__ import annotations
 
 import dataclasses
@@ -10,7 +10,8 @@ from hydra import compose, initialize_config_dir
 
 from airr.fit.app import CONF_DIR, _load_data
 from airr.fit.data import load_fit_data
-from airr.fit.stages import _render, build_problem
+from airr.fit.problem import build_problem
+from airr.fit.rendering import render as _render
 from airr.model import ModelSetting
 from airr.render.api import render_midair
 from airr.render.scene import SceneConfig

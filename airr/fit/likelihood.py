@@ -1,0 +1,119 @@
+"""The statistical loss (``fit.loss=likelihood``): MTF residuals at every capture, whitened by
+their covariance.
+
+For a capture at (angle, distance) with measured curve t and the fit's corrected rendered
+curve y (frequencies 0 < f <= f_max), the residual is ``W (y - t)`` with ``W = L^-1`` and
+``L L^T = Sigma``, the covariance of ``y - t``:
+
+* the capture's: :attr:`airr.fit.problem.Target.mtf_cov`, its own camera noise measured on its
+  flat regions and propagated through the estimator by noise draws, shrunk towards its
+  diagonal by :data:`SHRINKAGE` (a sample covariance of a few hundred draws over 20
+  frequencies is noisy off the diagonal);
+* the render's: the Monte Carlo variance of the corrected curve from renders at other seeds
+  (:func:`airr.fit.rendering.render_variance`), with the capture's frequency correlation
+  (both are pixel noise through the same estimator);
+* a floor of :data:`VARIANCE_FLOOR` on the diagonal (a noise-free capture would otherwise
+  give an infinite weight).
+
+So ``sum r^2`` is the chi^2 of the curves, with unit expectation per residual when the model
+fits and the noise is as measured: stage 1 sums it over every 0-degree distance (the slope of
+Eq. 7 is in there, weighted as the data say), stage 2 over the shortest distance at its angle.
+The weights are refreshed with every control-variate correction (:func:`update_weights`).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import torch
+
+from airr.fit.problem import FitProblem, _key
+from airr.fit.rendering import render_variance, rendered_curve
+
+__all__ = [
+    "SHRINKAGE",
+    "VARIANCE_FLOOR",
+    "angle_residuals_weighted",
+    "joint_residuals_weighted",
+    "update_weights",
+    "whitener",
+]
+
+#: Weight of the diagonal in the shrunk capture covariance ``(1 - s) C + s diag(C)``.
+SHRINKAGE = 0.2
+#: Smallest variance of an MTF residual (MTF units squared): a standard deviation of 1e-4.
+VARIANCE_FLOOR = 1e-8
+
+
+def whitener(capture_cov: np.ndarray, render_var: np.ndarray) -> torch.Tensor:
+    """``(K, K)`` ``W = L^-1`` with ``L L^T`` the covariance of a curve residual (module docstring).
+
+    Args:
+        capture_cov: ``(K, K)`` covariance of the capture's curve (frequencies above 0).
+        render_var: ``(K,)`` Monte Carlo variance of the rendered curve there.
+    """
+    c = np.asarray(capture_cov, dtype=np.float64)
+    d = np.clip(np.diag(c), 0.0, None)
+    c = (1.0 - SHRINKAGE) * c + SHRINKAGE * np.diag(d)
+    if np.all(d > 0):
+        s = np.sqrt(d)
+        corr = c / np.outer(s, s)
+    else:
+        corr = np.eye(d.size)
+    v = np.sqrt(np.clip(np.asarray(render_var, dtype=np.float64), 0.0, None))
+    sigma = c + np.outer(v, v) * corr + VARIANCE_FLOOR * np.eye(d.size)
+    chol = np.linalg.cholesky(0.5 * (sigma + sigma.T))
+    return torch.from_numpy(np.linalg.inv(chol))
+
+
+def update_weights(
+    problem: FitProblem, points: list[tuple[float, float]], a: float, c_mm: float, seeds: int
+) -> None:
+    """Recomputes the whiteners of ``points`` at (a, c_mm): the render variance is measured there."""
+    for angle, dist in points:
+        t = problem.target(angle, dist)
+        cov = t.mtf_cov if t.mtf_cov is not None else np.zeros((t.mtf.size, t.mtf.size))
+        var = render_variance(problem, angle, dist, a, c_mm, seeds)
+        problem.whiteners[(_key(angle), _key(dist))] = whitener(cov[1:, 1:], var[1:])
+        problem.render_var[(_key(angle), _key(dist))] = var
+
+
+def _weighted(problem: FitProblem, angle: float, dist: float, curve: torch.Tensor) -> torch.Tensor:
+    w = problem.whiteners.get((_key(angle), _key(dist)))
+    if w is None:
+        raise RuntimeError(
+            f"airr.fit.likelihood: no weights at {angle:g} deg, {dist:g} mm; call update_weights first."
+        )
+    t = torch.from_numpy(problem.target(angle, dist).mtf)
+    return w @ (curve[1:].double() - t[1:])
+
+
+def joint_residuals_weighted(problem: FitProblem, a: Any, c_mm: Any) -> torch.Tensor:
+    """``(N K,)`` whitened curve residuals at every 0-degree distance (stage 1, ``likelihood``)."""
+    return torch.cat(
+        [_weighted(problem, 0.0, d, rendered_curve(problem, 0.0, d, a, c_mm)) for d in problem.distances_mm]
+    )
+
+
+def angle_residuals_weighted(problem: FitProblem, angle: float, a: Any, c_mm: Any) -> torch.Tensor:
+    """``(K,)`` whitened curve residuals at ``angle``, shortest distance (stage 2, ``likelihood``)."""
+    d = problem.shortest_mm
+    return _weighted(problem, angle, d, rendered_curve(problem, angle, d, a, c_mm))
+
+
+def chi2_dof(r: torch.Tensor, n_params: int) -> tuple[float, int]:
+    """``(chi^2, degrees of freedom)`` of whitened residuals ``r`` with ``n_params`` fitted."""
+    return float((r.detach() ** 2).sum()), max(int(r.numel()) - int(n_params), 1)
+
+
+def level_quantile(level: float, dof: int = 1) -> float:
+    """The chi^2 quantile of ``dof`` (1 or 2) degrees of freedom at ``level`` (e.g. 2.706 at 0.9)."""
+    if dof == 1:
+        z = math.sqrt(2.0) * _erfinv(level)
+        return z * z
+    return -2.0 * math.log(1.0 - level)
+
+
+def _erfinv(y: float) -> float:
+    return float(torch.special.erfinv(torch.tensor(y, dtype=torch.float64)))

@@ -1,0 +1,152 @@
+"""The fit's rendered curves: each capture imaged by its model, measured like the capture, with
+the control variate that removes most of the cheap renders' Monte Carlo error, and that
+error's own variance.
+
+* :func:`rendered_curve`: the MTF of the fit's render at (angle, distance) on the problem's
+  frequencies (surrogate: differentiable in a and c_mm; exact: the ISO estimator, detached),
+  plus the control-variate correction of that capture.
+* :func:`update_corrections`: the control variate, MTF(reference spp) - MTF(fit spp) at the
+  current estimate, common random numbers.
+* :func:`render_variance`: the Monte Carlo variance of a corrected curve, from renders at
+  other seeds.
+
+Every render uses the fit scene's fixed ``seed`` (common random numbers): the losses are
+smooth deterministic functions of the parameters, and a stage rerun gives the same result.
+"""
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import torch
+
+from airr.fit.problem import FitProblem, _interp_curve, _key, _surrogate_curve
+
+__all__ = ["has_mc_noise", "render", "render_variance", "rendered_curve", "update_corrections"]
+
+
+def render(
+    problem: FitProblem,
+    angle: float,
+    distance: float,
+    a: Any,
+    c_mm: Any,
+    mu: Any,
+    spp: int | None = None,
+    seed: int | None = None,
+) -> torch.Tensor:
+    """The mid-air image of the capture at (angle, distance) by its model (``problem.models``);
+    ``spp`` replaces a rendered model's samples (the control variate's reference renders),
+    ``seed`` the scene's seed (the Monte Carlo variance of :func:`render_variance`)."""
+    setting = problem.setting_for(angle, distance)
+    if setting is None:
+        from airr.render.api import render_midair
+
+        scene = problem.scene_for(angle, distance)
+        if seed is not None:
+            scene = scene.replace(seed=int(seed))
+        return render_midair(scene, a, c_mm, mu, spp=spp)
+    from airr.model import render as model_render
+
+    if spp is not None and setting.kind == "rendered":
+        setting = setting.replace(spp=int(spp))
+    return model_render(setting, problem.scene_for(angle, distance), a, c_mm, mu, seed=seed)
+
+
+def has_mc_noise(problem: FitProblem, angle: float, distance: float) -> bool:
+    """Whether the capture's fit render has Monte Carlo noise a reference render would reduce."""
+    setting = problem.setting_for(angle, distance)
+    if setting is None:  # a problem built without models: the scene's render, always corrected
+        return problem.reference_spp > 0
+    return setting.kind == "rendered" and setting.spp < problem.reference_spp
+
+
+def rendered_curve(
+    problem: FitProblem,
+    angle: float,
+    distance: float,
+    a: Any,
+    c_mm: Any,
+    *,
+    spp: int | None = None,
+    corrected: bool = True,
+    seed: int | None = None,
+) -> torch.Tensor:
+    """``(K + 1,)`` MTF of the fit's render at (angle, distance), on the problem's frequencies.
+
+    Surrogate: differentiable in ``a`` and ``c_mm`` (tensors), through the capture's edge
+    geometry. Exact: the ISO estimator on the detached render (its own edge fit), interpolated.
+    With ``corrected`` the control-variate correction of (angle, distance), if any, is added.
+    """
+    img = render(problem, angle, distance, a, c_mm, problem.mu_render, spp=spp, seed=seed)
+    pitch = problem.scene.pixel_pitch_mm
+    if problem.mtf_kind == "surrogate":
+        curve = _surrogate_curve(img, pitch, problem.frequencies, problem.target(angle, distance).geometry)
+    else:
+        from airr.mtf import slanted_edge_mtf
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = slanted_edge_mtf(img.detach().numpy().astype(np.float64), pitch, oversampling=problem.oversampling)
+        curve = torch.from_numpy(_interp_curve(res, problem.frequencies))
+    corr = problem.corrections.get((_key(angle), _key(distance))) if corrected else None
+    return curve if corr is None else curve + corr
+
+
+def update_corrections(problem: FitProblem, points: list[tuple[float, float]], a: float, c_mm: float) -> None:
+    """Control variate for the Monte Carlo error of the fit's renders.
+
+    At the current estimate, renders each (angle, distance) of ``points`` at
+    ``reference_spp`` and at the fit's spp (same seed) and stores the difference of their
+    MTF curves. The fit's cheap renders plus this (detached) difference estimate the
+    reference curve near the estimate: their error is common random numbers' and changes
+    slowly with the parameters, while the reference's error is that of many more samples.
+    """
+    if problem.reference_spp <= 0:
+        return
+    with torch.no_grad():
+        for angle, dist in points:
+            if not has_mc_noise(problem, angle, dist):
+                continue  # analytic, or already at the reference's spp: nothing to correct
+            ref = rendered_curve(problem, angle, dist, a, c_mm, spp=problem.reference_spp, corrected=False)
+            low = rendered_curve(problem, angle, dist, a, c_mm, corrected=False)
+            delta = (ref - low).detach()
+            delta[0] = 0.0
+            problem.corrections[(_key(angle), _key(dist))] = delta
+
+
+
+#: Seed offset of :func:`render_variance`'s renders (away from the fit's and airr-synth's seeds).
+VARIANCE_SEED_OFFSET = 104729
+
+
+def render_variance(problem: FitProblem, angle: float, distance: float, a: float, c_mm: float, seeds: int) -> np.ndarray:
+    """``(K + 1,)`` Monte Carlo variance of the fit's (corrected) curve at (angle, distance).
+
+    The fit's render is repeated at ``seeds`` other seeds (same spp) and the sample variance
+    of their MTF curves, with the fit seed's own, is the variance of one fit-spp curve. With a
+    control-variate correction the curve's Monte Carlo error is the reference's (the fit
+    render's own error cancels near the correction point), so the variance is scaled by
+    fit spp / reference spp. Zeros for a model without Monte Carlo noise (analytic) or with
+    ``seeds`` < 1.
+    """
+    k = int(problem.frequencies.numel())
+    setting = problem.setting_for(angle, distance)
+    noisy = (setting is None) or setting.kind == "rendered"
+    if seeds < 1 or not noisy:
+        return np.zeros(k)
+    with torch.no_grad():
+        base = int(problem.scene.seed) + VARIANCE_SEED_OFFSET
+        curves = [rendered_curve(problem, angle, distance, a, c_mm, corrected=False).numpy()]
+        curves += [
+            rendered_curve(problem, angle, distance, a, c_mm, corrected=False, seed=base + 7 * i).numpy()
+            for i in range(int(seeds))
+        ]
+    var = np.var(np.stack(curves), axis=0, ddof=1)
+    var[0] = 0.0
+    spp = int(problem.scene.spp if setting is None else setting.spp)
+    if has_mc_noise(problem, angle, distance) and (_key(angle), _key(distance)) in problem.corrections:
+        var = var * spp / float(problem.reference_spp)
+    return var
+

@@ -1,0 +1,261 @@
+"""From the stages' results to a :class:`airr.fit.core.FitResult`: every parameter's
+uncertainty (:mod:`airr.fit.uncertainty`), the identification verdict in words, the paper's
+image-plane convention for a, and the curves behind the plots.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+import numpy as np
+import torch
+
+from airr.fit.config import FitConfig
+from airr.fit.data import FitData
+from airr.fit.likelihood import angle_residuals_weighted, joint_residuals_weighted, update_weights
+from airr.fit.losses import mean_mtf
+from airr.fit.problem import FitProblem, blur_mtf
+from airr.fit.rendering import rendered_curve
+from airr.fit.uncertainty import curvature, normal_quantile, profile_log_c
+
+log = logging.getLogger("airr.fit")
+
+__all__ = ["assemble", "path_length_mm"]
+
+
+def path_length_mm(problem: FitProblem, angle: float) -> float:
+    """Sheet -> image centre along the line of sight at ``angle`` and the shortest distance (mm):
+    ``(d_rr + L) / cos(angle)`` (the R of the paper's image-plane ``a / R``)."""
+    sc = problem.scene_for(angle, problem.shortest_mm)
+    return float(sc.path_length_mm / math.cos(math.radians(float(angle))))
+
+
+def _log_interval(value: float, sigma_log: float, z: float) -> list[float]:
+    return [value * math.exp(-z * sigma_log), value * math.exp(z * sigma_log)]
+
+
+def assemble(
+    problem: FitProblem,
+    data: FitData,
+    cfg: FitConfig,
+    joint: Any,
+    per_angle: dict[float, Any],
+    refl: dict[float, Any],
+) -> Any:
+    """The :class:`airr.fit.core.FitResult` of the stages' results (module docstring)."""
+    from airr.fit.core import AngleResult, FitResult
+
+    opts = cfg.fit
+    level = float(opts.interval_level)
+    z = normal_quantile(level)
+    seeds = int(opts.variance_seeds)
+    a0, c_mm = float(joint.params["a"]), float(joint.params["c_mm"])
+    angles = problem.angles_deg
+    notes: list[str] = []
+    unc: dict[str, Any] = {"level": level, "loss": str(opts.loss)}
+
+    # Stage 1: (log a, log c) ------------------------------------------------------------------
+    pts0 = [(0.0, d) for d in problem.distances_mm]
+    update_weights(problem, pts0, a0, c_mm, seeds)
+
+    def r_joint(x: np.ndarray) -> torch.Tensor:
+        return joint_residuals_weighted(problem, math.exp(x[0]), math.exp(x[1]))
+
+    cur = curvature(r_joint, np.array([math.log(a0), math.log(c_mm)]))
+    sig_la, sig_lc = (float(s) for s in cur.sigma)
+    lo_c, hi_c = (float(b) for b in cfg.stages.joint.c_bounds_mm)
+    c_interval = _log_interval(c_mm, sig_lc, z)
+    method = "curvature"
+    touches = c_interval[0] <= lo_c or c_interval[1] >= hi_c
+    open_ended = False
+    stage1 = {
+        "chi2": cur.chi2, "dof": cur.dof, "chi2_scale": cur.scale,
+        "covariance_log_a_log_c": cur.covariance.tolist(),
+        "correlation_a_c": float(cur.covariance[0, 1] / max(sig_la * sig_lc, 1e-300)),
+        "c_mm_interval_curvature": [max(c_interval[0], lo_c), min(c_interval[1], hi_c)],
+    }
+    if bool(opts.profile):
+        prof = profile_log_c(r_joint, cur, level, (math.log(lo_c), math.log(hi_c)), span=float(opts.profile_span))
+        c_interval = list(prof.interval)
+        method = "profile"
+        touches = prof.touches_bound
+        open_ended = prof.open_ended
+        stage1["profile"] = {
+            "c_mm": [math.exp(v) for v in prof.log_c], "chi2": prof.chi2, "a": [math.exp(v) for v in prof.log_a],
+            "threshold": prof.threshold, "minimum": prof.minimum, "open_ended": prof.open_ended,
+            "c_mm_at_minimum": math.exp(prof.log_c_min),
+        }
+        rise = cur.chi2 - prof.minimum
+        if rise > prof.threshold:
+            notes.append(
+                f"the estimate c_mm = {c_mm:.4g} lies outside the data's own {100 * level:.0f} % interval: its chi^2 "
+                f"is {rise:.3g} above the profile's minimum at c_mm = {math.exp(prof.log_c_min):.4g} "
+                f"(threshold {prof.threshold:.3g}; fit.loss={opts.loss} minimises another loss than the chi^2)."
+            )
+    c_interval = [max(c_interval[0], lo_c), min(c_interval[1], hi_c)]
+    stage1["c_mm_interval_method"] = method
+    unc["stage1"] = stage1
+    half = 0.5 * (c_interval[1] - c_interval[0]) / c_mm
+    identified = bool(half <= float(opts.identified_rel_width) and not touches and not open_ended)
+    if cur.scale > 1.0:
+        notes.append(
+            f"stage 1: chi^2/dof = {cur.chi2 / cur.dof:.3g} at the estimate (the curves scatter more than their "
+            f"measured noise: model mismatch or noise the covariance misses), so every interval is widened by "
+            f"sqrt({cur.scale:.3g}) = {math.sqrt(cur.scale):.3g}."
+        )
+    if not identified:
+        why = []
+        if half > float(opts.identified_rel_width):
+            why.append(f"its {100 * level:.0f} % interval [{c_interval[0]:.4g}, {c_interval[1]:.4g}] mm is "
+                       f"+-{100 * half:.0f} % of the estimate (allowed {100 * float(opts.identified_rel_width):.0f} %)")
+        if touches:
+            why.append("the interval reaches a bound of stages.joint.c_bounds_mm")
+        if open_ended:
+            why.append("the profile did not rise enough within the searched range (wider still)")
+        blur = c_mm * a0 / (math.pi * problem.scene.replace(floating_distance_mm=problem.shortest_mm).path_length_mm)
+        notes.append(
+            f"c_mm is not identified: {'; '.join(why)}. The ray-shift blur against the diffraction blur is "
+            f"c a / (pi R) = {blur:.2f} at the shortest distance; captures at a shorter floating distance "
+            "or with more exposure (less noise) would shrink the interval."
+        )
+
+    # CRB -------------------------------------------------------------------------------------
+    crb, crb_note = _crb(data, a0, c_mm, refl, problem)
+    unc["crb_note"] = crb_note
+
+    # Stage 2: per angle ------------------------------------------------------------------------
+    results: list[Any] = []
+    var_lc = sig_lc ** 2
+    stage2: dict[str, Any] = {}
+    for angle in angles:
+        a = float(per_angle[angle].params["a"])
+        if abs(angle) < 1e-9:
+            sig = sig_la
+        else:
+            pt = [(angle, problem.shortest_mm)]
+            update_weights(problem, pt, a, c_mm, seeds)
+
+            def r_angle(x: np.ndarray, angle: float = angle) -> torch.Tensor:
+                return angle_residuals_weighted(problem, angle, math.exp(x[0]), math.exp(x[1]))
+
+            cu = curvature(r_angle, np.array([math.log(a), math.log(c_mm)]))
+            ja, jc = cu.jacobian[:, 0], cu.jacobian[:, 1]
+            jaa = float(ja @ ja)
+            scale2 = max(1.0, cu.chi2 / max(cu.dof + 1, 1))  # one parameter (a) fitted here
+            var_cond = scale2 / jaa if jaa > 0 else math.inf
+            slope = -float(ja @ jc) / jaa if jaa > 0 else 0.0
+            sig = math.sqrt(var_cond + slope * slope * var_lc)
+            stage2[f"{angle:g}"] = {"chi2": cu.chi2, "dof": cu.dof + 1, "chi2_scale": scale2,
+                                    "sigma_log_a_given_c": math.sqrt(var_cond), "dlog_a_dlog_c": slope}
+            if scale2 > 1.0:
+                notes.append(f"stage 2 at {angle:g} deg: chi^2/dof = {cu.chi2 / (cu.dof + 1):.3g}; a's interval is "
+                             f"widened by {math.sqrt(scale2):.3g}.")
+        R = path_length_mm(problem, angle)
+        entry = AngleResult(
+            observation_angle_deg=float(angle), a=a, mu=None, a_stderr=a * sig, a_interval=_log_interval(a, sig, z),
+            R_mm=R, a_per_mm=a / R,
+        )
+        r3 = refl.get(angle)
+        if r3 is None:
+            entry.mu_reason = (f"no source capture (direct view of the display) at {angle:g} deg: the luminance "
+                               "ratio of Eq. 8 cannot be formed, so mu is not estimated")
+        else:
+            comp = r3.components
+            mu = float(r3.params["mu"])
+            se_m = _target_ratio_stderr(problem, angle)
+            se_r = float(comp.get("ratio_rendered_stderr", math.nan))
+            d = float(comp.get("dratio_dmu", math.nan))
+            sig_mu = math.sqrt(se_m ** 2 + se_r ** 2) / d if d > 0 else math.nan
+            entry.mu = mu
+            entry.mu_stderr = sig_mu
+            entry.mu_interval = [max(mu - z * sig_mu, 0.0), min(mu + z * sig_mu, 1.0)]
+        results.append(entry)
+    unc["stage2"] = stage2
+    missing = [e.observation_angle_deg for e in results if e.mu is None]
+    mu_reason = None
+    if missing:
+        mu_reason = (f"no source capture at {', '.join(f'{t:g}' for t in missing)} deg: Eq. 8 (mid-air / direct "
+                     "view) cannot be formed there, so mu is null; a and c_mm are estimated as usual")
+        notes.append(mu_reason)
+
+    res = FitResult(
+        c_mm=c_mm, angles=results, c_mm_stderr=c_mm * sig_lc, c_mm_interval=c_interval, c_mm_crb=crb,
+        c_identified=identified, mu_reason=mu_reason, notes=notes, uncertainty=unc,
+    )
+    res.losses = {
+        "stage1": {"total": joint.loss, **joint.components},
+        "stage2": {f"{t:g}": per_angle[t].loss for t in angles},
+        "stage3": {f"{t:g}": (refl[t].loss if refl.get(t) is not None else None) for t in angles},
+    }
+    res.loss_history = {
+        "stage 1": joint.history,
+        **{f"stage 2 ({t:g} deg)": per_angle[t].history for t in angles if per_angle[t].history},
+        **{f"stage 3 ({t:g} deg)": refl[t].history for t in angles if refl.get(t) is not None},
+    }
+    res.methods = {"stage1": joint.method, "stage2": {f"{t:g}": per_angle[t].method for t in angles}}
+    res.curves = _curves(problem, per_angle, c_mm)
+    for line in notes:
+        log.info("%s", line)
+    return res
+
+
+def _target_ratio_stderr(problem: FitProblem, angle: float) -> float:
+    t = problem.target(angle, problem.shortest_mm)
+    return float(t.ratio_stderr) if t.ratio_stderr is not None else 0.0
+
+
+def _crb(data: FitData, a: float, c_mm: float, refl: dict[float, Any], problem: FitProblem) -> tuple[float | None, str]:
+    """c_mm's Cramer-Rao 1-sigma bound at the estimate, or None and why."""
+    try:
+        from airr.fit import cramer_rao  # type: ignore[attr-defined]
+    except ImportError:
+        return None, "not built: airr.fit.cramer_rao is not in this tree"
+    r0 = refl.get(0.0)
+    mu = float(r0.params["mu"]) if r0 is not None else 0.8
+    try:
+        bound = cramer_rao(data.dataset if data.dataset is not None else data, a, c_mm, mu, scene=data.scene)
+        return float(bound.sigma["c_mm"]), "airr.fit.cramer_rao at the estimate (a, c_mm, mu at 0 deg)"
+    except Exception as err:  # report, do not fail the fit for its bound
+        return None, f"airr.fit.cramer_rao failed: {' '.join(str(err).split())}"
+
+
+def _curves(problem: FitProblem, per_angle: dict[float, Any], c_mm: float) -> dict[str, Any]:
+    """Fit renders at the estimates, corrected, with the fit's source blur divided out."""
+    items = []
+    fitted_means, measured_means = [], []
+    with torch.no_grad():
+        pts = [(0.0, d) for d in problem.distances_mm] + [
+            (t, problem.shortest_mm) for t in problem.angles_deg if abs(t) > 1e-9
+        ]
+        for angle, dist in pts:
+            a = per_angle[angle].params["a"]
+            # reported without the fit's source blur: the captures' MTF and the sharp edge's
+            g = torch.from_numpy(blur_mtf(problem, angle))
+            y = rendered_curve(problem, angle, dist, a, c_mm) / g
+            t = problem.target(angle, dist)
+            m = torch.from_numpy(t.mtf) / g
+            sd = np.sqrt(np.clip(np.diag(t.mtf_cov), 0.0, None)) / g.numpy() if t.mtf_cov is not None else None
+            items.append(
+                {
+                    "observation_angle_deg": angle,
+                    "floating_distance_mm": dist,
+                    "measured": m.tolist(),
+                    "fitted": y.tolist(),
+                    "measured_stderr": None if sd is None else sd.tolist(),
+                    "measured_mean_mtf": float(mean_mtf(problem.frequencies, m)),
+                    "fitted_mean_mtf": float(mean_mtf(problem.frequencies, y)),
+                }
+            )
+            if abs(angle) < 1e-9:
+                fitted_means.append(items[-1]["fitted_mean_mtf"])
+                measured_means.append(items[-1]["measured_mean_mtf"])
+    return {
+        "frequencies_lpmm": problem.frequencies.tolist(),
+        "items": items,
+        "mean_mtf_lines": {
+            "floating_distances_mm": problem.distances_mm,
+            "measured": measured_means,
+            "fitted": fitted_means,
+        },
+    }

@@ -1,0 +1,212 @@
+"""Uncertainty of the fitted parameters: curvature of the chi^2 at the estimate, a profile
+likelihood for c_mm, and the words that say what the data cannot pin down.
+
+Whatever loss the stages minimised (``fit.loss``), the uncertainty is that of the data: the
+chi^2 of the whitened MTF residuals (:mod:`airr.fit.likelihood`) at the estimate.
+
+* **Curvature.** In log-parameters x, ``cov = s (J^T J)^-1`` with J the Jacobian of the
+  whitened residuals (central common-random-number differences) and
+  ``s = max(1, chi^2 / dof)``: when the residuals scatter more than their measured noise
+  (model mismatch, noise the covariance does not hold), the intervals widen by sqrt(s) and
+  the result says so (``chi2_scale``). A parameter's interval is ``x +- z sigma_x`` (z the
+  normal quantile of ``fit.interval_level``), mapped back to the parameter (so it is
+  asymmetric in a and c_mm); its standard error is ``value x sigma_x``.
+* **Profile of c_mm.** The a-c valley is curved, so the quadratic model can misjudge c_mm's
+  interval: on a few points of log c_mm around the estimate (``fit.profile_span`` curvature
+  standard errors), log a is re-minimised (Gauss-Newton steps with the estimate's Jacobian,
+  started on the valley's line) and the interval is where the profile chi^2 stays within
+  ``s x chi2_1(level)`` of its minimum (2.706 s at 90 %); found by linear interpolation
+  between grid points, extended outwards when the grid does not reach the crossing, and
+  stopped (``touches_bound``) at the stage's bound on c_mm.
+* **Stage 2** (a per angle, c_mm fixed there): the angle's own curvature in log a, plus c_mm's
+  variance carried through the angle's a-c coupling, ``(d log a / d log c)^2 var(log c)``.
+* **Stage 3** (mu): the luminance ratios' standard errors (pixel spread of both bright
+  regions, captured and rendered) over d ratio / d mu.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import torch
+
+from airr.fit.likelihood import chi2_dof, level_quantile
+
+__all__ = [
+    "Curvature",
+    "Profile",
+    "curvature",
+    "normal_quantile",
+    "profile_log_c",
+]
+
+#: Central-difference step of the curvature's Jacobian (log-parameter): the fit's own fd_step.
+JACOBIAN_STEP = 0.02
+
+Residuals = Callable[[np.ndarray], torch.Tensor]
+
+
+def normal_quantile(level: float) -> float:
+    """Two-sided normal quantile: 1.645 at ``level`` 0.9."""
+    return math.sqrt(level_quantile(level, 1))
+
+
+@dataclass
+class Curvature:
+    """The chi^2's quadratic model at the estimate (log-parameters).
+
+    Attributes:
+        x: ``(n,)`` the estimate (log a, log c_mm or log a alone).
+        jacobian: ``(M, n)`` of the whitened residuals.
+        chi2, dof: chi^2 at ``x`` and its degrees of freedom (M - n).
+        scale: ``max(1, chi2 / dof)``, applied to ``covariance``.
+        covariance: ``(n, n)`` of ``x``, scaled.
+    """
+
+    x: np.ndarray
+    jacobian: np.ndarray
+    chi2: float
+    dof: int
+    scale: float
+    covariance: np.ndarray
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """``(n,)`` standard errors of the log-parameters."""
+        return np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
+
+
+def curvature(residuals: Residuals, x: np.ndarray, step: float = JACOBIAN_STEP) -> Curvature:
+    """:class:`Curvature` of ``sum residuals(x)^2`` at ``x`` (central differences, 2 n + 1 evaluations)."""
+    x = np.asarray(x, dtype=np.float64)
+    with torch.no_grad():
+        r0 = residuals(x).double()
+        cols = []
+        for i in range(x.size):
+            xp, xm = x.copy(), x.copy()
+            xp[i] += step
+            xm[i] -= step
+            cols.append(((residuals(xp).double() - residuals(xm).double()) / (2.0 * step)).numpy())
+    jac = np.stack(cols, axis=1)
+    chi2, dof = chi2_dof(r0, x.size)
+    scale = max(1.0, chi2 / dof)
+    jtj = jac.T @ jac
+    cov = scale * np.linalg.pinv(jtj)
+    return Curvature(x=x, jacobian=jac, chi2=chi2, dof=dof, scale=scale, covariance=cov)
+
+
+@dataclass
+class Profile:
+    """The profile chi^2 of log c_mm (a re-minimised at each point).
+
+    Attributes:
+        log_c: grid points (log mm); chi2: the profile there; log_a: the re-minimised log a.
+        interval: ``(lo, hi)`` of c_mm (mm) at the level; touches_bound: an end is a bound.
+        threshold: the chi^2 rise that bounds the interval (``s x chi2_1(level)``).
+        minimum: the smallest chi^2 seen (the estimate's or a grid point's); log_c_min: where.
+    """
+
+    log_c: list[float] = field(default_factory=list)
+    chi2: list[float] = field(default_factory=list)
+    log_a: list[float] = field(default_factory=list)
+    interval: tuple[float, float] = (math.nan, math.nan)
+    touches_bound: bool = False
+    open_ended: bool = False  #: an end was not reached within the extended grid (wider still)
+    threshold: float = math.nan
+    minimum: float = math.nan
+    log_c_min: float = math.nan
+
+
+def profile_log_c(
+    residuals: Residuals,
+    cur: Curvature,
+    level: float,
+    bounds_log_c: tuple[float, float],
+    span: float = 2.5,
+    steps: int = 2,
+    max_extend: int = 3,
+) -> Profile:
+    """Profile of log c_mm around ``cur.x`` = (log a, log c_mm) (module docstring).
+
+    Args:
+        residuals: whitened residuals of ``(log a, log c_mm)``.
+        cur: the curvature at the estimate (its Jacobian starts each point's Gauss-Newton).
+        level: confidence level (0.9).
+        bounds_log_c: the stage's bounds on log c_mm.
+        span: the grid's half-width in curvature standard errors of log c_mm.
+        steps: Gauss-Newton steps in log a per point.
+        max_extend: how many times a side may be extended outwards (by ``span`` each).
+    """
+    ja, jc = cur.jacobian[:, 0], cur.jacobian[:, 1]
+    jaa = float(ja @ ja)
+    slope = -float(ja @ jc) / jaa if jaa > 0 else 0.0  # d log a / d log c along the valley
+    xa, xc = float(cur.x[0]), float(cur.x[1])
+    sig = max(float(cur.sigma[1]), 1e-3)
+    lo_b, hi_b = bounds_log_c
+    prof = Profile(threshold=cur.scale * level_quantile(level, 1))
+    cache: dict[float, float] = {}
+
+    def point(lc: float) -> float:
+        lc = min(max(lc, lo_b), hi_b)
+        if lc in cache:
+            return cache[lc]
+        la = xa + slope * (lc - xc)
+        best, best_la = math.inf, la
+        with torch.no_grad():
+            for it in range(steps + 1):
+                r = residuals(np.array([la, lc])).double().numpy()
+                chi2 = float(r @ r)
+                if chi2 < best:
+                    best, best_la = chi2, la
+                if it < steps and jaa > 0:
+                    la = la - float(ja @ r) / jaa
+        cache[lc] = best
+        prof.log_c.append(lc)
+        prof.chi2.append(best)
+        prof.log_a.append(best_la)
+        return best
+
+    fracs = [0.8, 1.645 / 2.5, 1.0]
+    grid = sorted({xc + s * f * span * sig for s in (-1, 1) for f in fracs})
+    for lc in grid:
+        point(lc)
+    chi2_hat = cur.chi2
+
+    def crossing(direction: int) -> tuple[float, str]:
+        """log c where the profile rises through the limit on one side of its minimum, and how
+        it ended: ``""`` (crossed), ``"bound"`` (reached the bound first) or ``"open"`` (not
+        reached within the extended grid)."""
+        ext = 0
+        while True:
+            allpts = {xc: chi2_hat, **cache}
+            l_min = min(allpts, key=allpts.get)
+            limit = allpts[l_min] + prof.threshold
+            pts = sorted(((lc, c2) for lc, c2 in allpts.items() if (lc - l_min) * direction >= 0),
+                         key=lambda p: abs(p[0] - l_min))
+            for (l0, c0), (l1, c1) in zip(pts, pts[1:]):
+                if c0 <= limit < c1:
+                    return l0 + (limit - c0) / (c1 - c0) * (l1 - l0), ""
+            far = pts[-1][0]
+            bound = hi_b if direction > 0 else lo_b
+            if abs(far - bound) < 1e-12:
+                return bound, "bound"
+            if ext >= max_extend:
+                return far, "open"
+            ext += 1
+            point(far + direction * span * sig)
+
+    lo, lo_end = crossing(-1)
+    hi, hi_end = crossing(+1)
+    allpts = {xc: chi2_hat, **cache}
+    prof.log_c_min = float(min(allpts, key=allpts.get))
+    prof.minimum = float(allpts[prof.log_c_min])
+    prof.interval = (math.exp(lo), math.exp(hi))
+    prof.touches_bound = "bound" in (lo_end, hi_end)
+    prof.open_ended = "open" in (lo_end, hi_end)
+    order = np.argsort(prof.log_c)
+    prof.log_c = [prof.log_c[i] for i in order]
+    prof.chi2 = [prof.chi2[i] for i in order]
+    prof.log_a = [prof.log_a[i] for i in order]
+    return prof
