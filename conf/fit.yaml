@@ -35,9 +35,9 @@ fit:
   identified_rel_width: 0.05 # c_identified: the 90 % interval's half-width <= this fraction of c_mm
   interval_level: 0.9        # confidence level of every *_interval
   noise_draws: 128           # draws of each capture's own noise: the covariance of its MTF
-  variance_seeds: 4          # extra render seeds: the renders' Monte Carlo variance
+  variance_seeds: 2          # extra render seeds: the renders' Monte Carlo variance
   profile: true              # profile-likelihood interval of c_mm (a re-minimised per point)
-  profile_span: 2.5          # its grid's half-width in curvature standard errors of log c_mm
+  profile_span: 1.5          # a side not yet risen is extended by this many curvature standard errors
 
 # The model's knobs (conf/model, airr.model.ModelSetting) reach every fit render. In the fit
 # its samples and grid default to render.spp and render.resolution (the group files' own

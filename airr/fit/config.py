@@ -272,11 +272,11 @@ class FitOptions:
     identified_rel_width: float = 0.05
     interval_level: float = 0.9  #: confidence level of every ``*_interval``
     noise_draws: int = 128  #: draws of each capture's noise for its MTF covariance
-    variance_seeds: int = 4  #: extra render seeds for the renders' Monte Carlo variance
+    variance_seeds: int = 2  #: extra render seeds for the renders' Monte Carlo variance
     #: profile-likelihood interval of c_mm (a re-minimised on each point) beside the curvature's
     profile: bool = True
     #: half-width of the profile's grid in standard errors of log c_mm (from the curvature)
-    profile_span: float = 2.5
+    profile_span: float = 1.5
 
 
 @dataclass

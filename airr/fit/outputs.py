@@ -1,10 +1,14 @@
 """What a fit leaves in its run folder: ``results.json`` and the plots (PNG).
 
-``results.json``: ``c_mm``; ``angles``, a list of ``{observation_angle_deg, a, mu}``; the
-final losses, timings, the resolved config and the curves behind the plots. Written
+``results.json``: :meth:`airr.fit.FitResult.to_dict` (``c_mm`` with its ``c_mm_stderr``,
+``c_mm_interval``, ``c_mm_crb``, ``c_identified``; ``angles``, a list of
+``{observation_angle_deg, a, a_stderr, a_interval, R_mm, a_per_mm, mu, mu_stderr, mu_interval,
+mu_reason}``; ``notes``; the final losses, timings, the resolved config and the curves behind
+the plots). Written
 atomically (a reader never sees half a file). Plots: measured against fitted MTF curves per
 floating distance and angle, mean MTF against floating distance with both fitted lines, the
-loss curves, and the fitted parameters against angle.
+loss curves, and the fitted parameters against angle with their intervals; the notes (a
+parameter the data do not pin down, and why) are printed under the last two.
 """
 from __future__ import annotations
 
@@ -40,6 +44,25 @@ def _save(fig: Any, path: pathlib.Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
     atomic_write_bytes(path, buf.getvalue())
+
+
+def _yerr(values: np.ndarray, intervals: list[Any]) -> np.ndarray | None:
+    """``(2, n)`` error bars from ``[lo, hi]`` intervals (None where any is missing)."""
+    if any(iv is None or iv[0] is None or iv[1] is None for iv in intervals):
+        return None
+    lo = np.array([iv[0] for iv in intervals], dtype=float)
+    hi = np.array([iv[1] for iv in intervals], dtype=float)
+    return np.vstack([values - lo, hi - values])
+
+
+def _notes(fig: Any, results: dict[str, Any]) -> None:
+    """The result's notes (what the data do not pin down) as wrapped text under the axes."""
+    import textwrap
+
+    notes = results.get("notes") or []
+    if notes:
+        text = "\n".join(textwrap.fill(n, 95) for n in notes)
+        fig.text(0.01, -0.02, text, ha="left", va="top", fontsize=6.5, color="darkred")
 
 
 def write_plots(folder: str | pathlib.Path, results: dict[str, Any]) -> list[pathlib.Path]:
@@ -84,6 +107,7 @@ def write_plots(folder: str | pathlib.Path, results: dict[str, Any]) -> list[pat
     ax.set_xlabel("floating distance (mm)")
     ax.set_ylabel("mean MTF (f <= f_max)")
     ax.legend(fontsize=8)
+    _notes(fig, results)
     _save(fig, folder / PLOT_NAMES[1])
     plt.close(fig)
     out.append(folder / PLOT_NAMES[1])
@@ -99,15 +123,29 @@ def write_plots(folder: str | pathlib.Path, results: dict[str, Any]) -> list[pat
     plt.close(fig)
     out.append(folder / PLOT_NAMES[2])
 
-    fig, ax1 = plt.subplots(figsize=(5, 3.6))
-    ang = [r["observation_angle_deg"] for r in results["angles"]]
-    ax1.plot(ang, [r["a"] for r in results["angles"]], "bo-", label="a")
+    fig, ax1 = plt.subplots(figsize=(5.5, 4.2))
+    rows = results["angles"]
+    ang = np.array([r["observation_angle_deg"] for r in rows], dtype=float)
+    a = np.array([r["a"] for r in rows], dtype=float)
+    ax1.errorbar(ang, a, yerr=_yerr(a, [r.get("a_interval") for r in rows]), fmt="bo-", capsize=3, label="a")
     ax1.set_xlabel("observation angle (deg)")
     ax1.set_ylabel("a (1/rad)", color="b")
-    ax2 = ax1.twinx()
-    ax2.plot(ang, [r["mu"] for r in results["angles"]], "gs--", label="mu")
-    ax2.set_ylabel("mu", color="g")
-    ax1.set_title(f"c_mm = {results['c_mm']:.4g}")
+    have_mu = [i for i, r in enumerate(rows) if r["mu"] is not None]
+    if have_mu:
+        ax2 = ax1.twinx()
+        mu = np.array([rows[i]["mu"] for i in have_mu], dtype=float)
+        ax2.errorbar(ang[have_mu], mu, yerr=_yerr(mu, [rows[i].get("mu_interval") for i in have_mu]), fmt="gs--",
+                     capsize=3, label="mu")
+        ax2.set_ylabel("mu", color="g")
+    iv = results.get("c_mm_interval") or [None, None]
+    title = f"c_mm = {results['c_mm']:.4g}"
+    if iv[0] is not None and iv[1] is not None:
+        level = 100 * float(results.get("uncertainty", {}).get("level", 0.9))
+        title += f", {level:.0f} % interval [{iv[0]:.4g}, {iv[1]:.4g}]"
+    if results.get("c_identified") is False:
+        title += "\nc_mm NOT identified"
+    ax1.set_title(title, fontsize=9)
+    _notes(fig, results)
     _save(fig, folder / PLOT_NAMES[3])
     plt.close(fig)
     out.append(folder / PLOT_NAMES[3])

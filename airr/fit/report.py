@@ -57,7 +57,8 @@ def assemble(
 
     # Stage 1: (log a, log c) ------------------------------------------------------------------
     pts0 = [(0.0, d) for d in problem.distances_mm]
-    update_weights(problem, pts0, a0, c_mm, seeds)
+    if str(opts.loss) != "likelihood" or any(_k(p) not in problem.whiteners for p in pts0):
+        update_weights(problem, pts0, a0, c_mm, seeds)  # the likelihood's last round has them
 
     def r_joint(x: np.ndarray) -> torch.Tensor:
         return joint_residuals_weighted(problem, math.exp(x[0]), math.exp(x[1]))
@@ -134,7 +135,8 @@ def assemble(
             sig = sig_la
         else:
             pt = [(angle, problem.shortest_mm)]
-            update_weights(problem, pt, a, c_mm, seeds)
+            if str(opts.loss) != "likelihood" or _k(pt[0]) not in problem.whiteners:
+                update_weights(problem, pt, a, c_mm, seeds)
 
             def r_angle(x: np.ndarray, angle: float = angle) -> torch.Tensor:
                 return angle_residuals_weighted(problem, angle, math.exp(x[0]), math.exp(x[1]))
@@ -198,6 +200,10 @@ def assemble(
     for line in notes:
         log.info("%s", line)
     return res
+
+
+def _k(point: tuple[float, float]) -> tuple[float, float]:
+    return (round(float(point[0]), 6), round(float(point[1]), 6))
 
 
 def _target_ratio_stderr(problem: FitProblem, angle: float) -> float:

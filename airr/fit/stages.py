@@ -187,7 +187,7 @@ def fit_joint(
     c0: float,
     *,
     loss: str = "paper",
-    weight_seeds: int = 4,
+    weight_seeds: int = 2,
     progress: Progress | None = None,
 ) -> StageResult:
     """Stage 1: (a, c_mm) at 0 degrees (module docstring).
@@ -272,7 +272,7 @@ def fit_angle(
     c_mm: float,
     *,
     loss: str = "paper",
-    weight_seeds: int = 4,
+    weight_seeds: int = 2,
     progress: Progress | None = None,
 ) -> StageResult:
     """Stage 2 at one angle: a with c_mm fixed (Eq. 6, or the angle's chi^2 with ``likelihood``)."""

@@ -5,19 +5,21 @@ Whatever loss the stages minimised (``fit.loss``), the uncertainty is that of th
 chi^2 of the whitened MTF residuals (:mod:`airr.fit.likelihood`) at the estimate.
 
 * **Curvature.** In log-parameters x, ``cov = s (J^T J)^-1`` with J the Jacobian of the
-  whitened residuals (central common-random-number differences) and
+  whitened residuals (forward common-random-number differences) and
   ``s = max(1, chi^2 / dof)``: when the residuals scatter more than their measured noise
   (model mismatch, noise the covariance does not hold), the intervals widen by sqrt(s) and
   the result says so (``chi2_scale``). A parameter's interval is ``x +- z sigma_x`` (z the
   normal quantile of ``fit.interval_level``), mapped back to the parameter (so it is
   asymmetric in a and c_mm); its standard error is ``value x sigma_x``.
 * **Profile of c_mm.** The a-c valley is curved, so the quadratic model can misjudge c_mm's
-  interval: on a few points of log c_mm around the estimate (``fit.profile_span`` curvature
-  standard errors), log a is re-minimised (Gauss-Newton steps with the estimate's Jacobian,
-  started on the valley's line) and the interval is where the profile chi^2 stays within
-  ``s x chi2_1(level)`` of its minimum (2.706 s at 90 %); found by linear interpolation
-  between grid points, extended outwards when the grid does not reach the crossing, and
-  stopped (``touches_bound``) at the stage's bound on c_mm.
+  interval: at the curvature interval's two ends (and at the vertex of the parabola through
+  them and the estimate, when the profile's minimum lies away from the estimate) log a is
+  re-minimised (a Gauss-Newton step with the estimate's Jacobian, started on the valley's
+  line), and the interval is where the profile chi^2 stays within ``s x chi2_1(level)`` of
+  its minimum (2.706 s at 90 %): a quadratic rise from the minimum to the next point, linear
+  beyond; a side whose profile has not risen enough is extended outwards by
+  ``fit.profile_span`` curvature standard errors (up to three times), and stops
+  (``touches_bound``) at the stage's bound on c_mm.
 * **Stage 2** (a per angle, c_mm fixed there): the angle's own curvature in log a, plus c_mm's
   variance carried through the angle's a-c coupling, ``(d log a / d log c)^2 var(log c)``.
 * **Stage 3** (mu): the luminance ratios' standard errors (pixel spread of both bright
@@ -79,16 +81,19 @@ class Curvature:
 
 
 def curvature(residuals: Residuals, x: np.ndarray, step: float = JACOBIAN_STEP) -> Curvature:
-    """:class:`Curvature` of ``sum residuals(x)^2`` at ``x`` (central differences, 2 n + 1 evaluations)."""
+    """:class:`Curvature` of ``sum residuals(x)^2`` at ``x``.
+
+    Forward common-random-number differences (n + 1 evaluations), the same the fit's own
+    metric uses: the renders' Monte Carlo error is common to both ends and cancels.
+    """
     x = np.asarray(x, dtype=np.float64)
     with torch.no_grad():
         r0 = residuals(x).double()
         cols = []
         for i in range(x.size):
-            xp, xm = x.copy(), x.copy()
+            xp = x.copy()
             xp[i] += step
-            xm[i] -= step
-            cols.append(((residuals(xp).double() - residuals(xm).double()) / (2.0 * step)).numpy())
+            cols.append(((residuals(xp).double() - r0) / step).numpy())
     jac = np.stack(cols, axis=1)
     chi2, dof = chi2_dof(r0, x.size)
     scale = max(1.0, chi2 / dof)
@@ -125,7 +130,7 @@ def profile_log_c(
     level: float,
     bounds_log_c: tuple[float, float],
     span: float = 2.5,
-    steps: int = 2,
+    steps: int = 1,
     max_extend: int = 3,
 ) -> Profile:
     """Profile of log c_mm around ``cur.x`` = (log a, log c_mm) (module docstring).
@@ -135,9 +140,10 @@ def profile_log_c(
         cur: the curvature at the estimate (its Jacobian starts each point's Gauss-Newton).
         level: confidence level (0.9).
         bounds_log_c: the stage's bounds on log c_mm.
-        span: the grid's half-width in curvature standard errors of log c_mm.
-        steps: Gauss-Newton steps in log a per point.
-        max_extend: how many times a side may be extended outwards (by ``span`` each).
+        span: how far (curvature standard errors of log c_mm) a side is extended each time
+            the profile has not risen enough, and the farthest the vertex point may lie.
+        steps: Gauss-Newton steps in log a per point (each one more evaluation).
+        max_extend: how many times a side may be extended outwards.
     """
     ja, jc = cur.jacobian[:, 0], cur.jacobian[:, 1]
     jaa = float(ja @ ja)
@@ -168,10 +174,20 @@ def profile_log_c(
         prof.log_a.append(best_la)
         return best
 
-    fracs = [0.8, 1.645 / 2.5, 1.0]
-    grid = sorted({xc + s * f * span * sig for s in (-1, 1) for f in fracs})
-    for lc in grid:
-        point(lc)
+    # First the quadratic model's own interval ends; then the vertex of the parabola through
+    # them and the estimate, if the profile's minimum lies away from the estimate.
+    z = math.sqrt(level_quantile(level, 1))
+    for s_ in (-1, 1):
+        point(xc + s_ * z * sig)
+    (l0, c0), (l1, c1), (l2, c2) = sorted([(xc, cur.chi2), *cache.items()])
+    den = (l0 - l1) * (l0 - l2) * (l1 - l2)
+    if den != 0:
+        qa = (l2 * (c1 - c0) + l1 * (c0 - c2) + l0 * (c2 - c1)) / den
+        qb = (l2 * l2 * (c0 - c1) + l1 * l1 * (c2 - c0) + l0 * l0 * (c1 - c2)) / den
+        if qa > 0:
+            vertex = -qb / (2 * qa)
+            if abs(vertex - xc) > 0.3 * sig:
+                point(min(max(vertex, xc - span * sig), xc + span * sig))
     chi2_hat = cur.chi2
 
     def crossing(direction: int) -> tuple[float, str]:
@@ -185,8 +201,10 @@ def profile_log_c(
             limit = allpts[l_min] + prof.threshold
             pts = sorted(((lc, c2) for lc, c2 in allpts.items() if (lc - l_min) * direction >= 0),
                          key=lambda p: abs(p[0] - l_min))
-            for (l0, c0), (l1, c1) in zip(pts, pts[1:]):
+            for k, ((l0, c0), (l1, c1)) in enumerate(zip(pts, pts[1:])):
                 if c0 <= limit < c1:
+                    if k == 0:  # from the minimum: the quadratic rise, exact for a parabola
+                        return l0 + (l1 - l0) * math.sqrt((limit - c0) / (c1 - c0)), ""
                     return l0 + (limit - c0) / (c1 - c0) * (l1 - l0), ""
             far = pts[-1][0]
             bound = hi_b if direction > 0 else lo_b

@@ -14,6 +14,12 @@ from tests.fit.conftest import ANALYTIC_FIT, analytic_fit_data, needs_mtf, read_
 pytestmark = needs_mtf
 
 
+@pytest.fixture(scope="module")
+def small():
+    """A two-distance analytic dataset for the bad-input tests (they fail before any fit)."""
+    return analytic_fit_data(0.01, distances_mm=(50.0, 250.0), with_source=False)
+
+
 def _cfg(extra: list[str] = ()):
     from airr.bench.fitting import fit_config
 
@@ -21,7 +27,7 @@ def _cfg(extra: list[str] = ()):
 
 
 @pytest.fixture(scope="module")
-def two_noise_levels():
+def two_noise_levels():  # about 20 s on a quiet 2-core machine
     """The same truth at two camera noise levels (4x apart), fitted with loss=likelihood."""
     cfg = _cfg(["loss=likelihood"])
     noisy = fit(analytic_fit_data(0.02, seed=1), cfg)
@@ -29,6 +35,7 @@ def two_noise_levels():
     return noisy, quiet
 
 
+@pytest.mark.slow
 def test_fit_returns_a_result_with_every_uncertainty(two_noise_levels):
     noisy, _ = two_noise_levels
     assert isinstance(noisy, FitResult) and isinstance(noisy.angles[0], AngleResult)
@@ -45,6 +52,7 @@ def test_fit_returns_a_result_with_every_uncertainty(two_noise_levels):
     assert {"a_stderr", "a_interval", "mu_stderr", "mu_interval", "R_mm", "a_per_mm"} <= set(d["angles"][0])
 
 
+@pytest.mark.slow
 def test_the_truth_lies_in_the_intervals(two_noise_levels):
     """90 % intervals of a fit that sees its own model plus the noise: the truth inside (both levels)."""
     for res in two_noise_levels:
@@ -53,6 +61,7 @@ def test_the_truth_lies_in_the_intervals(two_noise_levels):
         assert a.a_interval[0] <= 1200.0 <= a.a_interval[1], (a.a, a.a_interval)
 
 
+@pytest.mark.slow
 def test_intervals_shrink_as_the_noise_drops(two_noise_levels):
     noisy, quiet = two_noise_levels
 
@@ -67,6 +76,7 @@ def test_intervals_shrink_as_the_noise_drops(two_noise_levels):
     assert quiet.c_mm_stderr < 0.5 * noisy.c_mm_stderr
 
 
+@pytest.mark.slow
 def test_identification_follows_the_interval_width(two_noise_levels):
     noisy, quiet = two_noise_levels
     for res in (noisy, quiet):
@@ -76,8 +86,9 @@ def test_identification_follows_the_interval_width(two_noise_levels):
             assert any(n.startswith("c_mm is not identified") for n in res.notes), res.notes
 
 
+@pytest.mark.slow
 def test_a_dataset_without_source_captures_gives_mu_null_with_the_reason():
-    res = fit(analytic_fit_data(0.01, seed=2, with_source=False), _cfg())
+    res = fit(analytic_fit_data(0.01, seed=2, distances_mm=(50.0, 250.0), with_source=False), _cfg())
     e = res.angles[0]
     assert e.mu is None and e.mu_interval is None and e.mu_stderr is None
     assert "no source capture" in e.mu_reason and "Eq. 8" in e.mu_reason
@@ -87,8 +98,10 @@ def test_a_dataset_without_source_captures_gives_mu_null_with_the_reason():
     assert d["angles"][0]["mu"] is None and d["losses"]["stage3"]["0"] is None
 
 
-def test_no_zero_degree_captures_is_one_line():
-    data = analytic_fit_data(0.01)
+def test_no_zero_degree_captures_is_one_line(small):
+    import copy
+
+    data = copy.deepcopy(small)
     for o in data.observations:
         o.observation_angle_deg = 10.0
     with pytest.raises(FitDataError) as err:
@@ -98,33 +111,34 @@ def test_no_zero_degree_captures_is_one_line():
 
 
 @pytest.mark.parametrize("field, value", [("a", -1000.0), ("c_mm", 0.0), ("mu", float("nan"))])
-def test_a_non_positive_initial_guess_is_one_line(field, value):
+def test_a_non_positive_initial_guess_is_one_line(small, field, value):
     cfg = _cfg()
     cfg.retroreflector[field] = value
     with pytest.raises(FitDataError) as err:
-        fit(analytic_fit_data(0.01), cfg)
+        fit(small, cfg)
     msg = str(err.value)
     assert msg.startswith("airr.fit.fit(): ") and f"retroreflector.{field}=" in msg and "> 0" in msg
 
 
-def test_an_unknown_config_field_is_one_line():
+def test_an_unknown_config_field_is_one_line(small):
     with pytest.raises(FitDataError) as err:
-        fit(analytic_fit_data(0.01), {"fit": {"los": "paper"}})
+        fit(small, {"fit": {"los": "paper"}})
     msg = str(err.value)
     assert msg.startswith("airr.fit.fit(): config: ") and "los" in msg and "\n" not in msg
 
 
-def test_an_unknown_loss_is_one_line():
+def test_an_unknown_loss_is_one_line(small):
     with pytest.raises(FitDataError, match=r"^airr\.fit\.fit\(\): fit\.loss='chi' is unknown; allowed: 'paper', 'likelihood'"):
-        fit(analytic_fit_data(0.01), _cfg(["fit.loss=chi"]))
+        fit(small, _cfg(["fit.loss=chi"]))
 
 
+@pytest.mark.slow
 def test_a_fit_config_dataclass_is_accepted():
     from omegaconf import OmegaConf
 
     cfg = OmegaConf.to_object(_cfg())
     assert isinstance(cfg, FitConfig)
-    res = fit(analytic_fit_data(0.01, seed=3), cfg)
+    res = fit(analytic_fit_data(0.01, seed=3, distances_mm=(50.0, 250.0), with_source=False), cfg)
     assert res.config["model"]["kind"] == "analytic"
 
 

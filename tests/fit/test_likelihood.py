@@ -1,0 +1,49 @@
+"""The statistical loss's weights (``airr.fit.likelihood``): whitening by the residuals' covariance."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from airr.fit.likelihood import SHRINKAGE, VARIANCE_FLOOR, level_quantile, whitener
+
+
+def _random_cov(k: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    a = rng.standard_normal((k, k))
+    return 1e-4 * (a @ a.T / k + 0.1 * np.eye(k))
+
+
+def test_whitened_residuals_have_unit_covariance():
+    """Draws with the whitener's own covariance come out white (shrinkage undone on purpose)."""
+    k = 8
+    c = _random_cov(k, 0)
+    v = 1e-5 * np.linspace(1, 2, k)
+    w = whitener(c, v).numpy()
+    d = np.diag(c)
+    shrunk = (1 - SHRINKAGE) * c + SHRINKAGE * np.diag(d)
+    corr = shrunk / np.sqrt(np.outer(d, d))
+    sigma = shrunk + np.sqrt(np.outer(v, v)) * corr + VARIANCE_FLOOR * np.eye(k)
+    # W Sigma W^T = I exactly (to rounding): W is the inverse Cholesky factor
+    np.testing.assert_allclose(w @ sigma @ w.T, np.eye(k), atol=1e-9)
+    rng = np.random.default_rng(1)
+    x = rng.multivariate_normal(np.zeros(k), sigma, size=20000)
+    white = x @ w.T
+    np.testing.assert_allclose(np.cov(white, rowvar=False), np.eye(k), atol=0.05)  # 20000 draws: ~0.01 sd
+
+
+def test_a_noise_free_capture_is_floored_not_infinite():
+    w = whitener(np.zeros((5, 5)), np.zeros(5)).numpy()
+    np.testing.assert_allclose(w, np.eye(5) / np.sqrt(VARIANCE_FLOOR))
+
+
+def test_render_variance_adds_to_the_diagonal():
+    c = np.diag([1e-4, 2e-4, 3e-4])
+    w0 = whitener(c, np.zeros(3)).numpy()
+    w1 = whitener(c, np.array([1e-4, 1e-4, 1e-4])).numpy()
+    assert np.all(np.diag(w1) < np.diag(w0))  # more variance: less weight
+    np.testing.assert_allclose(np.diag(w1) ** -2, np.diag(c) + 1e-4 + VARIANCE_FLOOR, rtol=1e-9)
+
+
+@pytest.mark.parametrize("level, dof, expected", [(0.9, 1, 2.7055), (0.95, 1, 3.8415), (0.9, 2, 4.6052)])
+def test_level_quantile(level, dof, expected):
+    assert level_quantile(level, dof) == pytest.approx(expected, abs=1e-3)
