@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from airr.fit.config import FitConfig, register_configs
 from airr.fit.data import FitData, FitDataError, Observation, load_fit_data, render_inline_dataset
+from airr.fit.information import CramerRaoBound, cramer_rao  # noqa: F401 (public)
 from airr.fit.losses import (
     bin_image,
     bright_mask,
