@@ -50,3 +50,77 @@ def edge_crossings(img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rows.append(r)
         cols.append(i + frac)
     return np.asarray(rows, float), np.asarray(cols, float)
+
+
+def wls_fit_spread(scene, distances, exposures, noise, truth: dict, n_fits: int, seed: int = 0) -> dict:
+    """Spread of weighted-least-squares fits of (a, c_mm, mu) to noisy reduced-model images.
+
+    Each trial exposes the reduced model's 0-degree image at every distance with the camera
+    of ``airr.data.synth.expose`` (Poisson shot noise, read noise, 16-bit codes, gain set by
+    the headroom at the bright level) and decodes it, then fits the three parameters by
+    Gauss-Newton on sum((y - f(theta))^2 / var), var the camera model's variance at the
+    truth, with the Jacobian held at the truth (a chord method: it converges to
+    J0^T W r(theta) = 0, the WLS minimum up to terms of second order in the noise; the
+    caller checks that a Jacobian refreshed at the solution moves it by a negligible amount).
+    Starts at the truth; 3 steps.
+
+    Returns:
+        {"estimates": (n_fits, 3) array, "std": {name: sample std}, "bound": the
+        CramerRaoBound of the same plan, "refresh_shift": max over params of the
+        first fit's |step with a refreshed Jacobian| / bound sigma}.
+    """
+    import torch
+
+    from airr.data.synth import expose
+    from airr.fit.information import CaptureNoise, capture_model, cramer_rao_plan
+    from airr.reduced import render_midair_analytic
+
+    names = ("a", "c_mm", "mu")
+    scenes = [scene.replace(floating_distance_mm=float(d), observation_angle_deg=0.0) for d in distances]
+    models = [capture_model(s, **truth, monte_carlo=False, oversample=1) for s in scenes]
+    bright = scene.bright_level
+    top = 2**noise.bits - 1
+    noises, gains = [], []
+    for e in exposures:
+        photons = noise.photons_at_bright * e
+        gains.append(noise.headroom * (top - noise.black_level) / photons)
+        noises.append(CaptureNoise.from_camera(noise, bright, exposure=e))
+    var = [n.variance(m.image).reshape(-1) for n, m in zip(noises, models)]
+    jac = torch.cat([m.jacobian for m in models])
+    w = 1.0 / torch.cat(var)
+    normal = jac.T @ (jac * w[:, None])
+    bound = cramer_rao_plan(scene, list(distances), **truth, noise=noise, exposures=list(exposures), oversample=1)
+
+    def predict(theta):
+        a, c, mu = (torch.tensor(float(t), dtype=torch.float64) for t in theta)
+        return torch.cat([render_midair_analytic(s, a, c, float(mu), oversample=1).reshape(-1) for s in scenes])
+
+    def step(theta, y, j):
+        r = y - predict(theta)
+        nrm = j.T @ (j * w[:, None])
+        return np.asarray(torch.linalg.solve(nrm, j.T @ (w * r)))
+
+    rng = np.random.default_rng(seed)
+    full = (top + 1) - 1
+    out = np.zeros((n_fits, 3))
+    refresh_shift = None
+    for k in range(n_fits):
+        ys = []
+        for m, g, e in zip(models, gains, exposures):
+            codes = expose(m.image.numpy(), noise, g, bright, rng).astype(np.float64)
+            scale = (full - noise.black_level) * bright / (g * noise.photons_at_bright * e)
+            ys.append(scale * (codes - noise.black_level) / (full - noise.black_level))
+        y = torch.from_numpy(np.concatenate([v.reshape(-1) for v in ys]))
+        theta = np.array([truth[n] for n in names], dtype=np.float64)
+        for _ in range(3):
+            theta = theta + step(theta, y, jac)
+        if k == 0:
+            fresh = torch.cat(
+                [capture_model(s, *theta, monte_carlo=False, oversample=1).jacobian for s in scenes]
+            )
+            shift = step(theta, y, fresh)
+            refresh_shift = max(abs(shift[i]) / bound.sigma[n] for i, n in enumerate(names))
+        out[k] = theta
+    del normal
+    std = {n: float(out[:, i].std(ddof=1)) for i, n in enumerate(names)}
+    return {"estimates": out, "std": std, "bound": bound, "refresh_shift": refresh_shift}

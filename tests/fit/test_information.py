@@ -35,6 +35,7 @@ def _scene(d: float) -> SceneConfig:
     return SCENE.replace(floating_distance_mm=d)
 
 
+@pytest.mark.slow
 def test_jacobian_matches_central_differences():
     # The a and c columns are forward-mode autograd; the mu column is image / mu. Central
     # differences on the same fixed grid (oversample held), step 1e-3 relative: truncation
@@ -58,6 +59,7 @@ def test_jacobian_matches_central_differences():
         assert float(col.abs().max()) > 0, name
 
 
+@pytest.mark.slow
 def test_fisher_is_weighted_jacobian_product_and_adds_over_captures():
     noise = CaptureNoise(shot_variance_per_level=5e-5, floor_variance=1e-7)
     m1 = capture_model(_scene(50.0), **TRUTH, monte_carlo=False, oversample=OS)
@@ -80,6 +82,7 @@ def test_fisher_is_weighted_jacobian_product_and_adds_over_captures():
     assert plan.captures[0].blur_ratio == pytest.approx(0.5 * 1400 / (math.pi * 450.0))
 
 
+@pytest.mark.slow
 def test_shot_limited_bound_scales_as_one_over_root_exposure():
     # Known answer: with shot noise only, k times the photons divides every variance by k,
     # so the information grows k-fold and every sigma shrinks by sqrt(k).
@@ -91,6 +94,7 @@ def test_shot_limited_bound_scales_as_one_over_root_exposure():
         assert b4.sigma[n] == pytest.approx(b1.sigma[n] / 2.0, rel=2e-3), n
 
 
+@pytest.mark.slow
 def test_more_distances_lower_sigma_c():
     noise = NoiseConfig()
     one = cramer_rao_plan(SCENE, [50.0, 250.0], **TRUTH, noise=noise, oversample=OS)
@@ -128,6 +132,7 @@ def test_camera_noise_matches_simulated_expose():
     assert relative_error(float(decoded.var()), predicted, 1e-30) < 0.015
 
 
+@pytest.mark.slow
 def test_monte_carlo_variance_is_zero_on_flat_regions_and_positive_at_the_edge():
     m = capture_model(_scene(50.0), **TRUTH, monte_carlo=True, oversample=OS)
     mc = m.mc_variance
@@ -162,6 +167,7 @@ def _write_dataset(root: pathlib.Path, images: dict[float, np.ndarray], generato
     (root / "manifest.yaml").write_text(yaml.safe_dump(doc))
 
 
+@pytest.mark.slow
 def test_cramer_rao_reads_the_manifest_noise(tmp_path):
     from airr.data import load_dataset
 
@@ -246,3 +252,22 @@ def test_plan_bad_input():
         cramer_rao_plan(SCENE, [50.0, -5], **TRUTH)
     with pytest.raises(ValueError, match=r"^airr\.fit\.CaptureNoise\.from_camera\(\): exposure=0"):
         CaptureNoise.from_camera(NoiseConfig(), 1.0, exposure=0)
+
+
+@pytest.mark.slow
+def test_bound_matches_the_spread_of_weighted_least_squares_fits():
+    # 40 fits of (a, c, mu) on images exposed by airr-synth's camera at L = 50 and 250 mm
+    # (32 px; the bound's relative sigma is ~0.6 % / 3 % / 0.06 %: the linear regime).
+    # The sample std of 40 draws has a relative standard error of 1/sqrt(78) = 11 %; the
+    # 0.65..1.4 window is about +-3 of them. A bound off by a factor (a wrong Jacobian,
+    # noise model or weighting) falls outside.
+    from tests.helpers import wls_fit_spread
+
+    res = wls_fit_spread(SCENE, [50.0, 250.0], [1.0, 1.0], NoiseConfig(), TRUTH, n_fits=40, seed=1)
+    assert res["refresh_shift"] < 0.05  # the chord solution is the WLS minimum
+    for n in ("a", "c_mm", "mu"):
+        ratio = res["std"][n] / res["bound"].sigma[n]
+        assert 0.65 < ratio < 1.4, (n, ratio, res["std"][n], res["bound"].sigma[n])
+    bias = res["estimates"].mean(axis=0) - np.array([TRUTH[n] for n in ("a", "c_mm", "mu")])
+    for i, n in enumerate(("a", "c_mm", "mu")):
+        assert abs(bias[i]) < 4 * res["bound"].sigma[n] / math.sqrt(40), (n, bias[i])
