@@ -6,7 +6,8 @@ type is refused. Examples::
 
     python -m airr.synth                                  # the bundled data/synthetic
     python -m airr.synth out=/tmp/ds spp=64 scene.resolution=64 distances_mm=[50,250]
-    python -m airr.synth truth_file=my_truth.yaml out=ds overwrite=true
+    python -m airr.synth truth_file=my_truth.yaml out=ds overwrite=true   # the truth's angles
+    python -m airr.synth truth_file=my_truth.yaml out=ds angles_deg=[0,15]  # only these
 
 Paths: ``out`` is relative to the directory the app was started in; a relative
 ``truth_file`` is looked up there first, then in the repository root (so the default
@@ -25,6 +26,7 @@ import shlex
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Optional
 
 import hydra
 from hydra.core.config_store import ConfigStore
@@ -50,7 +52,7 @@ class SynthConfig:
     out: str = "data/synthetic"
     overwrite: bool = False
     distances_mm: list[float] = field(default_factory=lambda: [50.0, 100.0, 150.0, 200.0, 250.0])
-    angles_deg: list[float] = field(default_factory=lambda: [0.0, 10.0, 20.0, 30.0, 40.0])
+    angles_deg: Optional[list[float]] = None  #: None: every angle of the truth file
     layout: str = "stages"
     spp: int = 256
     texture_resolution: int = 4096
@@ -100,7 +102,7 @@ def run(cfg: SynthConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
         truth,
         cfg.scene,
         list(cfg.distances_mm),
-        list(cfg.angles_deg),
+        None if cfg.angles_deg is None else list(cfg.angles_deg),
         out,
         spp=cfg.spp,
         texture_resolution=cfg.texture_resolution,

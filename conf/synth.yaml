@@ -17,7 +17,7 @@ truth_file: conf/truth/default.yaml  # ground truth: c_mm and per-angle a, mu
 out: data/synthetic                  # the dataset folder (written atomically)
 overwrite: false                     # replace an existing dataset at out
 distances_mm: [50, 100, 150, 200, 250]
-angles_deg: [0, 10, 20, 30, 40]
+angles_deg: null     # observation angles; null: every angle of the truth file (0 must be one)
 layout: stages       # stages: every distance at 0 deg + every angle at the shortest; grid: all
 spp: 256             # samples per pixel (a fit uses fewer)
 texture_resolution: 4096   # texels per side of the source edge texture (the fit's default 2048)

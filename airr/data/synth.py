@@ -390,7 +390,7 @@ def synthesize(
     truth: GroundTruth,
     scene: SceneConfig,
     distances: Sequence[float],
-    angles: Sequence[float],
+    angles: Sequence[float] | None,
     out: str | os.PathLike,
     *,
     spp: int = 256,
@@ -410,7 +410,8 @@ def synthesize(
             ``floating_distance_mm``, ``observation_angle_deg``, ``spp``, ``seed`` and
             ``source_texture_resolution`` are replaced per capture / by the arguments here.
         distances: floating distances (mm, > 0).
-        angles: observation angles (deg, within +-40); must include 0.
+        angles: observation angles (deg, within +-40); must include 0. None: every angle of
+            the truth (``truth.angles``).
         out: the dataset folder (created; its parent too).
         spp: samples per pixel of every render.
         texture_resolution: texels per side of the source's edge texture.
@@ -439,6 +440,8 @@ def synthesize(
     noise.validate()
     dists = _check_numbers("distances", distances, 0.0, None, True)
     m = MAX_OBSERVATION_ANGLE_DEG
+    if angles is None:
+        angles = [t.observation_angle_deg for t in truth.angles]
     angs = _check_numbers("angles", angles, -m, m, False)
     if not any(abs(a) <= 1e-9 for a in angs):
         raise SynthError(f"{_API}: angles={angs} must include 0 (stage 1 fits a and c there)")

@@ -336,3 +336,44 @@ def test_bundled_dataset(repo_root):
     size = sum(p.stat().st_size for p in root.iterdir())
     assert size < 3_000_000
     assert "python -m airr.synth" in (root / "README.md").read_text()
+
+
+# --- the truth file's angles --------------------------------------------------------------------
+
+
+def _compose_synth(repo_root, overrides):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(config_dir=str(repo_root / "conf"), version_base="1.3"):
+        return OmegaConf.to_object(compose(config_name="synth", overrides=overrides))
+
+
+def test_app_renders_the_truth_files_angles(repo_root, tmp_path):
+    """A truth at 0/15/30 degrees (not the default 0..40 by 10) renders 0/15/30 when
+    angles_deg is not given, and only the given ones when it is."""
+    from airr.synth import run
+
+    (tmp_path / "truth.yaml").write_text(yaml.safe_dump({
+        "c_mm": 0.4,
+        "angles": [{"observation_angle_deg": x, "a": 1200 - 4 * x, "mu": 0.8} for x in (0, 15, 30)],
+    }))
+    tiny = ["spp=2", "texture_resolution=256", "scene.resolution=16", "distances_mm=[50]", "noise.bits=12"]
+    cfg = _compose_synth(repo_root, ["truth_file=truth.yaml", "out=all", *tiny])
+    assert cfg.angles_deg is None
+    ds = run(cfg, cwd=tmp_path)
+    assert ds.observation_angles() == [0.0, 15.0, 30.0]
+    assert [t.observation_angle_deg for t in load_truth(tmp_path / "all" / "ground_truth.yaml").angles] == [0, 15, 30]
+    some = run(_compose_synth(repo_root, ["truth_file=truth.yaml", "out=some", "angles_deg=[0,30]", *tiny]), cwd=tmp_path)
+    assert some.observation_angles() == [0.0, 30.0]
+    with pytest.raises(SynthError, match=r"ground truth has no entry at observation_angle_deg=10; it has: 0, 15, 30"):
+        run(_compose_synth(repo_root, ["truth_file=truth.yaml", "out=bad", "angles_deg=[0,10]", *tiny]), cwd=tmp_path)
+    assert not (tmp_path / "bad").exists()
+
+
+def test_synthesize_without_angles_takes_the_truths(tmp_path):
+    ds = synthesize(TRUTH, TINY.replace(resolution=16), [50], None, tmp_path / "ds", spp=2, texture_resolution=256)
+    assert ds.observation_angles() == [0.0, 20.0, 30.0]
+    no_zero = GroundTruth.from_mapping({"c_mm": 0.5, "angles": [{"observation_angle_deg": 20, "a": 1000, "mu": 0.8}]})
+    with pytest.raises(SynthError, match=r"angles=\[20\.0\] must include 0"):
+        synthesize(no_zero, TINY, [50], None, tmp_path / "ds2", spp=2, texture_resolution=256)
