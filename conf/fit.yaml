@@ -9,7 +9,7 @@ defaults:
   - mtf: surrogate           # surrogate (default) | exact (the paper's, with a search)
   - optim: gauss_newton      # optimiser of stages 1-2: gauss_newton | lbfgs | adam | sgd
   - stages: default          # iterations, loss weight, bounds of the three stages
-  - loss: paper              # loss of stages 1-2: paper (Eq. 6 + lambda Eq. 7) | likelihood (chi^2)
+  - loss: likelihood         # loss of stages 1-2: likelihood (chi^2 of the curves) | paper (Eq. 6 + lambda Eq. 7)
   - _self_
   - experiment: null         # +experiment=NAME presets (conf/experiment/), applied last
 
@@ -38,6 +38,7 @@ fit:
   variance_seeds: 2          # extra render seeds: the renders' Monte Carlo variance
   profile: true              # profile-likelihood interval of c_mm (a re-minimised per point)
   profile_span: 1.5          # a side not yet risen is extended by this many curvature standard errors
+  crb: false                 # c_mm_crb by airr.fit.cramer_rao at the estimate (minutes on 2 cores; null when off)
 
 # The model's knobs (conf/model, airr.model.ModelSetting) reach every fit render. In the fit
 # its samples and grid default to render.spp and render.resolution (the group files' own

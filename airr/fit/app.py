@@ -103,8 +103,6 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         if not (out / CHECKPOINT_NAME).exists():
             _clean_failed_run(out)
         raise FitAbort(one_line(err)) from None
-    log.info("%s: %d captures; mtf=%s, model=%s, loss=%s", data.name, len(data.observations), cfg.mtf.kind,
-             cfg.model.kind, cfg.fit.loss)
     bars = _Bars(bool(cfg.progress))
     try:
         result = fit(data, cfg, checkpoint=ckpt, progress=bars)

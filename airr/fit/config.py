@@ -267,7 +267,7 @@ class FitOptions:
     estimate (:mod:`airr.fit.uncertainty`).
     """
 
-    loss: str = "paper"  #: 'paper' | 'likelihood'
+    loss: str = "likelihood"  #: "likelihood" (the default: it measured better) | "paper"
     #: c_mm is identified when its interval's half-width is at most this fraction of c_mm
     identified_rel_width: float = 0.05
     interval_level: float = 0.9  #: confidence level of every ``*_interval``
@@ -275,8 +275,11 @@ class FitOptions:
     variance_seeds: int = 2  #: extra render seeds for the renders' Monte Carlo variance
     #: profile-likelihood interval of c_mm (a re-minimised on each point) beside the curvature's
     profile: bool = True
-    #: half-width of the profile's grid in standard errors of log c_mm (from the curvature)
+    #: how far (curvature standard errors of log c_mm) the profile extends a side not yet risen
     profile_span: float = 1.5
+    #: c_mm_crb from airr.fit.cramer_rao at the estimate (the reduced model on the full-size
+    #: 0-degree captures: minutes on 2 cores, so off by default; c_mm_crb is then null)
+    crb: bool = False
 
 
 @dataclass

@@ -284,7 +284,7 @@ def _check_start(cfg: FitConfig) -> None:
 
 
 def _fit(dataset: Any, cfg: Any, ckpt: Any, progress: FitProgress | None) -> FitResult:
-    from airr.fit.models import model_records
+    from airr.fit.models import describe, model_records
     from airr.fit.optimiser import SolverSettings
     from airr.fit.problem import build_problem
 
@@ -305,8 +305,18 @@ def _fit(dataset: Any, cfg: Any, ckpt: Any, progress: FitProgress | None) -> Fit
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Converting a tensor with requires_grad")
         problem = build_problem(data, cfg, known_models=known)
-        if ckpt is not None and problem.model_requested == "auto" and not known:
-            ckpt.put("models", model_records(problem.models))
+        log.info(
+            "%s: %d captures; fit renders %d^2 px at %d spp (reference %d), mtf=%s, model=%s, loss=%s",
+            data.name, len(data.observations), problem.scene.resolution, problem.scene.spp, problem.reference_spp,
+            problem.mtf_kind, problem.model_requested, cfg.fit.loss,
+        )
+        for line in describe(problem.models):
+            log.info("%s", line)
+        if problem.model_requested == "auto" and ckpt is not None:
+            if known:
+                log.info("model=auto: the picks recorded in %s, not chosen again", ckpt.path)
+            else:
+                ckpt.put("models", model_records(problem.models))
         solver = SolverSettings(
             optim=cfg.optim, search=cfg.mtf.search, exact=problem.mtf_kind == "exact",
             correction_rounds=int(cfg.render.correction_rounds),

@@ -122,7 +122,11 @@ def assemble(
         )
 
     # CRB -------------------------------------------------------------------------------------
-    crb, crb_note = _crb(data, a0, c_mm, refl, problem)
+    if bool(opts.crb):
+        crb, crb_note = _crb(data, a0, c_mm, refl, problem)
+    else:
+        crb, crb_note = None, ("fit.crb=false: the Cramer-Rao bound (airr.fit.cramer_rao, minutes on 2 cores) was not "
+                               "computed; set fit.crb=true for c_mm_crb")
     unc["crb_note"] = crb_note
 
     # Stage 2: per angle ------------------------------------------------------------------------
@@ -217,10 +221,14 @@ def _crb(data: FitData, a: float, c_mm: float, refl: dict[float, Any], problem: 
         from airr.fit import cramer_rao  # type: ignore[attr-defined]
     except ImportError:
         return None, "not built: airr.fit.cramer_rao is not in this tree"
+    if data.dataset is None:
+        return None, "no airr.data.Dataset behind these captures (made in memory): airr.fit.cramer_rao needs one"
     r0 = refl.get(0.0)
-    mu = float(r0.params["mu"]) if r0 is not None else 0.8
+    mu = float(r0.params["mu"]) if r0 is not None else None
+    if mu is None:
+        return None, "no mu at 0 deg (no source capture): the bound needs the image level mu sets"
     try:
-        bound = cramer_rao(data.dataset if data.dataset is not None else data, a, c_mm, mu, scene=data.scene)
+        bound = cramer_rao(data.dataset, a, c_mm, mu)
         return float(bound.sigma["c_mm"]), "airr.fit.cramer_rao at the estimate (a, c_mm, mu at 0 deg)"
     except Exception as err:  # report, do not fail the fit for its bound
         return None, f"airr.fit.cramer_rao failed: {' '.join(str(err).split())}"

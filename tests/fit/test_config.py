@@ -39,6 +39,21 @@ def test_every_optimiser_instantiates_as_a_partial(name):
     assert isinstance(opt, (torch.optim.Optimizer, GaussNewton))
 
 
+@pytest.mark.parametrize("name", sorted(p.stem for p in (CONF_DIR / "loss").glob("*.yaml")))
+def test_every_loss_sets_fit_loss_and_says_how_to_run_it(name):
+    text = (CONF_DIR / "loss" / f"{name}.yaml").read_text()
+    assert text.startswith("# @package _global_") and f"loss={name}" in text
+    cfg = _compose([f"loss={name}"])
+    assert cfg.fit.loss == name and cfg.fit.identified_rel_width == 0.05 and cfg.fit.interval_level == 0.9
+    assert _compose([f"loss={name}", "fit.loss=paper"]).fit.loss == "paper"  # the field wins over the group
+
+
+def test_a_typo_in_the_fit_node_is_one_line():
+    with pytest.raises(Exception) as err:
+        check_config(["fit.identified_rel_widht=0.1"])
+    assert "identified_rel_widht" in one_line(err.value)
+
+
 @pytest.mark.parametrize("name", sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml")))
 def test_every_experiment_composes_and_says_how_to_run_it(name):
     text = (CONF_DIR / "experiment" / f"{name}.yaml").read_text()
