@@ -32,7 +32,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from airr._cli import main_with_precheck, run_reporting_errors
 from airr.data.synth import LAYOUTS, NoiseConfig
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 __all__ = ["CONF_DIR", "REPO_ROOT", "SynthConfig", "main", "resolve_truth_file", "run"]
 

@@ -15,7 +15,7 @@ import argparse
 import time
 
 from airr.render.diagnostics import display_edge_gradient_check
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 
 def main() -> None:

@@ -17,7 +17,7 @@ import time
 import torch
 
 from airr.reduced import auto_oversample, psf_reach_mm, render_midair_analytic
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 
 def _best_of(fn, repeats: int) -> tuple[float, float]:

@@ -36,7 +36,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from airr.render.scene import config_from_mapping  # noqa: E402
+from airr.scene import config_from_mapping  # noqa: E402
 from airr.render.stray import stray_path_effect, surface_reflection_effect  # noqa: E402
 from airr.synth import CONF_DIR  # noqa: E402
 

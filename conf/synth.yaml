@@ -29,7 +29,7 @@ noise:               # airr.data.synth.NoiseConfig
   black_level: 64            # code offset
   headroom: 0.8              # the brightest clean pixel at this fraction of the range
   shot_noise: true
-scene:               # airr.render.scene.SceneConfig: the shared scene (written to the manifest)
+scene:               # airr.scene.SceneConfig: the shared scene (written to the manifest)
   # 400, not DESIGN.md's 150: with 150 mm the camera at +40 deg and L = 50 mm sees the sheet
   # beside the beam splitter (no mid-air image; airr.data.synth.blocked_view refuses it).
   retroreflector_distance_mm: 400

@@ -122,7 +122,7 @@ class BenchError(ValueError):
 
 
 def _scene(case: SceneCase, resolution: int):
-    from airr.render.scene import SceneConfig
+    from airr.scene import SceneConfig
 
     return SceneConfig(
         floating_distance_mm=case.floating_distance_mm,

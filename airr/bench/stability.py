@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 __all__ = ["StabilityConfig", "run_stability", "INIT_COLUMNS", "C_COLUMNS"]
 
@@ -97,7 +97,7 @@ def _capture(scene: SceneConfig, a: float, c: float, mu: float, spp: int, seed: 
     import torch
 
     from airr.render.api import render_midair
-    from airr.render.scene import DisplayEdgeWarning
+    from airr.scene import DisplayEdgeWarning
 
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore", DisplayEdgeWarning)

@@ -34,7 +34,7 @@ import numpy as np
 import torch
 
 from airr.model import ModelSetting, ReferenceMTF, measure_mtf, render
-from airr.render.scene import DisplayEdgeWarning, SceneConfig
+from airr.scene import DisplayEdgeWarning, SceneConfig
 
 __all__ = ["COLUMNS", "SETTING_COLUMNS", "PeakRSS", "measure_setting", "rss_mb"]
 

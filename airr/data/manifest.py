@@ -4,7 +4,7 @@ A dataset is a folder holding ``manifest.yaml`` and the image files it names. Ex
 
     version: 1
     description: bench captures, 2026-12-01      # optional, free text
-    scene:                    # SceneConfig overrides shared by every capture (airr.render.scene)
+    scene:                    # SceneConfig overrides shared by every capture (airr.scene)
       retroreflector_distance_mm: 150
       image_size_mm: 12.8
       resolution: 128
@@ -24,7 +24,7 @@ Top-level keys: ``version`` (required, 1), ``images`` (required, a non-empty lis
 ``scene``, ``image_defaults``, ``description``, ``generator`` (optional). Any other key is an
 error (a typo must not be ignored).
 
-``scene`` is validated by :func:`airr.render.scene.config_from_mapping` (unknown fields
+``scene`` is validated by :func:`airr.scene.config_from_mapping` (unknown fields
 refused). ``floating_distance_mm`` and ``observation_angle_deg`` are per image and refused
 there. ``source_image``, if given, is relative to the dataset folder. The fit renders every
 capture with :meth:`Dataset.scene_for`, i.e. this scene with the capture's distance and angle.
@@ -82,7 +82,7 @@ import torch
 import yaml
 
 from airr.data.images import ENCODINGS, decode, read_raw
-from airr.render.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig, config_from_mapping
+from airr.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig, config_from_mapping
 
 __all__ = [
     "ANGLE_ATOL_DEG",

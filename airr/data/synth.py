@@ -46,7 +46,7 @@ import numpy as np
 import yaml
 
 from airr.data.manifest import MANIFEST_NAME, Dataset, load_dataset
-from airr.render.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig, blocked_view  # noqa: F401 (re-export)
+from airr.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig, blocked_view  # noqa: F401 (re-export)
 
 __all__ = [
     "LAYOUTS",

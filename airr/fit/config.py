@@ -43,7 +43,7 @@ class RetroreflectorConfig:
 
 @dataclass
 class SceneOverrides:
-    """``conf/scene``: changes to the dataset's scene (:class:`airr.render.scene.SceneConfig`).
+    """``conf/scene``: changes to the dataset's scene (:class:`airr.scene.SceneConfig`).
 
     The fit images the scene its captures were taken in (the manifest's ``scene``, or the
     inline dataset's). Each field here is a SceneConfig field of the same name and unit;

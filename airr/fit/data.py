@@ -15,7 +15,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from airr.render.scene import SceneConfig, config_from_mapping
+from airr.scene import SceneConfig, config_from_mapping
 
 __all__ = [
     "FitData",

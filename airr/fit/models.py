@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from airr.model import ModelChoice, ModelSetting, default_candidates, reference_setting, resolve_setting
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 log = logging.getLogger("airr.fit")
 

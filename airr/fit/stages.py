@@ -43,7 +43,7 @@ from airr.fit.losses import (
     reflectance_loss,
     slope_loss,
 )
-from airr.render.scene import SceneConfig, display_margin_mm, edge_blur_mtf, lobe_reach_mm
+from airr.scene import SceneConfig, display_margin_mm, edge_blur_mtf, lobe_reach_mm
 
 log = logging.getLogger("airr.fit")
 
@@ -107,7 +107,7 @@ class FitProblem:
     noise_realizations: int = 0  #: draws of the camera-noise bias estimate (0: no correction)
     #: Gaussian sigma (mm) the fit adds to the source edge (render.edge_blur_mm): the fit's
     #: renders show the edge blurred by it, the targets' curves carry its MTF
-    #: (:func:`airr.render.scene.edge_blur_mtf`), so both are the same blurred scene's
+    #: (:func:`airr.scene.edge_blur_mtf`), so both are the same blurred scene's
     edge_blur_mm: float = 0.0
     #: (angle, distance) -> (K + 1,) detached MTF(reference spp) - MTF(fit spp) at the last
     #: corrected point; added to the fit's rendered curves (see :func:`update_corrections`).

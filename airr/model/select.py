@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from airr.model.settings import ModelSetting, render
-from airr.render.scene import DisplayEdgeWarning, SceneConfig
+from airr.scene import DisplayEdgeWarning, SceneConfig
 
 __all__ = [
     "MTF_METHODS",

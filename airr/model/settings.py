@@ -2,7 +2,7 @@
 and :func:`render`, which dispatches one setting to the renderer or the analytic model.
 
 A setting says *how* a scene is imaged, not *what* the scene is: the geometry, camera and
-source stay in :class:`~airr.render.scene.SceneConfig`; :meth:`ModelSetting.apply` copies
+source stay in :class:`~airr.scene.SceneConfig`; :meth:`ModelSetting.apply` copies
 the setting's switches onto a scene. The knobs (issue 6):
 
 * ``kind``: ``auto`` (a config's request: :func:`airr.model.resolve_setting` replaces it by
@@ -27,7 +27,7 @@ from typing import Any
 
 import torch
 
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 __all__ = ["CONFIG_KINDS", "KINDS", "ModelSetting", "render", "setting_from_mapping"]
 

@@ -307,12 +307,11 @@ class Sinc2Sampler:
 
     def _table(self) -> Any:
         """The CDF nodes as a flat, evaluated ``mi.Float`` (cached per Mitsuba variant)."""
-        from airr.render.variant import ensure_variant
-
         import drjit as dr
-        import mitsuba as mi
 
-        variant = ensure_variant()
+        from airr.optics._mitsuba import mitsuba_in_variant
+
+        mi, variant = mitsuba_in_variant("airr.optics.Sinc2Sampler")
         if self._dr_cdf is None or self._dr_variant != variant:
             table = mi.Float(self.cdf_nodes.astype(np.float32))
             dr.eval(table)
@@ -498,13 +497,12 @@ def subaperture_orientation_drjit(sample: Any, lattice_azimuth_deg: float = 0.0)
     Raises:
         ValueError: if ``lattice_azimuth_deg`` is not finite.
     """
-    from airr.render.variant import ensure_variant
-
     import drjit as dr
-    import mitsuba as mi
+
+    from airr.optics._mitsuba import mitsuba_in_variant
 
     betas = subaperture_orientations_rad(lattice_azimuth_deg)
-    ensure_variant()
+    mi, _ = mitsuba_in_variant("airr.optics.subaperture_orientation_drjit()")
     sample = sample if isinstance(sample, mi.Float) else mi.Float(sample)
     k = dr.clip(dr.floor(dr.detach(sample) * 6.0), 0.0, 5.0)
     return float(betas[0]) + k * (math.pi / 3.0)

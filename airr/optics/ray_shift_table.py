@@ -616,11 +616,9 @@ class RayShiftTable:
     # ---- Dr.Jit interpolation ------------------------------------------------------------
     def _drjit_arrays(self):
         """Flat ``mi.Float`` copies of the tables, made once per Mitsuba variant."""
-        import mitsuba as mi
+        from airr.optics._mitsuba import mitsuba_in_variant
 
-        from airr.render.variant import ensure_variant
-
-        variant = ensure_variant()
+        mi, variant = mitsuba_in_variant("airr.optics.RayShiftTable")
         cached = self._dr_cache.get(variant)
         if cached is None:
             import drjit as dr

@@ -93,12 +93,9 @@ def _check_eta(api: str, eta: Any) -> Any:
 
 
 def _mi() -> Any:
-    from airr.render.variant import ensure_variant
+    from airr.optics._mitsuba import mitsuba_in_variant
 
-    import mitsuba as mi
-
-    ensure_variant()
-    return mi
+    return mitsuba_in_variant("airr.optics.surface")[0]
 
 
 # ----------------------------------------------------------------------------------------

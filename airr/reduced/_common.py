@@ -11,7 +11,7 @@ from typing import Any
 
 import torch
 
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 def scalar_value(api: str, name: str, value: Any) -> float:
     """The float value of a scalar parameter (a number or a one-element tensor)."""
@@ -50,7 +50,7 @@ def check_scene(api: str, scene: Any) -> SceneConfig:
     """A validated scene at observation angle 0 (the only angle the reduced model covers)."""
     if not isinstance(scene, SceneConfig):
         raise ValueError(
-            f"{api}: scene must be an airr.render.scene.SceneConfig; got {type(scene).__name__}."
+            f"{api}: scene must be an airr.scene.SceneConfig; got {type(scene).__name__}."
         )
     scene.validate()
     if scene.observation_angle_deg != 0.0:

@@ -1,7 +1,7 @@
 """The reduced (analytic) mid-air image at observation angle 0 (DESIGN.md section 4).
 
 At 0 degrees the mid-air image is the source pattern S (image-plane coordinates, see
-:mod:`airr.render.scene`) convolved with one PSF (diffraction x ray shift, conventions in
+:mod:`airr.scene`) convolved with one PSF (diffraction x ray shift, conventions in
 :mod:`airr.reduced.otf`), averaged over square pixels of pitch p = image_size_mm / resolution
 and scaled by the luminance factor R_bs T_bs mu A0 (1 - F0)²
 (:func:`airr.reduced.otf.luminance_factor`). The result covers the render's ROI: a square
@@ -63,8 +63,8 @@ from airr.reduced._common import (
 )
 from airr.reduced.otf import MAX_SHIFT, _lattice_betas, _psf_transfer, luminance_factor
 from airr.reduced.source import _default_source_cached, _edge_key, box_average_bilinear
-from airr.render.parameters import RetroreflectorParameters
-from airr.render.scene import SceneConfig
+from airr.optics.parameters import RetroreflectorParameters
+from airr.scene import SceneConfig
 
 #: Grid side (cells) the automatic oversampling aims to stay within.
 AUTO_GRID_CELLS = 1024
@@ -113,7 +113,7 @@ def render_midair_analytic(
     in a fit to keep only the padding steps (below 1e-8 of the image, measured).
 
     Args:
-        scene: a :class:`~airr.render.scene.SceneConfig` with ``observation_angle_deg == 0``;
+        scene: a :class:`~airr.scene.SceneConfig` with ``observation_angle_deg == 0``;
             its switches ``diffraction``, ``ray_shift`` and ``effective_area`` are honoured.
         a: diffraction parameter (1/rad), > 0 (and > 2 * k_lobes with diffraction on);
             a float or a one-element tensor.
@@ -121,7 +121,7 @@ def render_midair_analytic(
         mu: retroreflectance in [0, 1]; float or one-element tensor.
         source: optional (H, W) source texels (luminance, linear) over the whole display
             square, row 0 at +y, column 0 at -x (the layout of
-            :func:`airr.render.scene.edge_source_image`), read as a bilinear, border-clamped
+            :func:`airr.scene.edge_source_image`), read as a bilinear, border-clamped
             texture. Default: ``edge_source_image(scene)``.
         oversample: cells per pixel side of the convolution grid (>= 1); ``None`` picks it
             from the PSF's reach (:func:`auto_oversample`).

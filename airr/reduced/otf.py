@@ -59,7 +59,7 @@ from airr.reduced._common import (
     pick_dtype_device,
     scalar_value,
 )
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 # ------------------------------------------------------------------------------------------
 # Ray shift at normal incidence
@@ -460,7 +460,7 @@ def analytic_otf(
             else float32 on the CPU).
         a: diffraction parameter (1/rad), > 2 K; float or one-element tensor.
         c_mm: corner size c (mm), > 0; float or one-element tensor.
-        scene: a :class:`~airr.render.scene.SceneConfig` with observation_angle_deg = 0.
+        scene: a :class:`~airr.scene.SceneConfig` with observation_angle_deg = 0.
         k_lobes: lobe truncation K (default ``scene.k_lobes``).
 
     Returns:
@@ -490,7 +490,7 @@ def _otf(api, fx, fy, a, c_mm, scene, k_lobes, dtype_from) -> torch.Tensor:
 def edge_normal_angle_deg(scene: SceneConfig) -> float:
     """Direction of the slanted edge's normal (towards the bright side), degrees from +x.
 
-    :func:`airr.render.scene.edge_source_image` is bright where
+    :func:`airr.scene.edge_source_image` is bright where
     x cos(theta_e) - y sin(theta_e) > 0, so the normal is (cos theta_e, -sin theta_e):
     the angle is -``edge_angle_deg``.
     """

@@ -24,7 +24,7 @@ import math
 import numpy as np
 import torch
 
-from airr.render.scene import SceneConfig, edge_source_image
+from airr.scene import SceneConfig, edge_source_image
 
 
 def _hat_antiderivative(u: np.ndarray) -> np.ndarray:

@@ -1,13 +1,16 @@
-"""Differentiable AIRR renderer on Mitsuba 3 (issue 3).
+"""Differentiable AIRR renderer on Mitsuba 3.
 
 Importing this package sets the Mitsuba variant (:func:`ensure_variant`: a variant set
-before the import, else ``AIRR_VARIANT``, else CUDA where usable, else LLVM); the
-``airr_retroreflector`` BSDF and the ``airr`` integrator register on first render
-(:mod:`airr.render.mitsuba_scene`).
+before the import, else ``AIRR_VARIANT``, else CUDA where usable, else LLVM) and registers
+the ``airr_retroreflector`` BSDF and the ``airr`` integrator in it, so that a user's own
+``mi.load_dict`` scene can use them. This is the only place airr chooses a variant; ``import
+airr`` arranges that the first ``import mitsuba`` of a process imports this package
+(:mod:`airr`'s docstring).
 
 Around the renders: :func:`luminance_ratio` / :func:`bright_mask` (Eq. 8 over a defined bright
-region, :mod:`airr.render.luminance`) and :func:`source_texel_grid` (where a source image's
-texels sit in the mid-air image plane, :mod:`airr.render.source_grid`).
+region, :mod:`airr.render.luminance`). :class:`SceneConfig` and the source texel grid
+(:func:`source_texel_grid`, :func:`cell_centres_mm`) live in :mod:`airr.scene` (no Mitsuba)
+and are re-exported here.
 """
 from __future__ import annotations
 
@@ -15,11 +18,18 @@ from airr.render.variant import ensure_variant
 
 ensure_variant()
 
-from airr.render.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig
-from airr.render.api import render_midair, render_source
-from airr.render.module import AIRRRenderer
-from airr.render.luminance import DEFAULT_MARGIN_MM, bright_mask, luminance_ratio
-from airr.render.source_grid import SourceTexelGrid, cell_centres_mm, source_texel_grid
+from airr.render import bsdf as _bsdf  # noqa: E402,F401  (registers airr_retroreflector)
+from airr.render import integrator as _integrator  # noqa: E402,F401  (registers airr)
+from airr.scene import (  # noqa: E402
+    MAX_OBSERVATION_ANGLE_DEG,
+    SceneConfig,
+    SourceTexelGrid,
+    cell_centres_mm,
+    source_texel_grid,
+)
+from airr.render.api import render_midair, render_source  # noqa: E402
+from airr.render.module import AIRRRenderer  # noqa: E402
+from airr.render.luminance import DEFAULT_MARGIN_MM, bright_mask, luminance_ratio  # noqa: E402
 
 __all__ = [
     "AIRRRenderer",

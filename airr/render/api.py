@@ -11,7 +11,7 @@ from typing import Any
 
 import torch
 
-from airr.render.scene import DisplayEdgeWarning, SceneConfig, display_margin_mm, lobe_reach_mm
+from airr.scene import DisplayEdgeWarning, SceneConfig, display_margin_mm, lobe_reach_mm
 
 
 def _scalar(name: str, value: Any, low: float, high: float | None, low_open: bool) -> torch.Tensor:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import torch
 
 from airr.render.api import render_midair
-from airr.render.scene import DisplayEdgeWarning, SceneConfig, display_margin_mm, lobe_reach_mm
+from airr.scene import DisplayEdgeWarning, SceneConfig, display_margin_mm, lobe_reach_mm
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import mitsuba as mi
 import numpy as np
 import torch
 
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 from airr.render.variant import ensure_variant
 
 ensure_variant()

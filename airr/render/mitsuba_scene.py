@@ -1,6 +1,6 @@
-"""A pure function from a :class:`~airr.render.scene.SceneConfig` to a Mitsuba scene dict.
+"""A pure function from a :class:`~airr.scene.SceneConfig` to a Mitsuba scene dict.
 
-Geometry and image conventions: :mod:`airr.render.scene`. The dict is plain data (easy to
+Geometry and image conventions: :mod:`airr.scene`. The dict is plain data (easy to
 test and diff); :func:`scene_dict` imports the plugins so that ``mi.load_dict`` finds them.
 """
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pathlib
 import mitsuba as mi
 import numpy as np
 
-from airr.render.scene import SceneConfig, camera_fov_deg, camera_frame, edge_source_image
+from airr.scene import SceneConfig, camera_fov_deg, camera_frame, edge_source_image
 from airr.render.variant import ensure_variant
 
 ensure_variant()

@@ -6,14 +6,14 @@ from typing import Sequence
 import torch
 
 from airr.render.api import render_midair
-from airr.render.parameters import RetroreflectorParameters
-from airr.render.scene import SceneConfig
+from airr.optics.parameters import RetroreflectorParameters
+from airr.scene import SceneConfig
 
 
 class AIRRRenderer(RetroreflectorParameters):
     """Holds the retroreflector parameters and renders mid-air images with them.
 
-    The parametrisation is :class:`~airr.render.parameters.RetroreflectorParameters`'s
+    The parametrisation is :class:`~airr.optics.parameters.RetroreflectorParameters`'s
     (log a, log c_mm, logit mu; plain values as the properties ``a``, ``c_mm``, ``mu``).
     ``forward`` is one call of :func:`airr.render_midair`.
 

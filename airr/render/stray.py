@@ -32,7 +32,7 @@ import numpy as np
 
 from airr.render.api import render_midair, render_source
 from airr.render.luminance import DEFAULT_MARGIN_MM, bright_mask, luminance_ratio
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 __all__ = ["GHOST_SEED_OFFSET", "StrayEffect", "stray_path_effect", "surface_reflection_effect"]
 

@@ -1,4 +1,4 @@
-"""Choice of the Mitsuba variant (DESIGN.md section 7).
+"""Choice of the Mitsuba variant, made here only (the optics use the variant set, never choose one).
 
 `cuda_ad_mono` where a GPU is usable, else `llvm_ad_mono`. The environment variable
 ``AIRR_VARIANT`` or an explicit argument overrides the automatic choice. Every module that
@@ -11,7 +11,7 @@ import os
 
 import mitsuba as mi
 
-_SUPPORTED = ("llvm_ad_mono", "cuda_ad_mono")
+from airr.optics._mitsuba import SUPPORTED_VARIANTS as _SUPPORTED  # one list, shared with the optics
 
 
 def _cuda_usable() -> bool:

@@ -7,7 +7,7 @@ defaults:
   - /truth@truth: default   # a, c_mm, mu per observation angle (the bundled dataset's truth)
   - _self_
 
-# airr.render.scene.SceneConfig fields shared by every notebook (unknown keys are refused by
+# airr.scene.SceneConfig fields shared by every notebook (unknown keys are refused by
 # config_from_mapping). The geometry is that of conf/synth.yaml (d_rr = 400 mm, so that an
 # oblique view up to 40 degrees at L = 50 mm forms a mid-air image).
 scene:

@@ -1,6 +1,6 @@
 # scene=default: the dataset's own scene (the manifest's `scene`, or data.inline.scene), with
 # only the changes written here. Schema: airr/fit/config.py (SceneOverrides): every field of
-# airr.render.scene.SceneConfig that describes the scene (geometry, source, beam splitter,
+# airr.scene.SceneConfig that describes the scene (geometry, source, beam splitter,
 # the sheet's fixed alpha/eta/lattice), null = the dataset's. A misspelt key is a one-line error.
 # Change one field from the command line: airr-fit scene.source_texture_resolution=2048
 #   distance, angle, image size: each capture's own; resolution/spp/seed: render.* (model.*);

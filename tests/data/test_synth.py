@@ -20,7 +20,7 @@ from airr.data.synth import (
     load_truth,
     synthesize,
 )
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 TRUTH = GroundTruth.from_mapping(
     {

@@ -15,7 +15,7 @@ from airr.fit.app import CONF_DIR, check_config, one_line
 from airr.fit.config import SCENE_FIELDS_OF_THE_MODEL, SCENE_FIELDS_SET_BY_FIT, SceneOverrides, misplaced_scene_key_hint
 from airr.fit.stages import GaussNewton, requested_model, scene_changes
 from airr.model import ModelSetting
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 
 def _compose(overrides=()):

@@ -13,7 +13,7 @@ from airr.fit.data import load_fit_data
 from airr.fit.stages import _render, build_problem
 from airr.model import ModelSetting
 from airr.render.api import render_midair
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 from tests.fit.conftest import needs_mtf, read_results, run_fit
 
 pytestmark = needs_mtf
@@ -183,7 +183,7 @@ def test_the_fit_blurs_its_source_edge_and_puts_the_blur_mtf_on_the_targets(bund
     import numpy as np
 
     from airr.fit.data import FitDataError
-    from airr.render.scene import edge_blur_mtf
+    from airr.scene import edge_blur_mtf
 
     data, problem = bundled_default
     sharp = build_problem(data, _compose(["render.edge_blur_mm=0"]))

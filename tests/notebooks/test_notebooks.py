@@ -74,7 +74,7 @@ def test_committed_surface_reflection_is_resolved_below_the_tolerance():
 def test_notebook_configs_compose_into_valid_scenes(name):
     from hydra import compose, initialize_config_dir
 
-    from airr.render.scene import config_from_mapping
+    from airr.scene import config_from_mapping
 
     with initialize_config_dir(config_dir=str(REPO_ROOT / "conf"), version_base="1.3"):
         cfg = compose(config_name=name)

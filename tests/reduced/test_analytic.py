@@ -36,8 +36,8 @@ from airr.reduced import (
     shift_transfer,
 )
 from airr.reduced.otf import HEX_CIRCUMRADIUS, HEX_INRADIUS, MEAN_SQUARE_SHIFT
-from airr.render.scene import SceneConfig, edge_source_image, midair_pixel_centres_mm
-from airr.render.source_grid import cell_centres_mm
+from airr.scene import SceneConfig, edge_source_image, midair_pixel_centres_mm
+from airr.scene import cell_centres_mm
 
 F64 = torch.float64
 

@@ -17,8 +17,8 @@ from scipy.stats import norm
 from airr.fit.losses import frequency_grid
 from airr.mtf import slanted_edge_mtf, surrogate_mtf
 from airr.render import render_midair
-from airr.render.scene import SceneConfig, edge_blur_mtf, edge_source_image
-from airr.render.source_grid import source_texel_grid
+from airr.scene import SceneConfig, edge_blur_mtf, edge_source_image
+from airr.scene import source_texel_grid
 
 
 def test_blurred_texture_is_the_gaussian_cdf_across_the_edge():

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 import airr
-from airr.render.scene import DisplayEdgeWarning, SceneConfig
+from airr.scene import DisplayEdgeWarning, SceneConfig
 from tests.helpers import central_difference, dump_images, edge_crossings, relative_error
 
 # A small scene: 32 x 32 pixels at the default 0.1 mm pitch, 64 spp. Renders take ~0.1 s.
@@ -286,7 +286,7 @@ def test_bad_scene_fields_are_refused(changes, message):
 
 
 def test_unknown_scene_field_is_refused():
-    from airr.render.scene import config_from_mapping
+    from airr.scene import config_from_mapping
 
     with pytest.raises(ValueError, match=r"unknown field\(s\) floating_distance"):
         config_from_mapping({"floating_distance": 100.0})

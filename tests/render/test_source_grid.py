@@ -1,4 +1,4 @@
-"""Where a source image's texels sit in the mid-air image plane (airr.render.source_grid)."""
+"""Where a source image's texels sit in the mid-air image plane (airr.scene)."""
 from __future__ import annotations
 
 import warnings
@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 import airr
-from airr.render import SourceTexelGrid, cell_centres_mm, source_texel_grid
-from airr.render.scene import DisplayEdgeWarning, SceneConfig, edge_source_image, midair_pixel_centres_mm
+from airr.scene import SourceTexelGrid, cell_centres_mm, source_texel_grid
+from airr.scene import DisplayEdgeWarning, SceneConfig, edge_source_image, midair_pixel_centres_mm
 
 
 def test_cell_centres():
     assert cell_centres_mm(4.0, 4) == pytest.approx([-1.5, -0.5, 0.5, 1.5])
     assert cell_centres_mm(1.0, 1) == pytest.approx([0.0])
-    with pytest.raises(ValueError, match=r"airr.render.cell_centres_mm\(\): n=0 must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"airr.scene.cell_centres_mm\(\): n=0 must be an integer >= 1"):
         cell_centres_mm(1.0, 0)
     with pytest.raises(ValueError, match=r"extent_mm=-2.0 must be positive and finite"):
         cell_centres_mm(-2.0, 3)
@@ -36,7 +36,7 @@ def test_grid_layout_and_index():
     r, c = grid.view_slices(4.0)
     assert (r, c) == (slice(1, 3), slice(2, 6))
     for bad in (1, (3, 0), (2, 2, 2), 2.5):
-        with pytest.raises(ValueError, match=r"airr.render.source_texel_grid\(\): shape="):
+        with pytest.raises(ValueError, match=r"airr.scene.source_texel_grid\(\): shape="):
             source_texel_grid(scene, bad)
     with pytest.raises(ValueError, match=r"no texel centre lies inside a 0.5 mm view"):
         grid.view_slices(0.5)
