@@ -19,8 +19,8 @@ progress: true
 
 # The fit's own, cheaper render of the captures' scene (same field of view).
 render:
-  resolution: 64             # 0.2 mm pixels over 12.8 mm: Nyquist 2.5 lp/mm >= f_max (= model.resolution)
-  spp: 32                    # the optimiser's renders (common random numbers, seed below) (= model.spp)
+  resolution: 64             # 0.2 mm pixels over 12.8 mm: Nyquist 2.5 lp/mm >= f_max (null: the captures' grid)
+  spp: 32                    # the optimiser's renders (common random numbers, seed below)
   seed: 1
   reference_spp: 1024        # control variate: MTF(1024 spp) - MTF(32 spp) at the estimate
   correction_rounds: 2        # each: a new correction at the estimate, then a short round
@@ -29,15 +29,11 @@ render:
   source_spp: 64             # the direct source view (denominator of Eq. 8)
   display_size_mm: null
 
-# The model's knobs (conf/model, airr.model.ModelSetting) reach every fit render. In the fit
-# its samples and grid default to render.spp and render.resolution (the group files' own
-# spp: 64 is for airr-bench); model.spp=N or model.resolution=N (null: the captures' grid)
-# overrides them. model=analytic images 0 deg only: oblique angles use the renderer with the
+# The model's knobs (conf/model, airr.fit.config.ModelConfig) reach every fit render, at
+# render.spp samples on the render.resolution grid (their only place: conf/model has no spp or
+# resolution). model=analytic images 0 deg only: oblique angles use the renderer with the
 # same knobs (logged, and in results.json's `model`). model=auto picks per capture
 # (airr.model.select_model at the retroreflector/ initial values, within model.tolerance).
-model:
-  spp: ${render.spp}
-  resolution: ${render.resolution}
 
 hydra:
   run:

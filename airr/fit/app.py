@@ -367,7 +367,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             from airr.fit.stages import requested_model
 
             requested_model(cfg)
-        except ValueError as err:  # a model knob out of range (model.kind=..., model.spp=0)
+        except ValueError as err:  # a model knob out of range (model.kind=..., render.spp=0)
             msg = str(err)
             msg = msg[len(APP) + 2 :] if msg.startswith(f"{APP}: ") else msg
             print(f"{APP}: error: config: {msg}", file=sys.stderr)

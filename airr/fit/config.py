@@ -12,7 +12,8 @@ Config tree (``conf/``)::
     data/               where the captures come from (root: a folder with a manifest; null: bundled)
     scene/              default | dataset: changes to the dataset's scene (:class:`SceneOverrides`)
     model/              rendered | analytic | auto: how the fit images the scene
-                        (:class:`airr.model.ModelSetting`, resolved per capture by
+                        (:class:`ModelConfig`: :class:`airr.model.ModelSetting` less spp and
+                        resolution, which are render.*; resolved per capture by
                         :mod:`airr.fit.models`)
     retroreflector/     initial values of a, c_mm, mu
     mtf/                surrogate (gradients through the torch estimator) | exact (search)
@@ -23,13 +24,16 @@ Config tree (``conf/``)::
 from __future__ import annotations
 
 import dataclasses
+import re
+import typing
 from dataclasses import dataclass, field
 from typing import Any, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-from airr.model.settings import ModelSetting  # also registers conf/model's schema
+from airr.model.settings import ModelSetting
+from airr.scene import MODEL_TERM_FIELDS, SceneConfig
 
 
 @dataclass
@@ -41,67 +45,89 @@ class RetroreflectorConfig:
     mu: float = 0.7  #: retroreflectance in (0, 1)
 
 
-@dataclass
-class SceneOverrides:
-    """``conf/scene``: changes to the dataset's scene (:class:`airr.scene.SceneConfig`).
-
-    The fit images the scene its captures were taken in (the manifest's ``scene``, or the
-    inline dataset's). Each field here is a SceneConfig field of the same name and unit;
-    ``None`` (the default) keeps the dataset's value, anything else replaces it, so
-    ``scene=default`` with one line changes one field and nothing else. The SceneConfig
-    fields not listed here are not the scene group's to set (:data:`SCENE_FIELDS_SET_BY_FIT`,
-    :data:`SCENE_FIELDS_OF_THE_MODEL`): a key naming one is a one-line error saying where it
-    belongs.
-    """
-
-    # --- geometry (mm) ------------------------------------------------------------------
-    retroreflector_distance_mm: Optional[float] = None  #: d_rr: sheet -> beam splitter
-    camera_distance_mm: Optional[float] = None  #: pinhole -> image centre
-    display_size_mm: Optional[float] = None  #: side of the source display (render.display_size_mm wins)
-    # --- source pattern -----------------------------------------------------------------
-    edge_angle_deg: Optional[float] = None  #: slanted edge, degrees off vertical
-    dark_level: Optional[float] = None  #: source luminance, dark side
-    bright_level: Optional[float] = None  #: source luminance, bright side
-    source_image: Optional[str] = None  #: an image file replacing the edge
-    source_texture_resolution: Optional[int] = None  #: texels per side of the edge texture
-    # --- beam splitter ------------------------------------------------------------------
-    bs_reflectance: Optional[float] = None
-    bs_transmittance: Optional[float] = None
-    # --- the sheet's fixed properties (the fitted a, c_mm, mu are in retroreflector/) ----
-    alpha: Optional[float] = None  #: GGX roughness of the coating
-    eta: Optional[float] = None  #: refractive index of the coating / prism
-    lattice_azimuth_deg: Optional[float] = None  #: azimuth of the corner-cube lattice
-    shift_table: Optional[str] = None  #: ray-shift table file (None here: the dataset's, i.e. bundled)
-
-    def changes(self) -> dict[str, Any]:
-        """The fields that are set (not None): the changes to apply to the dataset's scene."""
-        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
-
-
 #: SceneConfig fields the fit sets itself: per capture (distance, angle), from the captures'
-#: field of view (image_size_mm) and from render/model (resolution, spp, seed).
+#: field of view (image_size_mm) and from render (resolution, spp, seed, edge_blur_mm).
 SCENE_FIELDS_SET_BY_FIT = {
     "floating_distance_mm": "each capture's own (the manifest's per image)",
     "observation_angle_deg": "each capture's own (the manifest's per image)",
     "image_size_mm": "the captures' field of view (resolution x pixel pitch)",
-    "resolution": "set render.resolution (or model.resolution)",
-    "spp": "set render.spp (or model.spp)",
+    "resolution": "set render.resolution",
+    "spp": "set render.spp",
     "seed": "set render.seed",
     "edge_blur_mm": "set render.edge_blur_mm (the fit's; the dataset's own is kept in quadrature)",
 }
-#: SceneConfig fields that are knobs of the model (``conf/model``, ModelSetting fields of the
-#: same name): how the scene is imaged, not what it is.
-SCENE_FIELDS_OF_THE_MODEL = ("k_lobes", "diffraction", "ray_shift", "effective_area", "angle_dependent_shift",
-                             "stray_paths")
+#: SceneConfig fields that are knobs of the model (``conf/model``): the fields of
+#: :class:`airr.scene.ModelTerms`, which ModelSetting and SceneConfig both inherit.
+SCENE_FIELDS_OF_THE_MODEL = MODEL_TERM_FIELDS
+#: ModelSetting fields that the fit takes from ``render`` instead (one place per knob).
+MODEL_FIELDS_SET_BY_RENDER = {
+    "spp": "set render.spp (the fit's samples per pixel)",
+    "resolution": "set render.resolution (the fit's grid; null: the captures' own)",
+}
+
+
+def _optional_fields(cls: type, skip: Any) -> list[tuple[str, Any, Any]]:
+    """``cls``'s fields less ``skip``, each as ``Optional[type] = None`` (make_dataclass form)."""
+    hints = typing.get_type_hints(cls)
+    return [(f.name, Optional[hints[f.name]], None) for f in dataclasses.fields(cls) if f.name not in skip]
+
+
+def _changes(self: Any) -> dict[str, Any]:
+    """The fields that are set (not None): the changes to apply to the dataset's scene."""
+    return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
+
+
+#: ``conf/scene``: changes to the dataset's scene. Generated from SceneConfig's fields, less
+#: :data:`SCENE_FIELDS_SET_BY_FIT` and :data:`SCENE_FIELDS_OF_THE_MODEL`, each Optional.
+SceneOverrides = dataclasses.make_dataclass(
+    "SceneOverrides",
+    _optional_fields(SceneConfig, {*SCENE_FIELDS_SET_BY_FIT, *SCENE_FIELDS_OF_THE_MODEL}),
+    namespace={"changes": _changes},
+)
+SceneOverrides.__module__ = __name__
+SceneOverrides.__doc__ = """``conf/scene``: changes to the dataset's scene (:class:`airr.scene.SceneConfig`).
+
+    The fit images the scene its captures were taken in (the manifest's ``scene``, or the
+    inline dataset's). Each field here is a SceneConfig field of the same name, unit and
+    meaning (generated from SceneConfig's fields, so none is written twice); ``None`` (the
+    default) keeps the dataset's value, anything else replaces it, so ``scene=default`` with
+    one line changes one field and nothing else. ``render.display_size_mm``, when set, wins
+    over ``display_size_mm``. The SceneConfig fields not here are not the scene group's to
+    set (:data:`SCENE_FIELDS_SET_BY_FIT`, :data:`SCENE_FIELDS_OF_THE_MODEL`): a key naming
+    one is a one-line error saying where it belongs.
+    """
+
+
+def _model_config_fields() -> list[tuple[str, Any, Any]]:
+    hints = typing.get_type_hints(ModelSetting)
+    return [
+        (f.name, hints[f.name], f.default)
+        for f in dataclasses.fields(ModelSetting)
+        if f.name not in MODEL_FIELDS_SET_BY_RENDER
+    ]
+
+
+#: ``conf/model``: :class:`airr.model.ModelSetting`'s fields less ``spp`` and ``resolution``,
+#: which the fit takes from ``render`` (:data:`MODEL_FIELDS_SET_BY_RENDER`).
+ModelConfig = dataclasses.make_dataclass("ModelConfig", _model_config_fields())
+ModelConfig.__module__ = __name__
+ModelConfig.__doc__ = """``conf/model``: how the fit images each capture (:class:`airr.model.ModelSetting`).
+
+    ModelSetting's fields (generated from them) less ``spp`` and ``resolution``: in the fit
+    those are ``render.spp`` and ``render.resolution``, their one place; ``model.spp=...`` is
+    a one-line error that says so. :func:`airr.fit.stages.requested_model` joins the two.
+    """
 
 
 def misplaced_scene_key_hint(message: str) -> str:
-    """Where a ``scene.<key>`` that the scene group does not hold belongs, or ``""``.
+    """Where a ``scene.<key>`` or ``model.<key>`` that its group does not hold belongs, or ``""``.
 
-    ``message`` is a composition error's text (it names ``scene.<key>``).
+    ``message`` is a composition error's text (it names ``scene.<key>`` or ``model.<key>``).
     """
-    import re
-
+    m = re.search(r"\bmodel\.([A-Za-z_]\w*)", message)
+    if m is not None and m.group(1) in MODEL_FIELDS_SET_BY_RENDER:
+        key = m.group(1)
+        return f"model.{key} is not the model group's in the fit: {MODEL_FIELDS_SET_BY_RENDER[key]}"
     m = re.search(r"\bscene\.([A-Za-z_]\w*)", message)
     if m is None:
         return ""
@@ -124,8 +150,10 @@ class RenderConfig:
     parameters and a resumed run reproduces).
     """
 
-    resolution: int = 64  #: pixels per side of the fit's renders (the default of model.resolution)
-    spp: int = 32  #: samples per pixel of the optimiser's renders (the default of model.spp)
+    #: pixels per side of the fit's renders (None: the captures' own grid); the fit's only
+    #: resolution knob (conf/model has none)
+    resolution: Optional[int] = 64
+    spp: int = 32  #: samples per pixel of the optimiser's renders; the fit's only spp knob
     seed: int = 1  #: Monte Carlo seed of every fit render
     #: spp of the control-variate reference renders (0: off): after each optimisation round the
     #: MTF difference reference - fit spp at the estimate corrects the cheap renders
@@ -294,7 +322,7 @@ class FitConfig:
     optim: Any = MISSING
     stages: StagesConfig = MISSING
     scene: SceneOverrides = MISSING  #: changes to the dataset's scene (conf/scene)
-    model: ModelSetting = MISSING  #: how the fit images it (conf/model; airr.fit.models)
+    model: ModelConfig = MISSING  #: how the fit images it (conf/model; airr.fit.models)
     render: RenderConfig = field(default_factory=RenderConfig)
     resume: bool = True  #: continue from the run folder's checkpoint when it matches
     plots: bool = True
@@ -307,6 +335,7 @@ def register_configs() -> None:
     cs.store(name="fit_schema", node=FitConfig)
     cs.store(group="data", name="data_schema", node=DataConfig)
     cs.store(group="scene", name="scene_schema", node=SceneOverrides)
+    cs.store(group="model", name="model_schema", node=ModelConfig)
     cs.store(group="retroreflector", name="retroreflector_schema", node=RetroreflectorConfig)
     cs.store(group="mtf", name="mtf_schema", node=MTFConfig)
     cs.store(group="optim", name="adam_schema", node=AdamConfig)
@@ -327,7 +356,9 @@ __all__ = [
     "GaussNewtonConfig",
     "JointStageConfig",
     "LBFGSConfig",
+    "MODEL_FIELDS_SET_BY_RENDER",
     "MTFConfig",
+    "ModelConfig",
     "ReflectanceStageConfig",
     "RenderConfig",
     "RetroreflectorConfig",

@@ -8,7 +8,7 @@ i.e. per (observation angle, floating distance) the stages render, as a :class:`
   is valid, the 0-degree captures. It cannot image an oblique view (foreshortening,
   angle-dependent shift and area), so rather than refusing a dataset whose angles run past 0
   (the bundled one does), those captures use the renderer with the same knobs
-  (``kind='rendered'``, ``model.spp``, ``model.k_lobes``, ...). Stage 1, the costly joint fit
+  (``kind='rendered'``, ``model.k_lobes``, ... at ``render.spp``). Stage 1, the costly joint fit
   over every distance, is then analytic; stages 2-3 at oblique angles are rendered. Each
   fallback is logged and recorded (``results.json``: ``model.captures[].reason``).
 * ``model=auto``: :func:`airr.model.resolve_setting` per capture (:func:`airr.model.select_model`:

@@ -148,10 +148,10 @@ def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProbl
     """The fit scene and the measured targets from captures and the fit config.
 
     The fit renders the data's scene, changed where ``scene`` (conf/scene) says, at
-    ``model.resolution`` (default ``render.resolution``; None: the captures' grid) over the
-    captures' field of view (resolution x pitch of the capture), with ``render.seed``, and
-    images every capture with the model ``model`` (conf/model) resolves to there
-    (:mod:`airr.fit.models`; its spp defaults to ``render.spp``). Captures whose side is a
+    ``render.resolution`` (None: the captures' grid) over the captures' field of view
+    (resolution x pitch of the capture), with ``render.seed``, and images every capture with
+    the model ``model`` (conf/model) resolves to there (:mod:`airr.fit.models`), at
+    ``render.spp``. Captures whose side is a
     multiple of the fit resolution are binned to it; otherwise the fit uses the capture's grid
     divided by its largest divisor that keeps at least that many pixels (or the capture's own
     grid). ``known_models``: ``model=auto``'s picks from a checkpoint
@@ -187,7 +187,7 @@ def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProbl
     if 0.5 / pitch < f_max:
         raise FitDataError(
             f"airr-fit: the fit grid's Nyquist frequency {0.5 / pitch:.3g} lp/mm is below mtf.f_max_lpmm={f_max:g}; "
-            "raise render.resolution (or model.resolution)."
+            "raise render.resolution."
         )
     overrides = scene_changes(cfg)
     blur = cfg.render.edge_blur_mm
@@ -250,17 +250,35 @@ def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProbl
 
 
 def requested_model(cfg: Any) -> Any:
-    """The config's ``model`` as a validated :class:`airr.model.ModelSetting` (kind may be auto).
+    """The config's ``model`` with ``render.spp`` and ``render.resolution``, as a validated
+    :class:`airr.model.ModelSetting` (kind may be auto).
+
+    In the fit the samples and the grid are ``render.*`` only (``conf/model`` has no spp or
+    resolution: :class:`airr.fit.config.ModelConfig`).
 
     Raises:
-        FitDataError: naming the bad field (:meth:`airr.model.ModelSetting.validate`).
+        FitDataError: naming the bad field (:meth:`airr.model.ModelSetting.validate`), or a
+            ``model`` that carries ``spp`` / ``resolution``.
     """
+    from omegaconf import DictConfig, OmegaConf
+
+    from airr.fit.config import MODEL_FIELDS_SET_BY_RENDER
     from airr.model import setting_from_mapping
 
+    model = cfg.model
+    model = dict(OmegaConf.to_container(model, resolve=True) if isinstance(model, DictConfig) else model)
+    for key, where in MODEL_FIELDS_SET_BY_RENDER.items():
+        if key in model:
+            raise FitDataError(f"airr-fit: model.{key}={model[key]!r} is not the model group's in the fit: {where}.")
+    model.update(spp=cfg.render.spp, resolution=cfg.render.resolution)
     try:
-        return setting_from_mapping(cfg.model)
+        return setting_from_mapping(model)
     except ValueError as err:
-        raise FitDataError(f"airr-fit: model: {' '.join(str(err).split())}") from None
+        msg = " ".join(str(err).split())
+        for key in MODEL_FIELDS_SET_BY_RENDER:  # the value came from render.<key>: say so
+            if msg.startswith(f"airr.model.ModelSetting: {key}="):
+                raise FitDataError(f"airr-fit: render.{msg[len('airr.model.ModelSetting: '):]}") from None
+        raise FitDataError(f"airr-fit: model: {msg}") from None
 
 
 def scene_changes(cfg: Any) -> dict[str, Any]:
@@ -274,10 +292,9 @@ def _model_terms(scene: SceneConfig, requested: Any, data_scene: SceneConfig) ->
     The dataset's scene may carry such switches (how airr-synth made the captures); the fit
     images with its ``model``, and says so where they differ.
     """
-    from airr.fit.config import SCENE_FIELDS_OF_THE_MODEL
     from airr.fit.models import clearance_k_lobes
 
-    terms = {name: getattr(requested, name) for name in SCENE_FIELDS_OF_THE_MODEL}
+    terms = asdict(requested.model_terms())
     terms["k_lobes"] = clearance_k_lobes(requested)
     if requested.kind == "auto":  # each capture's pick sets its own terms; K only clears the display
         terms = {"k_lobes": terms["k_lobes"]}

@@ -1,6 +1,7 @@
-"""Model selection (issue 6): the model's knobs as config, and ``model=auto``.
+"""Model selection: the model's knobs as config, and ``model=auto``.
 
-* :class:`ModelSetting` (the Hydra schema of ``conf/model``), :func:`render` (one setting,
+* :class:`ModelSetting` (its terms are :class:`airr.scene.ModelTerms`; the fit's
+  ``conf/model`` schema is it less spp and resolution), :func:`render` (one setting,
   dispatched to the renderer or the analytic model);
 * :func:`select_model` -> :class:`ModelChoice`: the cheapest setting whose MTF error against
   a high-fidelity reference stays under a tolerance, with the sentence saying why.

@@ -1,9 +1,11 @@
-"""The model's knobs as data: :class:`ModelSetting` (also the Hydra schema of ``conf/model``)
+"""The model's knobs as data: :class:`ModelSetting` (the fit's ``conf/model`` schema,
+:class:`airr.fit.config.ModelConfig`, is generated from it less spp and resolution)
 and :func:`render`, which dispatches one setting to the renderer or the analytic model.
 
 A setting says *how* a scene is imaged, not *what* the scene is: the geometry, camera and
-source stay in :class:`~airr.scene.SceneConfig`; :meth:`ModelSetting.apply` copies
-the setting's switches onto a scene. The knobs (issue 6):
+source stay in :class:`~airr.scene.SceneConfig`. The renderer's terms and K are
+:class:`airr.scene.ModelTerms`, the group both classes inherit, so they are defined once;
+:meth:`ModelSetting.apply` copies them onto a scene. The knobs:
 
 * ``kind``: ``auto`` (a config's request: :func:`airr.model.resolve_setting` replaces it by
   the setting :func:`airr.model.select_model` picks for the scene, within ``tolerance``),
@@ -27,7 +29,7 @@ from typing import Any
 
 import torch
 
-from airr.scene import SceneConfig
+from airr.scene import MODEL_TERM_FIELDS, ModelTerms, SceneConfig
 
 __all__ = ["CONFIG_KINDS", "KINDS", "ModelSetting", "render", "setting_from_mapping"]
 
@@ -54,18 +56,17 @@ _ANALYTIC_PAD_RATIO = 1.4
 
 
 @dataclass
-class ModelSetting:
-    """One choice of the model's knobs (module docstring); ``label`` names it in tables."""
+class ModelSetting(ModelTerms):
+    """One choice of the model's knobs (module docstring); ``label`` names it in tables.
+
+    Its first fields are :class:`airr.scene.ModelTerms`' (``k_lobes``, ``diffraction``,
+    ``ray_shift``, ``effective_area``, ``angle_dependent_shift``, ``stray_paths``); pass
+    fields by name.
+    """
 
     kind: str = "rendered"  #: rendered | analytic | auto (resolved per scene)
     spp: int = 64  #: samples per pixel (rendered only)
     resolution: int | None = None  #: pixels per side; None: the scene's (the capture's)
-    k_lobes: float = 10.0  #: sinc² lobe truncation |a u| <= K pi
-    stray_paths: bool = False  #: also trace surface reflection and the other BS branch
-    effective_area: bool = True  #: weight the retro term by the effective-area fraction
-    angle_dependent_shift: bool = True  #: shift tables at the internal angle (off: normal)
-    diffraction: bool = True  #: ablation switch: the sinc² lobe
-    ray_shift: bool = True  #: ablation switch: the exit-point shift c * s
     oversample: int = 2  #: analytic only: convolution cells per pixel side
     label: str = ""  #: a short name for tables and charts ("" : made from the fields)
     tolerance: float = 0.01  #: kind=auto only: the MTF error allowed (select_model)
@@ -111,15 +112,12 @@ class ModelSetting:
                 "airr.model.ModelSetting.apply(): kind='auto' must be resolved per scene first "
                 "(airr.model.resolve_setting)."
             )
+        terms = dataclasses.asdict(self.model_terms())
+        terms["k_lobes"] = float(self.k_lobes)
         return scene.replace(
             spp=self.spp,
             resolution=scene.resolution if self.resolution is None else self.resolution,
-            k_lobes=float(self.k_lobes),
-            stray_paths=self.stray_paths,
-            effective_area=self.effective_area,
-            angle_dependent_shift=self.angle_dependent_shift,
-            diffraction=self.diffraction,
-            ray_shift=self.ray_shift,
+            **terms,
         ).validate()
 
     def why_invalid(self, scene: SceneConfig) -> str | None:
@@ -150,10 +148,7 @@ class ModelSetting:
 
     def terms_on(self) -> int:
         """How many optional terms are switched on (the tie-break: model no more than needed)."""
-        return sum(
-            bool(getattr(self, n))
-            for n in ("stray_paths", "effective_area", "angle_dependent_shift", "diffraction", "ray_shift")
-        )
+        return sum(bool(getattr(self, n)) for n in MODEL_TERM_FIELDS if n != "k_lobes")
 
     def name(self) -> str:
         """``label`` if set, else a short name from the fields, e.g. ``rendered spp64 K10 -adsh``."""
@@ -233,13 +228,3 @@ def render(
     from airr.render.api import render_midair
 
     return render_midair(applied, a, c_mm, mu, seed=seed, source=source)
-
-
-def _register() -> None:
-    """``conf/model/*.yaml`` extend this schema (``defaults: [model_schema, _self_]``)."""
-    from hydra.core.config_store import ConfigStore
-
-    ConfigStore.instance().store(group="model", name="model_schema", node=ModelSetting)
-
-
-_register()

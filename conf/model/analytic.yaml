@@ -5,7 +5,6 @@ defaults:
   - _self_
 
 kind: analytic
-resolution: null       # null: the scene's (the capture's) resolution
 k_lobes: 10
 effective_area: true
 diffraction: true

@@ -1,12 +1,11 @@
 # model=rendered: the Mitsuba renderer with every image-forming term (airr.model.ModelSetting).
-# Valid at every observation angle. Override a knob with e.g. model.spp=256 model.k_lobes=4.
+# Valid at every observation angle. Override a knob with e.g. model.k_lobes=4
+# (samples and grid: render.spp, render.resolution).
 defaults:
   - model_schema
   - _self_
 
 kind: rendered
-spp: 64                      # samples per pixel
-resolution: null             # null: the scene's (the capture's) resolution
 k_lobes: 10                  # sinc² lobe truncation |a u| <= K pi
 stray_paths: false           # surface reflection and the other beam-splitter branch
 effective_area: true         # effective-area weight of the retro term

@@ -71,7 +71,9 @@ def test_setting_overrides_make_the_fit_render_with_the_setting():
     terms = cfg.model if fit_takes_model() else cfg.scene  # airr-fit's model group, or the fit scene's fields
     assert terms.k_lobes == 3.0 and terms.angle_dependent_shift is False and terms.effective_area is True
     if fit_takes_model():
-        assert cfg.model.kind == "rendered" and cfg.model.spp == 16
+        from airr.fit.stages import requested_model
+
+        assert cfg.model.kind == "rendered" and requested_model(cfg).spp == 16
         an = fit_config(setting_overrides(ModelSetting(kind="analytic", oversample=3), 64, "surrogate"))
         assert an.model.kind == "analytic" and an.model.oversample == 3
     else:

@@ -12,10 +12,17 @@ from omegaconf import OmegaConf
 from omegaconf.errors import ConfigKeyError, ValidationError
 
 from airr.fit.app import CONF_DIR, check_config, one_line
-from airr.fit.config import SCENE_FIELDS_OF_THE_MODEL, SCENE_FIELDS_SET_BY_FIT, SceneOverrides, misplaced_scene_key_hint
+from airr.fit.config import (
+    SCENE_FIELDS_OF_THE_MODEL,
+    SCENE_FIELDS_SET_BY_FIT,
+    ModelConfig,
+    SceneOverrides,
+    misplaced_scene_key_hint,
+)
+from airr.fit.data import FitDataError
 from airr.fit.stages import GaussNewton, requested_model, scene_changes
 from airr.model import ModelSetting
-from airr.scene import SceneConfig
+from airr.scene import ModelTerms, SceneConfig
 
 
 def _compose(overrides=()):
@@ -119,6 +126,38 @@ def test_the_scene_schema_covers_every_scene_field_once():
     assert not (ours & fit) and not (ours & model) and not (fit & model)
     assert ours | fit | model == {f.name for f in dataclasses.fields(SceneConfig)}
     assert model <= {f.name for f in dataclasses.fields(ModelSetting)}
+    # the model's knobs are one dataclass, inherited by both (not copied field by field)
+    assert model == {f.name for f in dataclasses.fields(ModelTerms)}
+    assert issubclass(SceneConfig, ModelTerms) and issubclass(ModelSetting, ModelTerms)
+
+
+def test_scene_overrides_are_generated_from_the_scene_fields():
+    """Same names, Optional types and None defaults as SceneConfig's; unknown values refused."""
+    import typing
+
+    hints, scene_hints = typing.get_type_hints(SceneOverrides), typing.get_type_hints(SceneConfig)
+    for f in dataclasses.fields(SceneOverrides):
+        assert f.default is None
+        assert hints[f.name] == typing.Optional[scene_hints[f.name]], f.name
+    assert SceneOverrides(eta=1.5).changes() == {"eta": 1.5}
+    assert "eta" in dataclasses.asdict(SceneOverrides()) and SceneOverrides().changes() == {}
+
+
+def test_the_fits_samples_and_grid_have_one_place():
+    """render.spp / render.resolution are the fit's; conf/model has no spp or resolution."""
+    model_fields = {f.name for f in dataclasses.fields(ModelConfig)}
+    assert not model_fields & {"spp", "resolution"}
+    assert model_fields | {"spp", "resolution"} == {f.name for f in dataclasses.fields(ModelSetting)}
+    for key, owner in (("spp=16", "render.spp"), ("resolution=32", "render.resolution")):
+        with pytest.raises(Exception) as err:
+            check_config([f"model.{key}"])
+        hint = misplaced_scene_key_hint(one_line(err.value))
+        assert hint.startswith(f"model.{key.split('=')[0]} is not the model group's in the fit: set {owner}"), hint
+    with pytest.raises(FitDataError, match=r"airr-fit: render.spp=0 must be an integer >= 1"):
+        requested_model(_compose(["render.spp=0"]))
+    with pytest.raises(FitDataError, match=r"airr-fit: model.spp=16 is not the model group's in the fit: set render.spp"):
+        requested_model(OmegaConf.create({"model": {"kind": "rendered", "spp": 16}, "render": {"spp": 32, "resolution": 64}}))
+    assert requested_model(_compose(["render.resolution=null"])).resolution is None
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in (CONF_DIR / "model").glob("*.yaml")))
@@ -129,7 +168,7 @@ def test_every_model_option_composes_with_the_fits_samples_and_grid(name):
     assert (setting.spp, setting.resolution) == (32, 64)  # render.spp, render.resolution
     cfg = _compose([f"model={name}", "render.spp=8", "render.resolution=32"])
     assert (requested_model(cfg).spp, requested_model(cfg).resolution) == (8, 32)
-    cfg = _compose([f"model={name}", "model.spp=256", "model.resolution=null", "model.k_lobes=20"])
+    cfg = _compose([f"model={name}", "render.spp=256", "render.resolution=null", "model.k_lobes=20"])
     assert (requested_model(cfg).spp, requested_model(cfg).resolution, requested_model(cfg).k_lobes) == (256, None, 20.0)
 
 
@@ -145,7 +184,8 @@ def test_model_auto_keeps_its_tolerance():
         ("scene=datset", ["datset"]),
         ("model=autoo", ["autoo", "; auto;", "analytic", "rendered"]),  # every option, 'auto' too
         ("model.sp=16", ["sp"]),
-        ("model.spp=many", ["spp", "many"]),
+        ("model.oversample=many", ["oversample", "many"]),
+        ("render.spp=many", ["spp", "many"]),
     ],
 )
 def test_scene_and_model_typos_fail_at_composition(override, words):

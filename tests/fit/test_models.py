@@ -68,7 +68,7 @@ def test_the_default_models_render_bit_for_bit_what_the_scene_renders(bundled_de
 
 
 def test_the_models_knobs_reach_the_fits_renders():
-    problem = _problem([*TINY, "model.k_lobes=4", "model.spp=16", "model.angle_dependent_shift=false"])
+    problem = _problem([*TINY, "model.k_lobes=4", "render.spp=16", "model.angle_dependent_shift=false"])
     assert problem.scene.k_lobes == 4.0 and problem.scene.spp == 16
     pm = problem.models[(20.0, 50.0)]
     assert (pm.setting.k_lobes, pm.setting.spp, pm.setting.angle_dependent_shift) == (4.0, 16, False)
@@ -81,9 +81,9 @@ def test_the_models_knobs_reach_the_fits_renders():
     assert not torch.equal(ours, default)
 
 
-def test_model_resolution_sets_the_fit_grid():
-    # 64 px captures; render.resolution says 64, model.resolution 32: binned 2 x 2
-    problem = _problem([*TINY, "data.inline.resolution=64", "render.resolution=64", "model.resolution=32"])
+def test_render_resolution_sets_the_fit_grid():
+    # 64 px captures; render.resolution 32: binned 2 x 2
+    problem = _problem([*TINY, "data.inline.resolution=64", "render.resolution=32"])
     assert problem.scene.resolution == 32
     assert all(pm.setting.resolution == 32 for pm in problem.models.values())
     assert all(t.image.shape == (32, 32) for t in problem.targets.values())
