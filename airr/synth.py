@@ -9,7 +9,8 @@ type is refused. Examples::
     python -m airr.synth truth_file=my_truth.yaml out=ds overwrite=true
 
 Paths: ``out`` is relative to the directory the app was started in; a relative
-``truth_file`` is looked up there first, then in the repository root (so the default
+``truth_file`` is looked up there first, then in the repository root (in an installed
+package, the copy of ``conf/`` and ``data/`` it carries; so the default
 ``conf/truth/default.yaml`` works from any directory). The dataset's README records the
 command line.
 
@@ -31,14 +32,16 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
 from airr._cli import main_with_precheck, run_reporting_errors
+from airr._resources import share_root
 from airr.data.synth import LAYOUTS, NoiseConfig
 from airr.render.scene import SceneConfig
 
 __all__ = ["CONF_DIR", "REPO_ROOT", "SynthConfig", "main", "resolve_truth_file", "run"]
 
 PROG = "airr-synth"
-#: The repository root (the parent of the ``airr`` package) and its ``conf`` folder.
-REPO_ROOT = Path(__file__).resolve().parents[1]
+#: The folder with ``conf/`` and ``data/``: the repository root in a checkout, the installed
+#: package's copy otherwise (:func:`airr._resources.share_root`); and its ``conf`` folder.
+REPO_ROOT = share_root()
 CONF_DIR = REPO_ROOT / "conf"
 
 
@@ -63,7 +66,7 @@ ConfigStore.instance().store(name="synth_schema", node=SynthConfig)
 
 
 def resolve_truth_file(path: str, cwd: str | os.PathLike) -> Path:
-    """An absolute truth file path: as given, else under ``cwd``, else under the repo root.
+    """An absolute truth file path: as given, else under ``cwd``, else under :data:`REPO_ROOT`.
 
     Raises:
         SynthError: it is in neither place.

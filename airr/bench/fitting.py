@@ -29,7 +29,6 @@ import math
 import subprocess
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Sequence
 
 __all__ = [
@@ -106,7 +105,11 @@ def synth_config(overrides: Sequence[str] = ()) -> Any:
 
 def git_commit() -> str:
     """``git describe --always --dirty`` of the source tree ('unknown' outside a checkout)."""
-    root = Path(__file__).resolve().parents[2]
+    from airr._resources import checkout_root
+
+    root = checkout_root()
+    if root is None:
+        return "unknown"
     try:
         out = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty", "--abbrev=12"],
                              capture_output=True, text=True, timeout=10)

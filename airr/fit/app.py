@@ -43,7 +43,7 @@ __all__ = ["CONF_DIR", "FitAbort", "main", "run"]
 log = logging.getLogger("airr.fit")
 
 #: The config tree (``conf/`` at the root of the source tree).
-CONF_DIR = pathlib.Path(__file__).resolve().parents[2] / "conf"
+from airr._resources import CONF_DIR  # noqa: E402  (the checkout's conf/, or the installed copy)
 APP = "airr-fit"
 
 

@@ -122,8 +122,11 @@ def _same(x: float, y: float) -> bool:
 
 
 def bundled_dataset_root() -> pathlib.Path:
-    """``data/synthetic`` at the root of the source tree (the bundled dataset)."""
-    return pathlib.Path(__file__).resolve().parents[2] / "data" / "synthetic"
+    """The bundled dataset ``data/synthetic`` (the checkout's, or the installed package's
+    copy: :mod:`airr._resources`)."""
+    from airr._resources import data_path
+
+    return data_path("synthetic")
 
 
 def load_fit_data(root: str | pathlib.Path | None) -> FitData:
@@ -136,10 +139,8 @@ def load_fit_data(root: str | pathlib.Path | None) -> FitData:
     path = bundled_dataset_root() if root is None else pathlib.Path(str(root)).expanduser()
     if not path.exists():
         raise FitDataError(f"airr-fit: dataset folder {str(path)!r} does not exist (data.root).")
-    try:
-        from airr.data import load_dataset
-    except ImportError as err:  # the data package lands separately
-        raise FitDataError(f"airr-fit: the dataset loader airr.data.load_dataset is unavailable ({err}).") from None
+    from airr.data import load_dataset
+
     try:
         ds = load_dataset(path)
         obs = []

@@ -74,14 +74,15 @@ _ENV_PATH = "AIRR_RAY_SHIFT_TABLE"
 def default_table_path() -> pathlib.Path:
     """Where :meth:`RayShiftTable.load` looks when given no path.
 
-    ``$AIRR_RAY_SHIFT_TABLE`` if set, else ``data/ray_shift_tables.npz`` at the root of the
-    source tree this module belongs to (``airr/optics/`` -> ``../../data``); the path is
-    resolved through symlinks, so it holds for an editable install.
+    ``$AIRR_RAY_SHIFT_TABLE`` if set, else the bundled ``data/ray_shift_tables.npz``
+    (the checkout's, or the installed package's copy: :mod:`airr._resources`).
     """
     env = os.environ.get(_ENV_PATH)
     if env:
         return pathlib.Path(env).expanduser()
-    return pathlib.Path(__file__).resolve().parents[2] / "data" / "ray_shift_tables.npz"
+    from airr._resources import data_path
+
+    return data_path("ray_shift_tables.npz")
 
 
 def sidecar_path(path: str | os.PathLike) -> pathlib.Path:
