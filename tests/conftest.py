@@ -1,4 +1,4 @@
-"""Shared test helpers and fixtures (one place, as STYLE.md asks)."""
+"""Shared test fixtures (test helpers live in one place: tests/helpers.py and here)."""
 from __future__ import annotations
 
 import pathlib

@@ -1,4 +1,4 @@
-"""Test helpers shared across the suite (STYLE.md: test helpers in one place)."""
+"""Test helpers shared across the suite (kept in one place)."""
 from __future__ import annotations
 
 import pathlib

@@ -299,7 +299,7 @@ def _param_error(cfg: ParamErrorConfig, rows: list[dict], settings: list[tuple[M
                  progress) -> Path:
     """Runs the reduced fits, fills the sweep rows' ``param_error`` (and notes), writes the fits' CSV."""
     from airr.bench.charts import write_csv
-    from airr.bench.param_error import ANALYTIC_NOTE, PARAM_COLUMNS, fit_takes_model, run_param_errors
+    from airr.bench.param_error import PARAM_COLUMNS, run_param_errors
     from airr.fit.data import FitDataError
 
     t0 = time.perf_counter()
@@ -310,9 +310,6 @@ def _param_error(cfg: ParamErrorConfig, rows: list[dict], settings: list[tuple[M
     except (FitDataError, ValueError) as exc:
         raise BenchError(f"{PROG}: bench.param_error: {' '.join(str(exc).split())}") from None
     for r in rows:
-        if r["kind"] == "analytic" and not fit_takes_model():
-            r["note"] = "; ".join(x for x in (r["note"], ANALYTIC_NOTE) if x)
-            continue
         hit = found.get((r["setting"], int(r["resolution"]), r["mtf_method"], float(r["observation_angle_deg"])))
         if hit is not None:
             r["param_error"] = hit[0]

@@ -14,13 +14,10 @@ The fit is on the dataset's scene and truth, not on the row's scene (its a, c_mm
 geometry): the column says how well a fit that renders with the row's setting recovers a
 known sheet, the MTF error how far the same setting's image is from the reference.
 
-The analytic model is fitted (at 0 degrees only, where it is valid) where airr-fit takes a
-``model=`` option (:func:`fit_takes_model`); without it analytic rows stay empty with a note
-saying so.
+The analytic model is fitted at 0 degrees only, where it is valid (``model=analytic``).
 """
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,7 +25,7 @@ from typing import Callable, Optional, Sequence
 
 from airr.model import ModelSetting
 
-__all__ = ["PARAM_COLUMNS", "ParamErrorConfig", "fit_takes_model", "fittable", "run_param_errors", "setting_overrides"]
+__all__ = ["PARAM_COLUMNS", "ParamErrorConfig", "fittable", "run_param_errors", "setting_overrides"]
 
 #: Columns of ``{prefix}_param_error.csv``: one row per fit and observation angle.
 PARAM_COLUMNS = (
@@ -38,12 +35,8 @@ PARAM_COLUMNS = (
     "commit", "note",
 )
 
-#: The renderer's terms a fit takes as ``++scene.<name>=`` overrides.
+#: The renderer's terms a fit takes as ``model.<name>=`` overrides.
 _TERMS = ("k_lobes", "stray_paths", "effective_area", "angle_dependent_shift", "diffraction", "ray_shift")
-
-#: Why an analytic row has no parameter error (until airr-fit takes a model setting).
-ANALYTIC_NOTE = "param_error: no analytic fit (airr-fit has no model= option on this branch)"
-
 
 @dataclass
 class ParamErrorConfig:
@@ -57,38 +50,26 @@ class ParamErrorConfig:
     fit_overrides: list[str] = field(default_factory=list)  #: more airr-fit overrides for every fit
 
 
-@functools.lru_cache(maxsize=1)
-def fit_takes_model() -> bool:
-    """Whether airr-fit's config has a ``model`` group (``airr-fit model=rendered|analytic|auto``)."""
-    from airr.bench.fitting import fit_config
-
-    return "model" in fit_config()
-
-
 def fittable(setting: ModelSetting) -> bool:
-    """Whether airr-fit can fit with ``setting``: rendered always, analytic where it takes ``model=``."""
-    return setting.kind == "rendered" or (setting.kind == "analytic" and fit_takes_model())
+    """Whether airr-fit can fit with ``setting`` as it is: a rendered or analytic one (``auto``
+    is resolved per scene first)."""
+    return setting.kind in ("rendered", "analytic")
 
 
 def setting_overrides(setting: ModelSetting, resolution: int, mtf_method: str) -> list[str]:
     """airr-fit overrides that make its renders use ``setting`` at ``resolution``.
 
     ``render.spp`` and ``render.resolution`` set the fit's samples and grid; the model's kind
-    and terms go to ``model=<kind> model.<term>=...`` where airr-fit has the ``model`` group,
-    else (rendered only) to ``++scene.<term>=...`` (the fit scene's fields of the same name).
+    and terms go to ``model=<kind> model.<term>=...``.
 
     Raises:
         ValueError: a setting airr-fit cannot fit (:func:`fittable`).
     """
     if not fittable(setting):
-        raise ValueError(f"airr.bench.setting_overrides(): kind={setting.kind!r}; airr-fit fits rendered settings only"
-                         + (" (it has no model= option here)" if setting.kind == "analytic" else "") + ".")
-    out = [f"mtf={mtf_method}", f"render.spp={int(setting.spp)}", f"render.resolution={int(resolution)}"]
-    if not fit_takes_model():
-        for name in _TERMS:
-            out.append(f"++scene.{name}={_value(getattr(setting, name))}")
-        return out
-    out.append(f"model={setting.kind}")
+        raise ValueError(f"airr.bench.setting_overrides(): kind={setting.kind!r}; allowed: rendered, analytic "
+                         "(resolve 'auto' per scene first).")
+    out = [f"mtf={mtf_method}", f"render.spp={int(setting.spp)}", f"render.resolution={int(resolution)}",
+           f"model={setting.kind}"]
     terms = _TERMS if setting.kind == "rendered" else ("k_lobes", "effective_area", "diffraction", "ray_shift", "oversample")
     out += [f"model.{name}={_value(getattr(setting, name))}" for name in terms]
     return out

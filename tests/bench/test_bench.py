@@ -63,17 +63,15 @@ TINY_FIT = '["render.reference_spp=64","render.correction_rounds=1","stages.join
 @pytest.mark.slow
 def test_param_error_is_filled_when_requested(tmp_path, repo_root):
     """A tiny reduced fit per fitted setting on data/synthetic fills its rows (surrogate, 0 deg):
-    the first variant at 16 spp, and the analytic model where airr-fit takes model=."""
+    the first variant at 16 spp, and the analytic model."""
     import yaml
-
-    from airr.bench.param_error import fit_takes_model
 
     out = tmp_path / "p"
     proc = _run_app(f"out={out}", "bench.resolutions=[64]", "bench.spps=[16]", "bench.param_error.enabled=true",
                     f"bench.param_error.fit_overrides={TINY_FIT}", cwd=repo_root)
     assert proc.returncode == 0, proc.stderr
     fits = {f["setting"]: f for f in read_csv(out / "quick_param_error.csv")}
-    expected = {"rendered spp16 K10", *(["analytic os2 K10"] if fit_takes_model() else [])}
+    expected = {"rendered spp16 K10", "analytic os2 K10"}
     assert set(fits) == expected  # not the second variant, one row each (64 px, surrogate, 0 deg)
     truth = yaml.safe_load((repo_root / "data" / "synthetic" / "ground_truth.yaml").read_text())
     t0 = next(t for t in truth["angles"] if t["observation_angle_deg"] == 0)
@@ -92,10 +90,8 @@ def test_param_error_is_filled_when_requested(tmp_path, repo_root):
     for r in read_csv(out / "quick_sweep.csv"):
         if r["setting"] in fits and r["mtf_method"] == "surrogate":
             assert r["param_error"] == pytest.approx(fits[r["setting"]]["param_error"], rel=1e-5)
-        else:  # no fit for it: empty; analytic rows without a fit say why
+        else:  # no fit for it: empty
             assert math.isnan(r["param_error"])
-            note = r["note"] if isinstance(r["note"], str) else ""  # an empty cell reads back as NaN
-            assert ("no analytic fit" in note) == (r["kind"] == "analytic" and not fit_takes_model())
     lines = (out / "quick_command.txt").read_text().splitlines()
     assert lines[1].startswith("# fits measured at commit ") and "optim.gradient=" in lines[1]
 

@@ -62,21 +62,17 @@ def test_fit_config_is_airr_fits_composition_and_restores_the_callers_hydra():
 
 
 def test_setting_overrides_make_the_fit_render_with_the_setting():
-    from airr.bench.param_error import fit_takes_model
-
     s = ModelSetting(spp=16, k_lobes=3.0, angle_dependent_shift=False)
     ov = setting_overrides(s, 64, "exact")
     cfg = fit_config(ov)
     assert cfg.mtf.kind == "exact" and cfg.render.spp == 16 and cfg.render.resolution == 64
-    terms = cfg.model if fit_takes_model() else cfg.scene  # airr-fit's model group, or the fit scene's fields
+    terms = cfg.model  # airr-fit's model group
     assert terms.k_lobes == 3.0 and terms.angle_dependent_shift is False and terms.effective_area is True
-    if fit_takes_model():
-        assert cfg.model.kind == "rendered" and cfg.model.spp == 16
-        an = fit_config(setting_overrides(ModelSetting(kind="analytic", oversample=3), 64, "surrogate"))
-        assert an.model.kind == "analytic" and an.model.oversample == 3
-    else:
-        with pytest.raises(ValueError, match="fits rendered settings only"):
-            setting_overrides(ModelSetting(kind="analytic"), 64, "surrogate")
+    assert cfg.model.kind == "rendered" and cfg.model.spp == 16
+    an = fit_config(setting_overrides(ModelSetting(kind="analytic", oversample=3), 64, "surrogate"))
+    assert an.model.kind == "analytic" and an.model.oversample == 3
+    with pytest.raises(ValueError, match=r"^airr.bench.setting_overrides\(\): kind='auto'; allowed: rendered, analytic"):
+        setting_overrides(ModelSetting(kind="auto"), 64, "surrogate")
 
 
 @pytest.fixture(scope="module")

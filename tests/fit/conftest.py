@@ -8,20 +8,10 @@ import shutil
 import subprocess
 import sys
 
-import pytest
 import yaml
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 BUNDLED = REPO / "data" / "synthetic"
-
-
-def has_mtf() -> bool:
-    import airr.mtf
-
-    return hasattr(airr.mtf, "surrogate_mtf") and hasattr(airr.mtf, "slanted_edge_mtf")
-
-
-needs_mtf = pytest.mark.skipif(not has_mtf(), reason="airr.mtf estimators not merged in this tree yet")
 
 
 def run_cli(module: str, args: list[str], cwd: pathlib.Path, timeout: float = 300) -> subprocess.CompletedProcess:

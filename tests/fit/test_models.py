@@ -14,9 +14,8 @@ from airr.fit.stages import _render, build_problem
 from airr.model import ModelSetting
 from airr.render.api import render_midair
 from airr.render.scene import SceneConfig
-from tests.fit.conftest import needs_mtf, read_results, run_fit
+from tests.fit.conftest import read_results, run_fit
 
-pytestmark = needs_mtf
 
 #: A tiny inline dataset (32 px, 0 and 20 deg): builds in a few seconds.
 TINY = ["experiment=smoke", "data.inline.spp=256", "progress=false"]

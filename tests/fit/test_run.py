@@ -12,9 +12,8 @@ import time
 
 import pytest
 
-from tests.fit.conftest import needs_mtf, read_results, run_cli, run_fit
+from tests.fit.conftest import read_results, run_cli, run_fit
 
-pytestmark = needs_mtf
 
 SMOKE = ["experiment=smoke", "progress=false"]
 
