@@ -265,6 +265,7 @@ def test_cli_bad_input_is_one_line(repo_root, tmp_path, monkeypatch, capfd, args
     _check_one_line(err, out, pattern, tmp_path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["typo", "non-empty-out"])
 def test_cli_bad_input_in_a_subprocess(repo_root, tmp_path, case):
     """The real command line: exit status 2, one line, no traceback (Hydra's own reporting

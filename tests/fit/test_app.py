@@ -24,6 +24,7 @@ def _assert_nothing_written(out: pathlib.Path):
     assert not out.exists(), sorted(p.name for p in out.iterdir())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "override, words",
     [
@@ -61,12 +62,14 @@ def _midair(doc):
     return [e for e in doc["images"] if e["kind"] == "midair"]
 
 
+@pytest.mark.slow
 def test_missing_image_file(tmp_path):
     proc, out = _bad_dataset(tmp_path, lambda r: (r / "midair_L100_a00.png").unlink())
     _assert_one_line_error(proc, "midair_L100_a00.png")
     _assert_nothing_written(out)
 
 
+@pytest.mark.slow
 def test_unknown_kind(tmp_path):
     def mutate(root):
         edit_manifest(root, lambda d: _midair(d)[1].update(kind="banana"))
@@ -76,6 +79,7 @@ def test_unknown_kind(tmp_path):
     _assert_nothing_written(out)
 
 
+@pytest.mark.slow
 def test_negative_distance(tmp_path):
     def mutate(root):
         edit_manifest(root, lambda d: _midair(d)[2].update(floating_distance_mm=-150.0))
@@ -85,12 +89,14 @@ def test_negative_distance(tmp_path):
     _assert_nothing_written(out)
 
 
+@pytest.mark.slow
 def test_unreadable_image(tmp_path):
     proc, out = _bad_dataset(tmp_path, lambda r: (r / "midair_L150_a00.png").write_bytes(b"not a png at all"))
     _assert_one_line_error(proc, "midair_L150_a00.png")
     _assert_nothing_written(out)
 
 
+@pytest.mark.slow
 def test_no_zero_degree_captures(tmp_path):
     def mutate(root):
         edit_manifest(

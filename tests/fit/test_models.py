@@ -54,6 +54,7 @@ def test_the_default_fit_scene_is_the_datasets_with_the_fits_sampling(bundled_de
         assert pm.setting == ModelSetting(kind="rendered", spp=32, resolution=64, k_lobes=10.0)
 
 
+@pytest.mark.slow
 def test_the_default_models_render_bit_for_bit_what_the_scene_renders(bundled_default):
     _, problem = bundled_default
     for angle, dist in [(0.0, 250.0), (30.0, 50.0)]:
@@ -66,6 +67,7 @@ def test_the_default_models_render_bit_for_bit_what_the_scene_renders(bundled_de
         assert torch.equal(ref, ref_before)
 
 
+@pytest.mark.slow
 def test_the_models_knobs_reach_the_fits_renders():
     problem = _problem([*TINY, "model.k_lobes=4", "model.spp=16", "model.angle_dependent_shift=false"])
     assert problem.scene.k_lobes == 4.0 and problem.scene.spp == 16
@@ -80,6 +82,7 @@ def test_the_models_knobs_reach_the_fits_renders():
     assert not torch.equal(ours, default)
 
 
+@pytest.mark.slow
 def test_model_resolution_sets_the_fit_grid():
     # 64 px captures; render.resolution says 64, model.resolution 32: binned 2 x 2
     problem = _problem([*TINY, "data.inline.resolution=64", "render.resolution=64", "model.resolution=32"])
@@ -95,6 +98,7 @@ def test_a_scene_change_reaches_the_fit_scene():
     assert problem.scene.source_texture_resolution == 1024 and problem.scene.dark_level == 0.2
 
 
+@pytest.mark.slow
 def test_analytic_images_0_degrees_and_falls_back_to_the_renderer_when_oblique():
     problem = _problem([*TINY, "model=analytic"])
     zero, oblique = problem.models[(0.0, 50.0)], problem.models[(20.0, 50.0)]

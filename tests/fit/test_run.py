@@ -47,6 +47,7 @@ def smoke_run(tmp_path_factory) -> pathlib.Path:
     return out
 
 
+@pytest.mark.slow
 def test_smoke_run_writes_results_plots_and_log(smoke_run):
     out = smoke_run
     res = read_results(out)
@@ -57,6 +58,7 @@ def test_smoke_run_writes_results_plots_and_log(smoke_run):
     assert not list(out.glob(".*.tmp"))
 
 
+@pytest.mark.slow
 def test_resume_from_a_partial_checkpoint_ends_with_the_same_results(smoke_run, tmp_path):
     import shutil
 

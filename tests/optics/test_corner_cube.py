@@ -196,6 +196,7 @@ def test_efficiency_falls_with_incidence_angle():
     assert simulate_ray_shift(41.0, 30.0, 50_000, orientation="both").efficiency == 0.0
 
 
+@pytest.mark.slow
 def test_single_cell_has_120_degree_symmetry_and_the_sheet_60_degree_periodicity():
     n = 200_000
     theta = 30.0

@@ -127,6 +127,7 @@ def test_generate_matches_direct_simulation(small):
     assert small.n_retroreflected[0, 0] == round(small.efficiency[0, 0] * 40_000)
 
 
+@pytest.mark.slow
 def test_generate_does_not_depend_on_the_number_of_jobs():
     kw = dict(theta_deg=[10, 30], phi_deg=[0, 30], n_quantiles=17)
     a = RayShiftTable.generate(5000, seed=4, jobs=1, **kw)

@@ -377,6 +377,7 @@ def test_luminance_far_from_the_edge(changes):
     np.testing.assert_allclose(dark / (scene.dark_level * factor), 1.0, rtol=0, atol=1e-3)
 
 
+@pytest.mark.slow
 def test_matches_independent_monte_carlo():
     """A literal simulation (random frame, sinc² by inverse CDF, hexagon by rejection).
 

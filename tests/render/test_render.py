@@ -34,6 +34,7 @@ def _mse_to(reference: torch.Tensor):
 GRADIENT_SPP = 256
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("angle", [0.0, 25.0])
 def test_gradients_match_finite_differences(angle):
     scene = SMALL.replace(observation_angle_deg=angle, spp=GRADIENT_SPP)
@@ -53,6 +54,7 @@ def test_gradients_match_finite_differences(angle):
         assert err < 0.05, f"{name} at {angle} deg: AD {float(ad):.6g} vs FD {fd:.6g} ({err:.1%})"
 
 
+@pytest.mark.slow
 def test_gradient_reaches_source_pixels():
     scene = SMALL.replace(display_size_mm=6.4)
     n = 16
@@ -86,6 +88,7 @@ def test_gradient_reaches_source_pixels():
 # --- image formation -------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("floating_distance_mm", [50.0, 150.0, 250.0])
 def test_image_forms_at_the_plane_symmetric_position(floating_distance_mm):
     """The rendered edge lies where the geometry puts it (x = y tan(edge angle)), within a pixel."""
@@ -120,6 +123,7 @@ def test_source_view_shows_the_source_levels():
     assert src[:, -4:].mean() == pytest.approx(SMALL.bright_level, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_blur_grows_with_floating_distance():
     """Diffraction blur at the image grows with R = d_rr + L: the edge's 10-90% width widens."""
 
@@ -133,6 +137,7 @@ def test_blur_grows_with_floating_distance():
     assert width(50.0) < width(250.0)
 
 
+@pytest.mark.slow
 def test_stray_paths_add_the_surface_ghost():
     """With mu = 0 only the surface reflection reaches the source; it appears with stray paths."""
     off = airr.render_midair(SMALL, A, C_MM, 0.0).numpy()
@@ -153,6 +158,7 @@ def test_same_seed_same_image_different_seed_different_noise():
     assert np.abs(a - c).mean() > 1e-4
 
 
+@pytest.mark.slow
 def test_gradients_are_bitwise_reproducible_in_one_backward_kernel():
     """Same seed, same gradients to the last bit, from one JIT kernel per backward pass.
 
@@ -180,6 +186,7 @@ def test_gradients_are_bitwise_reproducible_in_one_backward_kernel():
     assert kernels == [1, 1, 1], kernels
 
 
+@pytest.mark.slow
 def test_new_parameter_values_compile_no_kernels():
     airr.render_midair(SMALL, A, C_MM, MU)  # warm up
     x = torch.tensor(A, requires_grad=True)
@@ -201,6 +208,7 @@ def test_new_parameter_values_compile_no_kernels():
 # --- module ----------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_module_matches_function_and_renders_batches():
     module = airr.AIRRRenderer(a=A, c_mm=C_MM, mu=MU, scene=SMALL)
     assert module.a.item() == pytest.approx(A, rel=1e-6)
@@ -221,6 +229,7 @@ def test_module_matches_function_and_renders_batches():
 # --- the display edge: where attached gradients are wrong ------------------------------------
 
 
+@pytest.mark.slow
 def test_display_edge_biases_gradients_and_default_scene_stays_clear():
     """The display edge is a discontinuity reparameterised sampling does not differentiate.
 

@@ -18,6 +18,7 @@ def test_unknown_variant_is_refused():
         ensure_variant("scalar_rgb")
 
 
+@pytest.mark.slow
 def test_variant_can_be_chosen_by_environment(tmp_path):
     """AIRR_VARIANT picks the variant in a fresh process; an unknown one is refused there."""
     import os
