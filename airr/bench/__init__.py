@@ -1,4 +1,6 @@
-"""Speed/accuracy benchmarks of the model settings (issue 6): ``airr-bench``.
+"""Benchmarks: commands that print (and record) measured figures; tests assert behaviour.
+
+The speed/accuracy sweep of the model settings, ``airr-bench``:
 
 * :func:`airr.bench.sweep.measure_setting`: wall time, peak memory and MTF error of one setting;
 * :mod:`airr.bench.charts`: CSV, Pareto front, time-against-error and stability charts;
@@ -7,6 +9,19 @@
 * :mod:`airr.bench.param_error`: the sweep's ``param_error`` column (a reduced fit per setting);
 * :mod:`airr.bench.fit_stability`: the stability of the fit itself (success rates);
 * :mod:`airr.bench.app`: the Hydra app (``python -m airr.bench``).
+
+Single benchmarks, each run as ``python -m airr.bench.<name> [--help]`` (from the repository
+root where it writes under ``data/benchmarks``):
+
+* :mod:`airr.bench.render_speed`: primal render and gradient pass time, peak memory;
+* :mod:`airr.bench.display_edge`: gradient bias at the source display's edge against a and size;
+* :mod:`airr.bench.corner_cube`: corner-cube ray simulation and ray-shift table throughput;
+* :mod:`airr.bench.reduced_model`: the reduced (analytic) model's time and sampling error;
+* :mod:`airr.bench.mtf_speed`: the MTF estimators' time (``data/benchmarks/mtf_speed.csv``);
+* :mod:`airr.bench.mtf_stray_paths`: the stray paths' effect on the MTF, with noise floors;
+* :mod:`airr.bench.default_fit`: the default ``airr-fit`` run's wall time and parameter errors.
+
+``benchmarks/mtf_accuracy.py`` and ``benchmarks/mtf_stability.py`` are still scripts there.
 """
 from __future__ import annotations
 

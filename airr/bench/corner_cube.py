@@ -1,9 +1,7 @@
 """Throughput of the corner-cube ray simulation and of the ray-shift table lookups.
 
-Run from the repository root::
-
-    python benchmarks/bench_corner_cube.py                 # prints rays/s and samples/s
-    python benchmarks/bench_corner_cube.py --record out.json
+    python -m airr.bench.corner_cube                 # prints rays/s and samples/s
+    python -m airr.bench.corner_cube --record out.json
 
 Each figure is the best of ``--repeat`` runs (wall clock, one process, NumPy's threads).
 """
@@ -18,10 +16,10 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from airr.optics import RayShiftTable, simulate_ray_shift
+from airr.optics.corner_cube import simulate_shift_magnitudes
 
-from airr.optics import RayShiftTable, simulate_ray_shift  # noqa: E402
-from airr.optics.corner_cube import simulate_shift_magnitudes  # noqa: E402
+PROG = "python -m airr.bench.corner_cube"
 
 
 def _best(fn, repeat: int) -> float:
@@ -34,7 +32,7 @@ def _best(fn, repeat: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--n-rays", type=int, default=1_000_000)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--record", default=None, help="also write the figures to this JSON file")

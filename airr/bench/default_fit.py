@@ -1,16 +1,16 @@
 """Benchmark of ``airr-fit``: wall time of the default run and its accuracy against the truth.
 
-    python benchmarks/bench_fit.py                      # default airr-fit on data/synthetic
-    python benchmarks/bench_fit.py --synth              # + a fresh airr-synth dataset, other truth
-    python benchmarks/bench_fit.py --synth --weak       # + also the weakly identified truth
-    python benchmarks/bench_fit.py -- optim.gradient=autograd   # extra airr-fit overrides
-    python benchmarks/bench_fit.py --mtf exact          # the paper's MTF path (search) instead
-    python benchmarks/bench_fit.py --model analytic     # model=analytic (0 deg; oblique: rendered)
-    python benchmarks/bench_fit.py --model auto         # model=auto (per capture, within tolerance)
-    python benchmarks/bench_fit.py --record out.json    # also write the figures as JSON
+    python -m airr.bench.default_fit                      # default airr-fit on data/synthetic
+    python -m airr.bench.default_fit --synth              # + a fresh airr-synth dataset, other truth
+    python -m airr.bench.default_fit --synth --weak       # + also the weakly identified truth
+    python -m airr.bench.default_fit -- optim.gradient=autograd   # extra airr-fit overrides
+    python -m airr.bench.default_fit --mtf exact          # the paper's MTF path (search) instead
+    python -m airr.bench.default_fit --model analytic     # model=analytic (0 deg; oblique: rendered)
+    python -m airr.bench.default_fit --model auto         # model=auto (per capture, within tolerance)
+    python -m airr.bench.default_fit --record out.json    # also write the figures as JSON
 
 Each fit runs as the user would (``python -m airr.fit``, a fresh process, no checkpoint to
-resume). Prints the wall time, the load average (the machine may be shared: timings are
+resume; the child imports the same airr as this process). Prints the wall time, the load average (the machine may be shared: timings are
 noisy then) and per-parameter errors against the ground truth with the acceptance
 tolerances (a within 3 %, c_mm within 5 %, mu within 0.01).
 """
@@ -27,8 +27,12 @@ import time
 
 import yaml
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-OTHER_TRUTH = """# A ground truth unlike the bundled one (benchmark of issue 5's acceptance):
+import airr
+
+PROG = "python -m airr.bench.default_fit"
+#: The folder that holds the imported ``airr`` package: put first on the children's path.
+PACKAGE_PARENT = pathlib.Path(airr.__file__).resolve().parents[1]
+OTHER_TRUTH = """# A ground truth unlike the bundled one (for the acceptance tolerances below):
 # larger corners, a narrower lobe, a brighter sheet.
 c_mm: 0.62
 angles:
@@ -55,7 +59,7 @@ TOL = {"a_rel": 0.03, "c_rel": 0.05, "mu_abs": 0.01}
 
 def _env() -> dict:
     env = dict(os.environ)
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    env["PYTHONPATH"] = str(PACKAGE_PARENT) + os.pathsep + env.get("PYTHONPATH", "")
     return env
 
 
@@ -64,10 +68,10 @@ def fit(root: pathlib.Path | None, out: pathlib.Path, extra: list[str]) -> tuple
     if root is not None:
         args.append(f"data.root={root}")
     t0 = time.perf_counter()
-    proc = subprocess.run(args, cwd=REPO, env=_env(), capture_output=True, text=True)
+    proc = subprocess.run(args, cwd=out.parent, env=_env(), capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
-        sys.exit(f"bench_fit: airr-fit failed ({proc.returncode}): {proc.stderr.strip().splitlines()[-1:]}")
+        sys.exit(f"{PROG}: airr-fit failed ({proc.returncode}): {proc.stderr.strip().splitlines()[-1:]}")
     return wall, json.loads((out / "results.json").read_text())
 
 
@@ -101,21 +105,24 @@ def report(name: str, wall: float, cmp: dict, res: dict) -> None:
         print(f"  model {name!r} at (deg/mm) {', '.join(where)}")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> None:
+    """Runs the fits and prints the figures; ``argv`` defaults to ``sys.argv[1:]``."""
+    from airr.fit.data import bundled_dataset_root
+
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     ap.add_argument("--synth", action="store_true", help="also fit a fresh airr-synth dataset (other truth)")
     ap.add_argument("--mtf", default="surrogate", choices=["surrogate", "exact"])
     ap.add_argument("--model", default="rendered", choices=["rendered", "analytic", "auto"])
     ap.add_argument("--weak", action="store_true", help="with --synth: also the weakly identified truth")
     ap.add_argument("--record", help="write the figures to this JSON file")
     ap.add_argument("overrides", nargs="*", help="extra airr-fit overrides (after --)")
-    ns = ap.parse_args()
+    ns = ap.parse_args(argv)
     extra = [f"mtf={ns.mtf}", f"model={ns.model}", *ns.overrides]
     figures = {"date": time.strftime("%Y-%m-%dT%H:%M:%S"), "cpu_count": os.cpu_count(), "mtf": ns.mtf,
                "model": ns.model, "overrides": ns.overrides, "runs": {}}
-    with tempfile.TemporaryDirectory(prefix="bench_fit_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="airr_default_fit_") as tmp:
         tmp = pathlib.Path(tmp)
-        truth = yaml.safe_load((REPO / "data" / "synthetic" / "ground_truth.yaml").read_text())
+        truth = yaml.safe_load((bundled_dataset_root() / "ground_truth.yaml").read_text())
         load0 = os.getloadavg()[0]
         wall, res = fit(None, tmp / "bundled", extra)
         cmp = compare(res, truth)
@@ -129,9 +136,9 @@ def main() -> None:
             t0 = time.perf_counter()
             syn = subprocess.run([sys.executable, "-m", "airr.synth", f"out={tmp / name}",
                                   f"truth_file={tmp / f'{name}.yaml'}", "seed=7"],
-                                 cwd=REPO, env=_env(), capture_output=True, text=True)
+                                 cwd=tmp, env=_env(), capture_output=True, text=True)
             if syn.returncode != 0:
-                sys.exit(f"bench_fit: airr-synth failed: {syn.stderr.strip().splitlines()[-1:]}")
+                sys.exit(f"{PROG}: airr-synth failed: {syn.stderr.strip().splitlines()[-1:]}")
             print(f"\n(airr-synth: {time.perf_counter() - t0:.0f} s)")
             load0 = os.getloadavg()[0]
             wall, res = fit(tmp / name, tmp / f"{name}_fit", extra)

@@ -7,7 +7,7 @@ term. This prints |AD - FD| / |FD| for a fixed image loss (MSE to a reference re
 central finite differences on the same seed, beside the lobe's reach and the display margin
 (render_midair warns when reach > margin).
 
-    python benchmarks/bench_display_edge.py [--spp 256]
+    python -m airr.bench.display_edge [--spp 256]
 """
 from __future__ import annotations
 
@@ -17,12 +17,15 @@ import time
 from airr.render.diagnostics import display_edge_gradient_check
 from airr.render.scene import SceneConfig
 
+PROG = "python -m airr.bench.display_edge"
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+
+def main(argv: list[str] | None = None) -> None:
+    """Prints the table; ``argv`` defaults to ``sys.argv[1:]``."""
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--spp", type=int, default=256)
     parser.add_argument("--floating-distance-mm", type=float, default=250.0)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     base = SceneConfig(image_size_mm=3.2, resolution=32, spp=args.spp, floating_distance_mm=args.floating_distance_mm)
     print(f"# gradient bias at the display edge: L = {base.floating_distance_mm:g} mm, R = {base.path_length_mm:g} mm, "
           f"K = {base.k_lobes:g}, {base.resolution}^2 px, {args.spp} spp")

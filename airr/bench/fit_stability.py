@@ -1,4 +1,4 @@
-"""Stability of the fit itself (issue 6): success rate of airr-fit's stages on synthetic datasets.
+"""Stability of the fit itself: success rate of airr-fit's stages on synthetic datasets.
 
 Unlike :mod:`airr.bench.stability` (a 1-D study of Eq. 6 with the analytic model), this runs
 airr-fit's own stages, configured by ``conf/fit.yaml`` (:func:`airr.bench.fitting.fit_config`),
@@ -10,7 +10,7 @@ datasets hold 0-degree captures at ``distances_mm`` (default 50, 150, 250 mm) an
 view. Everything else is airr-fit's default (iterations, control-variate rounds, optimiser
 and ``optim.gradient``), plus ``fit_overrides``.
 
-Success (:data:`airr.bench.fitting.TOLERANCES`, issue 5's acceptance): |a_hat/a - 1| <= 3 %,
+Success (:data:`airr.bench.fitting.TOLERANCES`, the acceptance tolerances): |a_hat/a - 1| <= 3 %,
 |c_hat/c - 1| <= 5 % and |mu_hat - mu| <= 0.01, all three. A fit that raises (e.g. no usable
 edge) is a failure, with the reason in ``note``.
 

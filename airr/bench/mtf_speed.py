@@ -1,6 +1,7 @@
-"""Speed of the MTF estimators (issue 4).
+"""Speed of the MTF estimators.
 
-Run: ``python benchmarks/mtf_speed.py``. Prints and writes ``data/benchmarks/mtf_speed.csv``.
+Run from the repository root: ``python -m airr.bench.mtf_speed``. Prints and writes
+``data/benchmarks/mtf_speed.csv`` (``--out``: another folder; relative to the current one).
 
 * exact: :func:`airr.slanted_edge_mtf` on 128 x 128 ROIs (five edges, noise std 0.01),
   median wall time per call over ``--repeats`` calls each (target: at most 3 ms).
@@ -12,7 +13,7 @@ Run: ``python benchmarks/mtf_speed.py``. Prints and writes ``data/benchmarks/mtf
 The machine's load average is printed too: other processes on a shared 2-core CPU inflate
 wall-time medians; the minimum and the process CPU time show the uncontended cost. On an
 oversubscribed machine torch's OpenMP threads spin-wait (CPU time = wall time, 20-50x the
-idle cost); ``OMP_WAIT_POLICY=PASSIVE python benchmarks/mtf_speed.py`` shows the figures
+idle cost); ``OMP_WAIT_POLICY=PASSIVE python -m airr.bench.mtf_speed`` shows the figures
 without that (the variable must be set before torch is imported).
 """
 from __future__ import annotations
@@ -21,16 +22,14 @@ import argparse
 import csv
 import os
 import pathlib
-import sys
 import time
 
 import numpy as np
 import torch
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from airr.mtf import edge_image, slanted_edge_mtf, surrogate_mtf
 
-from airr.mtf import edge_image, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+PROG = "python -m airr.bench.mtf_speed"
 
 
 def _times(fn, repeats: int, warmup: int = 3) -> tuple[np.ndarray, np.ndarray]:
@@ -47,9 +46,9 @@ def _times(fn, repeats: int, warmup: int = 3) -> tuple[np.ndarray, np.ndarray]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=200)
-    ap.add_argument("--out", default=str(ROOT / "data" / "benchmarks"))
+    ap.add_argument("--out", default="data/benchmarks", help="folder for mtf_speed.csv (default: data/benchmarks)")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

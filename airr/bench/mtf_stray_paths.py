@@ -1,7 +1,8 @@
 """What the stray paths do to the MTF of notebook 3's scenes, with measured noise floors.
 
-Run: ``OMP_WAIT_POLICY=PASSIVE python benchmarks/mtf_stray_paths.py`` (the committed
-``data/benchmarks/mtf_stray_paths.csv``; 13 minutes on 2 cores shared with other jobs).
+Run from the repository root: ``OMP_WAIT_POLICY=PASSIVE python -m airr.bench.mtf_stray_paths``
+(the committed ``data/benchmarks/mtf_stray_paths.csv``; 13 minutes on 2 cores shared with
+other jobs; ``--out``: another folder, relative to the current one).
 ``--scenes 0,1,2`` runs every scene of ``conf/notebooks/full.yaml``; the default is the oblique
 one (index 2), the only one where the other beam-splitter branch carries light (19 % of the
 luminance ratio at 30 degrees; at 0 degrees under 0.2 %, within the stray render's noise,
@@ -28,17 +29,15 @@ from __future__ import annotations
 import argparse
 import csv
 import pathlib
-import sys
 import time
 
 import numpy as np
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from airr._resources import CONF_DIR
+from airr.render.scene import config_from_mapping
+from airr.render.stray import stray_path_effect, surface_reflection_effect
 
-from airr.render.scene import config_from_mapping  # noqa: E402
-from airr.render.stray import stray_path_effect, surface_reflection_effect  # noqa: E402
-from airr.synth import CONF_DIR  # noqa: E402
+PROG = "python -m airr.bench.mtf_stray_paths"
 
 
 def row_of(scene_name: str, e) -> dict:
@@ -51,8 +50,8 @@ def row_of(scene_name: str, e) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(ROOT / "data" / "benchmarks"))
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="data/benchmarks", help="folder for mtf_stray_paths.csv (default: data/benchmarks)")
     ap.add_argument("--spp", type=int, default=256, help="image-forming renders of the surface term")
     ap.add_argument("--ghost-spp", type=int, default=512)
     ap.add_argument("--ghost-seeds", type=int, default=4)

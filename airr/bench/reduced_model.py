@@ -1,9 +1,7 @@
 """Timing (and, with --accuracy, sampling error) of the reduced model at the default scene.
 
-Run from the repository root:
-
-    python benchmarks/bench_reduced.py              # forward, forward+backward (128x128)
-    python benchmarks/bench_reduced.py --accuracy   # error of the automatic oversampling
+    python -m airr.bench.reduced_model              # forward, forward+backward (128x128)
+    python -m airr.bench.reduced_model --accuracy   # error of the automatic oversampling
 
 Prints the figures; nothing is asserted (tests/reduced does that).
 """
@@ -18,6 +16,8 @@ import torch
 
 from airr.reduced import auto_oversample, psf_reach_mm, render_midair_analytic
 from airr.render.scene import SceneConfig
+
+PROG = "python -m airr.bench.reduced_model"
 
 
 def _best_of(fn, repeats: int) -> tuple[float, float]:
@@ -93,12 +93,13 @@ def bench_accuracy() -> None:
         print(f"  {name:24s} float32 vs float64 (auto): max {float((img32 - img64).abs().max() / img64.max()):.1e}")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> None:
+    """Prints the figures; ``argv`` defaults to ``sys.argv[1:]``."""
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--accuracy", action="store_true", help="also print the sampling error")
     parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)
     bench_timing(args.repeats)

@@ -1,12 +1,12 @@
 """Renderer speed and memory: primal render, gradient pass, peak memory.
 
-    python benchmarks/bench_render.py [--resolution 128] [--spp 64] [--repeats 5]
+    python -m airr.bench.render_speed [--resolution 128] [--spp 64] [--repeats 5]
 
 Prints, after warm-up (kernel compilation excluded), the median primal render time, the
 median time of a gradient pass (forward with the AD graph + backward to a, c_mm, mu) and
 its ratio to the primal, and the process's peak resident memory after the primal and after
-the gradient passes. Targets (issue 3, 128 x 128 at 64 spp on the 2-core CPU): primal
-< 0.3 s, gradient pass <= 3x the primal.
+the gradient passes. Targets (128 x 128 at 64 spp on a 2-core CPU): primal < 0.3 s,
+gradient pass <= 3x the primal.
 """
 from __future__ import annotations
 
@@ -19,19 +19,22 @@ import torch
 
 import airr
 
+PROG = "python -m airr.bench.render_speed"
+
 
 def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> None:
+    """Prints the figures; ``argv`` defaults to ``sys.argv[1:]``."""
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", type=int, default=128)
     parser.add_argument("--spp", type=int, default=64)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--angle", type=float, default=0.0)
     parser.add_argument("--floating-distance-mm", type=float, default=100.0)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     scene = airr.SceneConfig(
         resolution=args.resolution,
         spp=args.spp,

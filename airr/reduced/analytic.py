@@ -32,7 +32,7 @@ The default ``oversample=None`` picks the largest oversampling in [2, 8] whose g
 within :data:`AUTO_GRID_CELLS` cells per side: a wide (diffraction) PSF needs a wide
 padding but little oversampling, a sharp one the reverse, at about the same cost. Measured
 error, max |error| / max of the image against oversample 8 (default scene) or 16 (others),
-float64 (``python benchmarks/bench_reduced.py --accuracy``; float32 adds < 7e-7):
+float64 (``python -m airr.bench.reduced_model --accuracy``; float32 adds < 7e-7):
 
 =====================================  =====  ========  ======  ======
 case (default scene otherwise)         auto   auto err  os 1    os 2

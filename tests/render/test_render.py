@@ -234,7 +234,7 @@ def test_display_edge_biases_gradients_and_default_scene_stays_clear():
     """The display edge is a discontinuity reparameterised sampling does not differentiate.
 
     With a small display and a wide lobe the attached gradient misses the light that the
-    lobe carries past the edge (benchmarks/bench_display_edge.py: 12% to 95% where
+    lobe carries past the edge (python -m airr.bench.display_edge: 12% to 95% where
     render_midair warns, at most 2% where it does not); in the default display (120 mm) the
     same lobe stays inside and the gradient is right.
     """
