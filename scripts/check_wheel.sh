@@ -6,7 +6,8 @@
 #      site packages (torch, mitsuba and the rest need no download),
 #   4. from a folder outside the checkout: imports airr from the venv (not the checkout or an
 #      editable install), renders a 16 x 16 px, 4-spp mid-air image (the bundled ray-shift
-#      tables), reads the bundled dataset, and runs airr-fit --help and airr-synth --help.
+#      tables), reads the bundled dataset, runs airr-fit --help, and airr-synth on a 16 x 16 px,
+#      4-spp, one-distance dataset from its default truth file (conf/truth/default.yaml).
 # Usage: bash scripts/check_wheel.sh   (about a minute; CI runs it from .ci/run)
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
@@ -18,8 +19,12 @@ t0=$SECONDS
 mkdir -p "$work/src" "$work/dist" "$work/run"
 tar -C "$repo" --exclude=./.git --exclude=./build --exclude='*.egg-info' --exclude=./test-artifacts \
     --exclude=./outputs --exclude=./multirun --exclude=__pycache__ -cf - . | tar -C "$work/src" -xf -
-# --no-build-isolation: build with this machine's setuptools (>= 64), no download
-python3 -m pip wheel -q --no-deps --no-build-isolation "$work/src" -w "$work/dist"
+# Build with this machine's setuptools where it can make wheels by itself (>= 70.1), with no
+# download; else let pip fetch a build environment (pyproject.toml's build-system).
+isolation="--no-build-isolation"
+python3 -c 'import setuptools, sys; sys.exit(tuple(map(int, setuptools.__version__.split(".")[:2])) < (70, 1))' \
+    2>/dev/null || isolation=""
+python3 -m pip wheel -q --no-deps $isolation "$work/src" -w "$work/dist"
 wheel="$(ls "$work"/dist/airr-*.whl)"
 echo "check_wheel: built $(basename "$wheel")"
 
@@ -64,5 +69,7 @@ print(f"check_wheel: airr from {where.parent}; rendered 16^2 px at 4 spp (mean {
 EOF
 "$work/venv/bin/airr-fit" --help > "$work/fit_help.txt"
 grep -q "airr-fit" "$work/fit_help.txt" || { echo "check_wheel: airr-fit --help printed no usage"; exit 1; }
-"$work/venv/bin/airr-synth" --help > /dev/null
-echo "check_wheel: airr-fit --help and airr-synth --help ran from $work/run; passed in $((SECONDS - t0)) s"
+"$work/venv/bin/airr-synth" out=ds spp=4 texture_resolution=256 scene.resolution=16 'distances_mm=[50]' \
+    'angles_deg=[0]' > "$work/synth.txt"
+test -f ds/manifest.yaml || { echo "check_wheel: airr-synth wrote no dataset"; cat "$work/synth.txt"; exit 1; }
+echo "check_wheel: airr-fit --help and a tiny airr-synth ran from $work/run; passed in $((SECONDS - t0)) s"
