@@ -38,6 +38,7 @@ PARAM_COLUMNS = (
 #: The renderer's terms a fit takes as ``model.<name>=`` overrides.
 _TERMS = ("k_lobes", "stray_paths", "effective_area", "angle_dependent_shift", "diffraction", "ray_shift")
 
+
 @dataclass
 class ParamErrorConfig:
     """``bench.param_error`` (``conf/bench/*.yaml``)."""

@@ -42,8 +42,8 @@ __all__ = ["CONF_DIR", "FitAbort", "main", "run"]
 
 log = logging.getLogger("airr.fit")
 
-#: The config tree (``conf/`` at the root of the source tree).
-from airr._resources import CONF_DIR  # noqa: E402  (the checkout's conf/, or the installed copy)
+#: The config tree: the checkout's ``conf/``, or an installed package's copy (airr._resources).
+from airr._resources import CONF_DIR  # noqa: E402
 APP = "airr-fit"
 
 
