@@ -133,6 +133,7 @@ def _fake_rows():
     return rows
 
 
+@pytest.mark.slow
 def test_plot_fit_stability_writes_a_png_from_rows(tmp_path):
     from airr.bench.charts import _normalised_error, plot_fit_stability
 

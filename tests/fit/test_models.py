@@ -93,6 +93,7 @@ def test_model_resolution_sets_the_fit_grid():
         assert _render(problem, 0.0, 50.0, 1200.0, 0.5, 0.8).shape == (32, 32)
 
 
+@pytest.mark.slow
 def test_a_scene_change_reaches_the_fit_scene():
     problem = _problem([*TINY, "scene.source_texture_resolution=1024", "scene.dark_level=0.2"])
     assert problem.scene.source_texture_resolution == 1024 and problem.scene.dark_level == 0.2
@@ -180,6 +181,7 @@ def test_model_analytic_records_and_logs_the_oblique_fallback(analytic_run):
     assert "uses the renderer with the same knobs" in log
 
 
+@pytest.mark.slow
 def test_the_fit_blurs_its_source_edge_and_puts_the_blur_mtf_on_the_targets(bundled_default):
     """render.edge_blur_mm: the fit's scene shows the edge blurred by sigma and every target
     curve is the capture's times exp(-2 pi^2 (sigma cos theta)^2 f^2); 0 turns both off."""
