@@ -1,31 +1,44 @@
 """Differentiable slanted-edge MTF (torch): the exact estimator with gradients to the pixels.
 
-The edge geometry (orientation, fitted edge, bins, window) does not depend differentiably on
-the pixels, so it is computed detached by :func:`airr.mtf.geometry.fit_edge_geometry` (the
-exact estimator's own fit) or supplied by the caller. Everything after it is linear in the
-pixels up to the final magnitude: scatter-add into the normal-distance bins, interpolation
-of empty bins, central difference, window, a DFT at any frequencies, normalisation by the
-DC value and the exact derivative and bin-width corrections. On the same image and geometry
-it reproduces :func:`airr.mtf.slanted_edge_mtf` to rounding (the same bins, empty-bin
-interpolation, in-bin phase correction, window and spectral corrections).
+Without a supplied geometry the surrogate fits each ROI's edge itself, in torch, batched and on
+the image's device (:mod:`airr.mtf._torch_geometry`): the exact estimator's fit step for step
+(orientation, polarity, a coarse edge at the peak of the Gaussian-smoothed row derivative, two
+Hann-weighted centroid passes per row with a weighted, outlier-rejecting line fit, 4x
+oversampled bins, noise estimate and LSF window), so it reproduces
+:func:`airr.mtf.slanted_edge_mtf` to rounding without calling it. With a supplied geometry (an
+:class:`EdgeGeometry`, an :class:`MTFResult` or a previous :class:`SurrogateMTF`) it uses that
+one, as a fit does with the capture's own geometry.
+
+**Gradients.** The geometry is detached: the fit reads ``image.detach()`` and the MTF is
+differentiated at the fitted geometry held fixed. What the pixels reach through the geometry
+is piecewise constant (which bin each pixel falls in, the window's extent) or a small smooth
+term (the fitted edge moves the in-bin phase correction and the window centre); the MTF of a
+fixed estimator is what a loss on an MTF needs, and the same geometry reused every step keeps
+an optimisation's objective fixed. Everything after the geometry is linear in the pixels up to
+the final magnitude: scatter-add into the normal-distance bins, interpolation of empty bins,
+in-bin phase correction, central difference, window, a DFT at any frequencies, normalisation
+by the DC value and the exact derivative and bin-width corrections.
 """
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+import types
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
 from torch import nn
 
-from airr.mtf._common import check_oversampling, check_pixel_pitch, check_roi_array, check_roi_shape
-from airr.mtf.geometry import EdgeGeometry, bin_plan, fit_edge_geometry, lsf_window
+from airr.mtf._common import check_oversampling, check_pixel_pitch, check_roi_shape
+from airr.mtf._torch_geometry import EdgeFit, SpectralPlan, fit_edge_plan, plan_from_arrays
+from airr.mtf.geometry import EdgeGeometry, bin_plan, lsf_window
 from airr.mtf.slanted_edge import MTFResult, default_frequencies_px
 
 __all__ = ["SurrogateMTF", "surrogate_mtf", "SurrogateMTFModule"]
 
 _API = "airr.surrogate_mtf()"
+_WINDOWS = ("auto", "none", "hann")
 
 
 @dataclass
@@ -38,12 +51,23 @@ class SurrogateMTF:
         mtf: ``(K,)`` for an ``(H, W)`` image or ``(B, K)`` for ``(B, H, W)``; carries the
             autograd graph back to the pixels.
         geometry: the :class:`EdgeGeometry` used (a tuple of ``B`` of them for a batch); pass
-            it back as ``geometry=`` to skip the fit on the next call.
+            it (or this result) back as ``geometry=`` to skip the fit on the next call. After
+            the surrogate's own fit it is read from the device on first access.
     """
 
     frequencies: torch.Tensor
     mtf: torch.Tensor
-    geometry: EdgeGeometry | tuple[EdgeGeometry, ...]
+    _geometry: EdgeGeometry | tuple[EdgeGeometry, ...] | None = field(default=None, repr=False)
+    _lazy: Callable[[], EdgeGeometry | tuple[EdgeGeometry, ...]] | None = field(default=None, repr=False,
+                                                                                compare=False)
+    _plan: SpectralPlan | None = field(default=None, repr=False, compare=False)
+    _shape: tuple[int, int] = field(default=(0, 0), repr=False, compare=False)
+
+    @property
+    def geometry(self) -> EdgeGeometry | tuple[EdgeGeometry, ...]:
+        if self._geometry is None and self._lazy is not None:
+            self._geometry, self._lazy = self._lazy(), None
+        return self._geometry
 
     def mean_mtf(self, f_max: float) -> torch.Tensor:
         """Differentiable mean MTF over ``0 <= f <= f_max`` (trapezoidal rule on ``frequencies``).
@@ -92,58 +116,36 @@ def _as_geometries(api: str, geometry, batch: int, shape: tuple[int, int]) -> tu
     return geoms
 
 
-class _Plan:
-    """Batched gather/scatter indices of a tuple of geometries (padded to a common length)."""
-
-    def __init__(self, geoms: tuple[EdgeGeometry, ...], device: torch.device, dtype: torch.dtype):
-        n = max(g.n_bins for g in geoms)
-        idx, cnt, left, right, wl, win, shf, trans = [], [], [], [], [], [], [], []
-        for i, g in enumerate(geoms):
-            p = bin_plan(g)
-            off = i * n
-            idx.append(p.index + off)
-            c = np.ones(n)
-            c[: g.n_bins] = np.maximum(p.counts, 1)
-            cnt.append(c)
-            lf = np.arange(n) + off
-            rt = np.arange(n) + off
-            w = np.ones(n)
-            lf[: g.n_bins] = p.fill_left + off
-            rt[: g.n_bins] = p.fill_right + off
-            w[: g.n_bins] = p.fill_weight
-            left.append(lf)
-            right.append(rt)
-            wl.append(w)
-            ww = np.zeros(n - 2)
-            ww[: g.n_bins - 2] = lsf_window(g)
-            win.append(ww)
-            sh = np.zeros(n - 2)
-            sh[: g.n_bins - 2] = p.slope_shift[1:-1]
-            shf.append(sh)
-            trans.append(g.transposed)
-        self.n_bins = n
-        self.transposed = trans
-        self.index = torch.as_tensor(np.concatenate(idx), device=device)
-        self.counts = torch.as_tensor(np.stack(cnt), device=device, dtype=dtype)
-        self.left = torch.as_tensor(np.concatenate(left), device=device)
-        self.right = torch.as_tensor(np.concatenate(right), device=device)
-        self.wl = torch.as_tensor(np.concatenate(wl), device=device, dtype=dtype)
-        self.window = torch.as_tensor(np.stack(win), device=device, dtype=dtype)
-        self.shift = torch.as_tensor(np.stack(shf), device=device, dtype=dtype)
-        self.box = torch.as_tensor([bin_plan(g).box_px for g in geoms], device=device, dtype=dtype)
+def _numpy_plan(geoms: tuple[EdgeGeometry, ...], device: torch.device) -> SpectralPlan:
+    """The :class:`SpectralPlan` of supplied geometries (their NumPy bin plans, cached)."""
+    n = max(g.n_bins for g in geoms)
+    items = []
+    for g in geoms:
+        p = bin_plan(g)
+        idx = p.index
+        if g.transposed:  # the plan indexes the analysed (W, H) frame; the spectrum reads (H, W)
+            idx = idx.reshape(g.shape[1], g.shape[0]).T.ravel()
+        items.append(dict(  # (the plan's arrays are read-only: copies)
+            index=torch.from_numpy(np.array(idx)), counts=torch.from_numpy(np.array(p.counts)),
+            left=torch.from_numpy(np.array(p.fill_left)), right=torch.from_numpy(np.array(p.fill_right)),
+            weight_left=torch.from_numpy(np.array(p.fill_weight)),
+            shift=torch.from_numpy(np.array(p.slope_shift[1:-1])), window=torch.from_numpy(lsf_window(g)),
+            box_px=p.box_px, n_b=g.n_bins,
+        ))
+    return plan_from_arrays(items, n, geoms[0].bin_px, device)
 
 
-_PLAN_CACHE: dict[tuple, _Plan] = {}
+_PLAN_CACHE: dict[tuple, SpectralPlan] = {}
 
 
-def _plan_for(geoms: tuple[EdgeGeometry, ...], device: torch.device, dtype: torch.dtype) -> _Plan:
-    """Cached :class:`_Plan` (an optimisation loop calls with the same geometry every step)."""
-    key = (geoms, str(device), dtype)
+def _plan_for(geoms: tuple[EdgeGeometry, ...], device: torch.device) -> SpectralPlan:
+    """Cached plan of supplied geometries (an optimisation loop calls with the same one every step)."""
+    key = (geoms, str(device))
     plan = _PLAN_CACHE.get(key)
     if plan is None:
         if len(_PLAN_CACHE) >= 16:
             _PLAN_CACHE.pop(next(iter(_PLAN_CACHE)))
-        plan = _PLAN_CACHE[key] = _Plan(geoms, device, dtype)
+        plan = _PLAN_CACHE[key] = _numpy_plan(geoms, device)
     return plan
 
 
@@ -165,6 +167,68 @@ def _dft_basis(f_px: torch.Tensor, n: int, bin_px: float) -> tuple[torch.Tensor,
             _BASIS_CACHE.pop(next(iter(_BASIS_CACHE)))
         hit = _BASIS_CACHE[key] = (torch.cos(phase), torch.sin(phase))
     return hit
+
+
+
+def _reusable_plan(geometry, batch: int, shape: tuple[int, int], device: torch.device) -> SpectralPlan | None:
+    """The plan a previous :class:`SurrogateMTF` carries, if it fits this batch (else None)."""
+    if not isinstance(geometry, SurrogateMTF) or geometry._plan is None or geometry._shape != tuple(shape):
+        return None
+    plan = geometry._plan
+    if plan.batch == 1 and batch > 1:
+        plan = plan.repeat(batch)
+    if plan.batch != batch:
+        return None
+    if plan.index.device != device:
+        plan = SpectralPlan(**{k: (v.to(device) if isinstance(v, torch.Tensor) else v)
+                               for k, v in vars(plan).items()})
+    return plan
+
+
+def _check_fit_settings(oversampling: int, fit_order: int, window: str) -> int:
+    oversampling = check_oversampling(_API, oversampling)
+    if isinstance(fit_order, bool) or not isinstance(fit_order, (int, np.integer)) or not 1 <= fit_order <= 5:
+        raise ValueError(f"{_API}: fit_order must be an integer from 1 to 5; got {fit_order!r}.")
+    if not isinstance(window, str) or window not in _WINDOWS:
+        raise ValueError(f"{_API}: unknown window {window!r}; allowed: {', '.join(_WINDOWS)}.")
+    return oversampling
+
+
+def _default_grid(plan: SpectralPlan) -> np.ndarray:
+    """The exact estimator's frequency grid (cycles/px) for the plan's first item."""
+    first = types.SimpleNamespace(n_bins=int(plan.item_bins[0]), oversampling=round(1.0 / plan.bin_px),
+                                  bin_px=plan.bin_px)  # what default_frequencies_px reads of a geometry
+    return default_frequencies_px(first)
+
+
+def _spectrum(x: torch.Tensor, plan: SpectralPlan, f_px: torch.Tensor) -> torch.Tensor:
+    """``(B, K)`` MTF of the ``(B, H, W)`` pixels ``x`` through ``plan`` (differentiable in ``x``)."""
+    b = x.shape[0]
+    dt, dev = x.dtype, x.device
+    n = plan.n_bins
+    bin_px = plan.bin_px
+    sums = torch.zeros(b * n, device=dev, dtype=dt).index_add(0, plan.index, x.reshape(-1))
+    raw = sums.view(b, n) / plan.counts.to(dt)
+    rawf = raw.reshape(-1)
+    wl = plan.weight_left.to(dt)
+    filled = (wl * rawf[plan.left] + (1.0 - wl) * rawf[plan.right]).view(b, n)
+    # first-order move of each bin mean from its mean sample position to the bin centre
+    inner = filled[:, 1:-1] + plan.shift.to(dt) * (filled[:, 2:] - filled[:, :-2])
+    esf = torch.cat([filled[:, :1], inner, filled[:, -1:]], dim=1)
+    lsf = 0.5 * (esf[:, 2:] - esf[:, :-2]) * plan.window.to(dt)  # (B, N-2)
+    # DFT at arbitrary frequencies; |.| does not depend on each item's origin.
+    cos_b, sin_b = _dft_basis(f_px, n - 2, bin_px)
+    re = lsf @ cos_b
+    im = lsf @ sin_b
+    mag = torch.sqrt(torch.clamp(re * re + im * im, min=torch.finfo(dt).tiny))
+    dc = lsf.sum(dim=1, keepdim=True).abs()
+    if not bool((dc > 0).all()):
+        raise ValueError(
+            f"{_API}: no edge step inside the geometry's window (the LSF sums to 0); is the image constant, "
+            "or the geometry fitted on a different scene?"
+        )
+    corr = torch.sinc(2.0 * f_px * bin_px)[None, :] * torch.sinc(f_px[None, :] * plan.box_px.to(dt)[:, None])
+    return mag / dc / corr
 
 
 def surrogate_mtf(
@@ -189,19 +253,21 @@ def surrogate_mtf(
             estimator's grid (0 to 1 cycle/pixel, step 1/256 cycle/pixel for ROIs up to
             256 px) of the first image's geometry.
         geometry: a previous fit to reuse, as an :class:`EdgeGeometry` (one for all, or one
-            per batch item), an :class:`MTFResult` or a :class:`SurrogateMTF`. Default: fit
-            each image, detached, with the exact estimator's method.
+            per batch item), an :class:`MTFResult` or a :class:`SurrogateMTF` (whose sampling
+            plan is then reused as it is). Default: fit each image in torch, detached, with
+            the exact estimator's method (module docstring).
         oversampling, fit_order, window: as in :func:`airr.mtf.slanted_edge_mtf` (used only
             when ``geometry`` is None).
 
     Returns:
         :class:`SurrogateMTF` whose ``mtf`` is ``(K,)`` or ``(B, K)``, in the image's dtype
-        and on its device.
+        and on its device; differentiable in the pixels at the geometry held fixed.
 
     Raises:
         ValueError: for a non-tensor, a non-floating dtype, a shape other than 2-D or 3-D,
-            NaN/Inf values, an ROI under 16 px, a non-positive pitch, frequencies out of
-            range, or a geometry of another shape; and what the exact fit raises.
+            NaN/Inf values, a constant image, an ROI under 16 px, a non-positive pitch, bad
+            ``oversampling``, ``fit_order`` or ``window``, frequencies out of range, a
+            geometry of another shape, or an image whose rows give no edge location.
     """
     if not isinstance(image, torch.Tensor):
         raise ValueError(f"{_API}: image must be a torch.Tensor (H, W) or (B, H, W); got {type(image).__name__}.")
@@ -211,37 +277,46 @@ def surrogate_mtf(
         raise ValueError(f"{_API}: image must be (H, W) or batched (B, H, W); got shape {tuple(image.shape)}.")
     pitch = check_pixel_pitch(_API, pixel_pitch)
     check_roi_shape(_API, tuple(image.shape))
+    oversampling = _check_fit_settings(oversampling, fit_order, window)
     batched = image.ndim == 3
     x = image if batched else image.unsqueeze(0)
     b, h, w = x.shape
     if b == 0:
         raise ValueError(f"{_API}: the batch is empty; got shape {tuple(image.shape)}.")
-
-    geoms = _as_geometries(_API, geometry, b, (h, w))
-    if geoms is not None and not bool(torch.isfinite(x.detach().sum())):
+    if not bool(torch.isfinite(x.detach().sum())):
         # one reduction instead of an elementwise pass: NaN or Inf anywhere makes the sum so
         bad = x.detach()
         raise ValueError(
             f"{_API}: image contains {int(torch.isnan(bad).sum())} NaN and {int(torch.isinf(bad).sum())} Inf "
             "values; all pixels must be finite."
         )
-    if geoms is None:
-        oversampling = check_oversampling(_API, oversampling)
-        # (check_roi_array refuses NaN/Inf, constant and tiny images with the exact's messages)
-        detached = x.detach().cpu().numpy()  # float64 per item in check_roi_array (NumPy, 1 thread)
-        geoms = tuple(
-            fit_edge_geometry(check_roi_array(_API, detached[i]), oversampling=oversampling,
-                              fit_order=fit_order, window=window)[0]
-            for i in range(b)
-        )
-    osamp = {g.oversampling for g in geoms}
-    if len(osamp) != 1:
-        raise ValueError(f"{_API}: the geometries mix oversampling factors {sorted(osamp)}; use one.")
-    bin_px = geoms[0].bin_px
-
     dev, dt = x.device, x.dtype
+
+    fit = None
+    geoms = None
+    plan = _reusable_plan(geometry, b, (h, w), dev)
+    if plan is None and geometry is not None:
+        geoms = _as_geometries(_API, geometry, b, (h, w))
+        osamp = {g.oversampling for g in geoms}
+        if len(osamp) != 1:
+            raise ValueError(f"{_API}: the geometries mix oversampling factors {sorted(osamp)}; use one.")
+        plan = _plan_for(geoms, dev)
+    elif plan is None:
+        flat = x.detach().reshape(b, -1)
+        const = flat.amax(1) == flat.amin(1)
+        if bool(const.any()):
+            i = int(torch.nonzero(const)[0, 0])
+            which = f"image {i} of the batch" if batched else "image"
+            raise ValueError(f"{_API}: {which} is constant (every pixel = {float(flat[i, 0])!r}); it has no edge.")
+        try:
+            fit = fit_edge_plan(x, oversampling=oversampling, fit_order=int(fit_order), window=window)
+        except ValueError as e:
+            raise ValueError(f"{_API}: {e}") from None
+        plan = fit.plan
+    bin_px = plan.bin_px
+
     if frequencies is None:
-        f_px = torch.as_tensor(default_frequencies_px(geoms[0]), device=dev, dtype=dt)
+        f_px = torch.as_tensor(_default_grid(plan), device=dev, dtype=dt)
         f_out = f_px / pitch
     else:
         f = torch.as_tensor(frequencies, device=dev, dtype=dt).reshape(-1)
@@ -256,36 +331,24 @@ def surrogate_mtf(
                 f"(0 to oversampling/2 cycles/px); got {float(f.min()):.6g} to {float(f.max()):.6g}."
             )
 
-    plan = _plan_for(geoms, dev, dt)
-    # Analysed frame: near-horizontal edges are transposed (per item).
-    if any(plan.transposed):
-        x = torch.stack([xi.transpose(0, 1) if t else xi for xi, t in zip(x, plan.transposed)])
-    flat = x.reshape(-1)
-    n = plan.n_bins
-    sums = torch.zeros(b * n, device=dev, dtype=dt).index_add(0, plan.index, flat)
-    raw = sums.view(b, n) / plan.counts
-    rawf = raw.reshape(-1)
-    filled = (plan.wl * rawf[plan.left] + (1.0 - plan.wl) * rawf[plan.right]).view(b, n)
-    # first-order move of each bin mean from its mean sample position to the bin centre
-    inner = filled[:, 1:-1] + plan.shift * (filled[:, 2:] - filled[:, :-2])
-    esf = torch.cat([filled[:, :1], inner, filled[:, -1:]], dim=1)
-    lsf = 0.5 * (esf[:, 2:] - esf[:, :-2]) * plan.window  # (B, N-2)
-    # DFT at arbitrary frequencies; |.| does not depend on each item's origin.
-    cos_b, sin_b = _dft_basis(f_px, n - 2, bin_px)
-    re = lsf @ cos_b
-    im = lsf @ sin_b
-    mag = torch.sqrt(torch.clamp(re * re + im * im, min=torch.finfo(dt).tiny))
-    dc = lsf.sum(dim=1, keepdim=True).abs()
-    if not bool((dc > 0).all()):
-        raise ValueError(
-            f"{_API}: no edge step inside the geometry's window (the LSF sums to 0); is the image constant, "
-            "or the geometry fitted on a different scene?"
-        )
-    corr = torch.sinc(2.0 * f_px * bin_px)[None, :] * torch.sinc(f_px[None, :] * plan.box[:, None])
-    mtf = mag / dc / corr
+    mtf = _spectrum(x, plan, f_px)
     if not batched:
         mtf = mtf[0]
-    return SurrogateMTF(frequencies=f_out, mtf=mtf, geometry=geoms if batched else geoms[0])
+    if geoms is not None:
+        known, lazy = (geoms if batched else geoms[0]), None
+    elif fit is not None:
+        known, lazy = None, (fit.geometries if batched else (lambda: fit.geometries()[0]))
+    else:  # the plan of a previous result, reused
+        known, lazy = None, (lambda: _per_item(geometry.geometry, b, batched))
+    return SurrogateMTF(frequencies=f_out, mtf=mtf, _geometry=known, _lazy=lazy, _plan=plan, _shape=(h, w))
+
+
+def _per_item(geometry, batch: int, batched: bool):
+    """A previous result's geometry as this call's: one per item of ``batch`` (or one)."""
+    geoms = (geometry,) if isinstance(geometry, EdgeGeometry) else tuple(geometry)
+    if len(geoms) == 1:
+        geoms = geoms * batch
+    return geoms if batched else geoms[0]
 
 
 class SurrogateMTFModule(nn.Module):
@@ -295,7 +358,7 @@ class SurrogateMTFModule(nn.Module):
         pixel_pitch: see :func:`surrogate_mtf`.
         frequencies: ``(K,)`` fixed frequency grid (cycles per unit of the pitch), or None.
         geometry: fixed geometry (e.g. an :class:`MTFResult` of the target), or None to fit
-            every call.
+            every call (in torch, detached).
     """
 
     def __init__(self, pixel_pitch: float = 1.0, frequencies: torch.Tensor | None = None,

@@ -1,0 +1,651 @@
+"""The slanted-edge geometry of :mod:`airr.mtf.geometry`, batched in torch (the surrogate's own fit).
+
+:func:`fit_edge_plan` runs the exact estimator's fit (:func:`airr.mtf.geometry.fit_edge_geometry`)
+step for step on a ``(B, H, W)`` batch without leaving torch, on the batch's device: orientation
+from the gradient energies, polarity, a coarse per-row edge at the peak of the Gaussian-smoothed
+row derivative (kornia's kernel) with a robust line through it, the centroid window sized from
+a coarse ESF, two passes of a Hann-weighted centroid of the row derivative with a weighted,
+outlier-rejecting polynomial fit, the 4x oversampled bins (counts, empty-bin interpolation,
+in-bin phase correction, equivalent box width), the noise estimate and the LSF window (its
+smoothing by kornia's :func:`~kornia.filters.gaussian_blur2d`). On the same image it gives the
+exact fit's geometry to rounding, so the surrogate's MTF matches the exact estimator's.
+
+The geometry is **detached**: it is computed from ``image.detach()`` in float64, and the
+surrogate's MTF is differentiated at a fixed geometry (see :mod:`airr.mtf.surrogate`).
+
+Frame and conventions: those of :mod:`airr.mtf.geometry` (the "analysed frame", where a
+near-horizontal edge is transposed so that the edge crosses every row).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import kornia
+import torch
+import torch.nn.functional as F
+
+from airr.mtf.geometry import EdgeGeometry
+
+__all__ = ["SpectralPlan", "EdgeFit", "fit_edge_plan", "plan_from_arrays"]
+
+_F64 = torch.float64
+_COARSE_SIGMA_PX = 1.5  # the exact fit's pre-smoothing (cv2.GaussianBlur, sigma 1.5, replicate border)
+_COARSE_KSIZE = 13  # OpenCV's kernel size for that sigma on float images: round(8 sigma + 1) | 1
+
+
+# ---------------------------------------------------------------------------------------------
+# The sampling plan the differentiable spectrum consumes
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SpectralPlan:
+    """Batched bins, empty-bin fill, phase correction and window of ``B`` ROIs (padded to ``N`` bins).
+
+    Attributes:
+        n_bins: ``N``, the common (padded) number of ESF bins per item.
+        bin_px: bin width along the normal, pixels.
+        index: ``(B*H*W,)`` flat bin (``b * N + bin``) of every pixel, in the image's own layout
+            (row-major, not transposed).
+        counts: ``(B, N)`` pixels per bin, at least 1 (float64).
+        left, right: ``(B*N,)`` flat bins an empty bin interpolates between.
+        weight_left: ``(B*N,)`` weight of ``left`` (float64).
+        shift: ``(B, N - 2)`` in-bin phase correction of the inner bins (0 past each item's end).
+        window: ``(B, N - 2)`` LSF window at the LSF samples (0 past each item's end).
+        box_px: ``(B,)`` width of the equivalent box of the in-bin phase spread, pixels.
+        item_bins: ``(B,)`` each item's own number of bins (int64).
+    """
+
+    n_bins: int
+    bin_px: float
+    index: torch.Tensor
+    counts: torch.Tensor
+    left: torch.Tensor
+    right: torch.Tensor
+    weight_left: torch.Tensor
+    shift: torch.Tensor
+    window: torch.Tensor
+    box_px: torch.Tensor
+    item_bins: torch.Tensor
+
+    @property
+    def batch(self) -> int:
+        return int(self.counts.shape[0])
+
+    def repeat(self, batch: int) -> "SpectralPlan":
+        """The plan of a one-item batch, repeated for ``batch`` items (one geometry for all)."""
+        if self.batch != 1:
+            raise ValueError(f"SpectralPlan.repeat(): only a one-item plan repeats; this one has {self.batch}.")
+        n = self.n_bins
+        off = torch.arange(batch, device=self.index.device) * n
+        return SpectralPlan(
+            n, self.bin_px,
+            (self.index[None, :] + off[:, None]).reshape(-1),
+            self.counts.expand(batch, -1),
+            (self.left[None, :] + off[:, None]).reshape(-1),
+            (self.right[None, :] + off[:, None]).reshape(-1),
+            self.weight_left.repeat(batch),
+            self.shift.expand(batch, -1),
+            self.window.expand(batch, -1),
+            self.box_px.expand(batch),
+            self.item_bins.expand(batch),
+        )
+
+
+def plan_from_arrays(items: list[dict], n_bins: int, bin_px: float, device: torch.device) -> SpectralPlan:
+    """Assemble a :class:`SpectralPlan` from per-item tensors of each item's own length.
+
+    Each item dict holds ``index`` (``(H*W,)`` local bins in the image's layout), ``counts``,
+    ``left``, ``right``, ``weight_left`` (``(n_b,)``), ``shift`` and ``window`` (``(n_b - 2,)``),
+    ``box_px`` (scalar) and ``n_b``; shorter items are padded to ``n_bins`` with inert bins.
+    """
+    idx, cnt, lf, rt, wl, sh, win, box, nb = [], [], [], [], [], [], [], [], []
+    ar = torch.arange(n_bins, device=device)
+    for i, it in enumerate(items):
+        n_b = int(it["n_b"])
+        off = i * n_bins
+        idx.append(it["index"].to(device) + off)
+        c = torch.ones(n_bins, dtype=_F64, device=device)
+        c[:n_b] = it["counts"].to(device=device, dtype=_F64).clamp(min=1.0)
+        cnt.append(c)
+        left = ar.clone()
+        right = ar.clone()
+        w = torch.ones(n_bins, dtype=_F64, device=device)
+        left[:n_b] = it["left"].to(device)
+        right[:n_b] = it["right"].to(device)
+        w[:n_b] = it["weight_left"].to(device=device, dtype=_F64)
+        lf.append(left + off)
+        rt.append(right + off)
+        wl.append(w)
+        s = torch.zeros(n_bins - 2, dtype=_F64, device=device)
+        s[: n_b - 2] = it["shift"].to(device=device, dtype=_F64)
+        sh.append(s)
+        ww = torch.zeros(n_bins - 2, dtype=_F64, device=device)
+        ww[: n_b - 2] = it["window"].to(device=device, dtype=_F64)
+        win.append(ww)
+        box.append(torch.as_tensor(it["box_px"], dtype=_F64, device=device).reshape(()))
+        nb.append(n_b)
+    return SpectralPlan(
+        n_bins, bin_px, torch.cat(idx), torch.stack(cnt), torch.cat(lf), torch.cat(rt), torch.cat(wl),
+        torch.stack(sh), torch.stack(win), torch.stack(box), torch.as_tensor(nb, device=device),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The fit's result
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class EdgeFit:
+    """The torch fit of a batch: per-item geometry tensors and the :class:`SpectralPlan`.
+
+    Attributes (``(B,)`` float64 unless said; lengths in pixels of the ROI):
+        shape: ``(H, W)`` of every ROI as given.
+        oversampling: bins per pixel along the normal.
+        transposed: ``(B,)`` bool, near-horizontal edges (analysed on the transpose).
+        polarity: +1 dark to bright along the analysed frame's +x, else -1.
+        coefficients: ``(B, fit_order + 1)`` edge polynomial ``x_e(t)``.
+        row_center, row_scale: ``t = (r - row_center) / row_scale``.
+        bin_origin_px, window_center_px, noise_std: as in :class:`EdgeGeometry`.
+        window_flat_px, window_taper_px: ``(B, 2)`` (left, right).
+        plan: the sampling plan of the spectrum.
+    """
+
+    shape: tuple[int, int]
+    oversampling: int
+    transposed: torch.Tensor
+    polarity: torch.Tensor
+    coefficients: torch.Tensor
+    row_center: torch.Tensor
+    row_scale: torch.Tensor
+    bin_origin_px: torch.Tensor
+    window_center_px: torch.Tensor
+    window_flat_px: torch.Tensor
+    window_taper_px: torch.Tensor
+    noise_std: torch.Tensor
+    plan: SpectralPlan
+
+    def geometries(self) -> tuple[EdgeGeometry, ...]:
+        """The fit as one :class:`EdgeGeometry` per item (reads the values to the host)."""
+        vals = torch.cat([
+            self.transposed.to(_F64)[:, None], self.polarity[:, None], self.row_center[:, None],
+            self.row_scale[:, None], self.bin_origin_px[:, None], self.plan.item_bins.to(_F64)[:, None],
+            self.window_center_px[:, None], self.window_flat_px, self.window_taper_px, self.noise_std[:, None],
+            self.coefficients,
+        ], dim=1).cpu().tolist()
+        out = []
+        for v in vals:
+            out.append(EdgeGeometry(
+                shape=self.shape, transposed=bool(v[0]), polarity=float(v[1]), coefficients=tuple(v[12:]),
+                row_center=v[2], row_scale=v[3], oversampling=self.oversampling, bin_origin_px=v[4],
+                n_bins=int(v[5]), window_center_px=v[6], window_flat_px=(v[7], v[8]),
+                window_taper_px=(v[9], v[10]), noise_std=v[11],
+            ))
+        return tuple(out)
+
+
+# ---------------------------------------------------------------------------------------------
+# Batched helpers (each mirrors its NumPy counterpart in airr.mtf.geometry)
+# ---------------------------------------------------------------------------------------------
+
+
+def _take(a: torch.Tensor, i: torch.Tensor) -> torch.Tensor:
+    """``a[b, i[b, ...]]`` along the last axis."""
+    return torch.gather(a, -1, i)
+
+
+_TRANSFER_CACHE: dict[tuple, torch.Tensor] = {}
+
+
+def _fft_size(n: int) -> int:
+    """The least ``m >= n`` with no prime factor above 7 (fast FFT lengths: a factor 19 cost 10x)."""
+    m = n
+    while True:
+        k = m
+        for p in (2, 3, 5, 7):
+            while k % p == 0:
+                k //= p
+        if k == 1:
+            return m
+        m += 1
+
+
+def _smoothed_derivative_transfer(ny: int, nx: int, device: torch.device) -> torch.Tensor:
+    """``(ny, nx // 2 + 1)`` transfer of the coarse smoothing and the central row difference.
+
+    kornia's 13-tap Gaussian kernel (sigma 1.5 px: the kernel OpenCV builds for the exact fit),
+    centred (circularly) on sample 0, along both axes, times ``i sin(2 pi k / nx)``, the
+    transfer of ``(s[j + 1] - s[j - 1]) / 2``.
+    """
+    key = (ny, nx, str(device))
+    hit = _TRANSFER_CACHE.get(key)
+    if hit is None:
+        g = kornia.filters.get_gaussian_kernel1d(_COARSE_KSIZE, torch.tensor([[_COARSE_SIGMA_PX]], dtype=_F64))[0]
+        r = _COARSE_KSIZE // 2
+        gy = torch.roll(F.pad(g, (0, ny - g.numel())), -r)
+        gx = torch.roll(F.pad(g, (0, nx - g.numel())), -r)
+        tx = torch.fft.rfft(gx) * (1j * torch.sin(2.0 * math.pi * torch.arange(nx // 2 + 1, dtype=_F64) / nx))
+        hit = (torch.fft.fft(gy)[:, None] * tx[None, :]).to(device=device, dtype=torch.complex64)
+        if len(_TRANSFER_CACHE) >= 8:
+            _TRANSFER_CACHE.pop(next(iter(_TRANSFER_CACHE)))
+        _TRANSFER_CACHE[key] = hit
+    return hit
+
+
+def _smooth_row_derivative(img: torch.Tensor) -> torch.Tensor:
+    """``(B, h, w - 2)`` row derivative (columns 1 .. w - 2) of the image smoothed as the exact fit does.
+
+    The exact fit blurs with OpenCV's Gaussian (sigma 1.5 px, 13 taps, replicate border) and
+    takes the central difference. Here the same kernel (kornia's) and the difference are one
+    product in the Fourier domain of the replicate-padded image: exact linear convolution,
+    because the padding (at least 6 px a side) covers the kernel's reach and the difference's.
+    A convolution of one channel (kornia's ``gaussian_blur2d``) gives the same values but took
+    5-15x longer on this project's 2-core CPU for a 16 x 128 x 128 batch (measured). The
+    coarse edge only centres the centroid passes, which contract its error about 20-fold
+    each, so float32 suffices.
+    """
+    b, h, w = img.shape
+    r = _COARSE_KSIZE // 2
+    ny, nx = _fft_size(h + 2 * r), _fft_size(w + 2 * r)
+    x = F.pad(img.to(torch.float32)[:, None], (r, nx - w - r, r, ny - h - r), mode="replicate")[:, 0]
+    sd = torch.fft.irfft2(torch.fft.rfft2(x) * _smoothed_derivative_transfer(ny, nx, img.device), s=(ny, nx))
+    return sd[:, r: r + h, r + 1: r + w - 1]
+
+
+def _robust_polyfit(v: torch.Tensor, x: torch.Tensor, w: torch.Tensor, floor_px: float, passes: int) -> torch.Tensor:
+    """Batched :func:`airr.mtf.geometry._robust_polyfit`: ``(B, p)`` coefficients.
+
+    ``v`` is the ``(h, p)`` Vandermonde matrix, ``x`` and ``w`` ``(B, h)``.
+    """
+    p = v.shape[1]
+    pos = w > 0
+    keep = pos
+    coef = torch.zeros(x.shape[0], p, dtype=_F64, device=x.device)
+    for it in range(passes + 1):
+        keep = torch.where((keep.sum(1) < p + 1)[:, None], pos, keep)
+        vw = v[None] * (w * keep)[:, :, None]  # (B, h, p)
+        a = vw.transpose(1, 2) @ v
+        rhs = (vw.transpose(1, 2) @ x[:, :, None])[..., 0]
+        coef, info = torch.linalg.solve_ex(a, rhs)
+        if bool((info != 0).any()):
+            raise ValueError("no edge found: the per-row edge locations carry no weight (is the ROI uniform?)")
+        if it == passes:
+            break
+        res = (x - coef @ v.T).abs()
+        srt = torch.sort(torch.where(keep, res, torch.inf), dim=1).values
+        mad = 1.4826 * _take(srt, (keep.sum(1) // 2)[:, None])[:, 0]  # the upper median, as np.partition
+        keep = pos & (res <= torch.clamp(4.0 * mad, min=floor_px)[:, None])
+    return coef
+
+
+def _polyval(coef: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    """``(B, h)`` ``sum_k coef[:, k] t^k`` by Horner's rule (the exact's ``edge_columns``)."""
+    out = coef[:, -1:].expand(-1, t.numel())
+    for k in range(coef.shape[1] - 2, -1, -1):
+        out = out * t[None, :] + coef[:, k: k + 1]
+    return out
+
+
+def _row_lines(coef: torch.Tensor, polarity: torch.Tensor, t: torch.Tensor,
+               row_scale: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-row ``(B, h)`` slope and offset of the signed normal distance ``d = A j + B`` (px).
+
+    The exact's ``normal_distances``, ``polarity (j - x_e(r)) cos(atan(dx_e/dr))``, is linear
+    in the column ``j`` on every row; one fused multiply-add per pixel then gives it (equal
+    to rounding).
+    """
+    p = coef.shape[1]
+    slope = torch.zeros(coef.shape[0], t.numel(), dtype=_F64, device=coef.device)
+    for k in range(p - 1, 0, -1):
+        slope = slope * t[None, :] + k * coef[:, k: k + 1]
+    a = polarity[:, None] / torch.sqrt(1.0 + (slope / row_scale) ** 2)
+    return a, -a * _polyval(coef, t)
+
+
+@dataclass
+class _Bins:
+    """Per-item bins of the pixels' normal distances (local bin numbers, padded to ``n``)."""
+
+    origin: torch.Tensor  # (B,) lower boundary of bin 0, px
+    n_b: torch.Tensor  # (B,) bins of each item
+    n: int  # the padded length (the widest item's)
+    y: torch.Tensor  # (B, h*w) distance from the origin in bins
+    index: torch.Tensor  # (B, h*w) int64: each pixel's bin
+    flat: torch.Tensor  # (B*h*w,) int64: b * n + bin
+    counts: torch.Tensor  # (B, n) float64
+    sums: torch.Tensor  # (B, n) sum of the values in each bin
+
+
+def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor, bin_px: float) -> _Bins:
+    """Bins of width ``bin_px`` of ``d = a j + b`` (``(B, h)`` rows), as the exact's ``_bin_index``.
+
+    ``origin = floor(min d / bin) bin`` and ``n_b = floor((max d - origin) / bin) + 1``; every
+    pixel's distance from the origin is at least 0 up to rounding, so truncation is the floor.
+    """
+    bsz, h = a.shape
+    dev = a.device
+    ends = torch.minimum(b, a * (w - 1) + b)  # d is least at the first or the last column
+    origin = torch.floor(ends.amin(1) / bin_px) * bin_px
+    basis = torch.stack([torch.arange(w, dtype=_F64, device=dev), torch.ones(w, dtype=_F64, device=dev)])
+    y = (torch.stack([a / bin_px, (b - origin[:, None]) / bin_px], dim=2) @ basis).reshape(bsz, -1)
+    n_b = y.amax(1).to(torch.int64) + 1
+    n = int(n_b.max())
+    index = y.to(torch.int64)
+    flat = (index + (torch.arange(bsz, device=dev) * n)[:, None]).reshape(-1)
+    counts = torch.bincount(flat, minlength=bsz * n).view(bsz, n).to(_F64)
+    sums = torch.zeros(bsz * n, dtype=_F64, device=dev).index_add_(0, flat, values.reshape(-1)).view(bsz, n)
+    return _Bins(origin, n_b, n, y, index, flat, counts, sums)
+
+
+def _fill(counts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Batched :func:`airr.mtf.geometry._fill_plan` on ``(B, N)`` counts: local left, right, weight."""
+    n = counts.shape[1]
+    k = torch.arange(n, device=counts.device).expand_as(counts)
+    full = counts > 0
+    before = torch.cummax(torch.where(full, k, -1), dim=1).values  # last full bin <= k (-1: none)
+    after = torch.flip(torch.cummin(torch.flip(torch.where(full, k, n), [1]), dim=1).values, [1])  # n: none
+    left = torch.where(before >= 0, before, after)
+    right = torch.where(after < n, after, left)
+    span = (right - left).to(_F64)
+    wl = torch.where(span > 0, (right - k).to(_F64) / torch.where(span > 0, span, 1.0), 1.0)
+    return left, right, wl
+
+
+def _filled(values: torch.Tensor, left: torch.Tensor, right: torch.Tensor, wl: torch.Tensor) -> torch.Tensor:
+    return wl * _take(values, left) + (1.0 - wl) * _take(values, right)
+
+
+def _rise_width(centres: torch.Tensor, esf: torch.Tensor, n_b: torch.Tensor) -> torch.Tensor:
+    """Batched 10-90 % rise of :func:`airr.mtf.geometry._rise_width` (NaN where the ESF does not rise)."""
+    n = esf.shape[1]
+    ar = torch.arange(n, device=esf.device)
+    valid = ar[None, :] < n_b[:, None]
+    k = torch.clamp(n_b // 8, min=2)
+    lo = torch.where(ar[None, :] < k[:, None], esf, 0.0).sum(1) / k
+    hi = torch.where(valid & (ar[None, :] >= (n_b - k)[:, None]), esf, 0.0).sum(1) / k
+    z = (esf - lo[:, None]) / (hi - lo)[:, None]
+    i10 = ((z >= 0.1) & valid).to(torch.int8).argmax(1)
+    last = torch.where((z <= 0.9) & valid, ar[None, :], -1).amax(1)
+    i90 = torch.where(last >= 0, last, n_b - 1)
+    rise = torch.clamp(_take(centres, i90[:, None])[:, 0] - _take(centres, i10[:, None])[:, 0], min=0.0)
+    return torch.where(hi > lo, rise, torch.nan)
+
+
+def _row_centroids(img: torch.Tensor, polarity: torch.Tensor, centre: torch.Tensor, half: torch.Tensor,
+                   band: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Batched :func:`airr.mtf.geometry._row_centroids` over a band of ``band`` columns per row.
+
+    The row derivative ``polarity (x[j + 1] - x[j - 1]) / 2`` is formed inside the band only,
+    and its Hann weight ``cos^2(pi u / 2) = (1 + cos(pi u)) / 2``; the constant factors are
+    applied to the row sums. The band is the widest item's; beyond an item's own half-width
+    the weight is ``cos^2(pi/2)`` (about 4e-33), so the result is the exact's to rounding.
+    """
+    n = img.shape[-1] - 2  # derivative columns 1 .. w - 2
+    m = (band - 1) // 2
+    width = min(2 * m + 1, n)
+    start = torch.clamp(torch.round(centre).to(torch.int64) - 1 - m, min=0, max=max(n - 2 * m - 1, 0))
+    ext = torch.gather(img, 2, start[:, :, None] + torch.arange(width + 2, device=img.device))
+    diff = ext[:, :, 2:] - ext[:, :, :-2]
+    first = start.to(_F64) + 1.0  # the column of the band's first derivative sample
+    step = (math.pi / half)[:, None, None]
+    k = torch.arange(width, device=img.device, dtype=_F64)
+    u = torch.clamp(((first - centre)[:, :, None] * step) + k * step, -math.pi, math.pi)
+    wgt = torch.addcmul(diff, torch.cos(u), diff)  # (1 + cos(pi u)) * diff
+    scale = (0.25 * polarity)[:, None]
+    m0 = wgt.sum(2) * scale
+    m1 = first * m0 + (wgt @ k) * scale
+    c = torch.where(m0 > 0, m1 / torch.where(m0 > 0, m0, 1.0), centre)
+    return c, torch.clamp(m0, min=0.0)
+
+
+def _median(vals: torch.Tensor, ok: torch.Tensor) -> torch.Tensor:
+    """``np.median`` of ``vals[b][ok[b]]`` per row (the mean of the two middle values)."""
+    srt = torch.sort(torch.where(ok, vals, torch.inf), dim=1).values
+    m = ok.sum(1)
+    lo = _take(srt, ((m - 1) // 2).clamp(min=0)[:, None])[:, 0]
+    hi = _take(srt, (m // 2)[:, None])[:, 0]
+    return 0.5 * (lo + hi)
+
+
+def _window_extent(lsf: torch.Tensor, pos: torch.Tensor, valid: torch.Tensor, counts: torch.Tensor,
+                   cvalid: torch.Tensor, noise: torch.Tensor, oversampling: int):
+    """Batched :func:`airr.mtf.geometry._window_extent`: ``(left, right)`` extent, pixels.
+
+    The LSF is smoothed by kornia's Gaussian kernel (sigma 1 px = ``oversampling`` samples)
+    with a zero border, the exact's ``np.convolve(..., mode="same")``. (kornia's
+    ``gaussian_blur2d`` on the ``(B, 1, 1, N)`` LSF gives the same values; its separable pass
+    with a 1-tap kernel and its checks made it 3x slower than one ``conv1d``, measured.)
+    """
+    s = float(oversampling)
+    r = int(math.ceil(4 * s))
+    g = kornia.filters.get_gaussian_kernel1d(2 * r + 1, torch.tensor([[s]], dtype=_F64, device=lsf.device))[0]
+    ls = F.conv1d(torch.where(valid, lsf, 0.0)[:, None, :], g.view(1, 1, -1), padding=r)[:, 0, :]
+    kern = 0.5 * (F.pad(g, (0, 2)) - F.pad(g, (2, 0)))  # g convolved with the central difference
+    n_med = torch.clamp(_median(counts, cvalid & (counts > 0)), min=1.0)
+    ls_v = torch.where(valid, ls, -torch.inf)
+    ls_max, pk = ls_v.max(1)
+    thr = torch.maximum(3.0 * float(torch.linalg.vector_norm(kern)) * noise / torch.sqrt(n_med), 1e-9 * ls_max)
+    ar = torch.arange(ls.shape[1], device=ls.device)[None, :]
+    below = (ls < thr[:, None]) & valid
+    size = valid.sum(1)
+    right = torch.where(below & (ar >= pk[:, None]), ar, ls.shape[1]).amin(1)
+    left = torch.where(below & (ar <= pk[:, None]), ar, -1).amax(1)
+    ir = torch.where(right < ls.shape[1], right, size - 1)
+    il = torch.where(left >= 0, left, 0)
+    return _take(pos, il[:, None])[:, 0], _take(pos, ir[:, None])[:, 0]
+
+
+def _window_weights(positions: torch.Tensor, centre: torch.Tensor, flat: torch.Tensor,
+                    taper: torch.Tensor) -> torch.Tensor:
+    """Batched :func:`airr.mtf.geometry.window_weights` at ``(B, N)`` positions."""
+    u = positions - centre[:, None]
+    out = torch.ones_like(u)
+    for side, sign in ((0, -1.0), (1, 1.0)):
+        fl, tp = flat[:, side: side + 1], taper[:, side: side + 1]
+        beyond = sign * u - fl
+        sel = (sign * u > 0) & (beyond > 0)
+        val = torch.where(beyond < tp, 0.5 * (1.0 + torch.cos(math.pi * beyond / torch.clamp(tp, min=1e-12))), 0.0)
+        val = torch.where(tp > 0, val, 0.0)
+        out = torch.where(sel, val, out)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# The fit
+# ---------------------------------------------------------------------------------------------
+
+
+def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str) -> dict:
+    """Fit a batch of analysed-frame ROIs ``(B, h, w)`` (float64, one orientation)."""
+    bsz, h, w = img.shape
+    dev = img.device
+    rows = torch.arange(h, dtype=_F64, device=dev)
+    # polarity: the sign of the summed central differences, which telescope to the row ends
+    tele = img[:, :, -1] + img[:, :, -2] - img[:, :, 0] - img[:, :, 1]
+    polarity = torch.where(0.5 * tele.sum(1) >= 0, 1.0, -1.0).to(_F64)
+
+    # Pass 0: coarse per-row edge at the peak of the smoothed derivative.
+    sd = _smooth_row_derivative(img) * polarity[:, None, None].to(torch.float32)
+    sd[:, :, :2] = -torch.inf
+    sd[:, :, -2:] = -torch.inf
+    n = sd.shape[-1]
+    kk = torch.clamp(sd.argmax(-1), 1, n - 2)[..., None]
+    a, b, c = (_take(sd, kk + o)[..., 0].to(_F64) for o in (-1, 0, 1))
+    den = a - 2 * b + c
+    ok = torch.isfinite(den) & (den < 0)
+    sub = torch.where(ok, 0.5 * (a - c) / torch.where(ok, den, -1.0), 0.0)
+    sub = torch.where(torch.isfinite(sub), sub, 0.0)
+    peak = (kk[..., 0] + 1).to(_F64) + torch.clamp(sub, -1.0, 1.0)
+    row_center = (h - 1) / 2.0
+    row_scale = max((h - 1) / 2.0, 1.0)
+    t = (rows - row_center) / row_scale
+    v1 = t[:, None] ** torch.arange(2, device=dev)[None, :]
+    vn = t[:, None] ** torch.arange(fit_order + 1, device=dev)[None, :]
+    coef = _robust_polyfit(v1, peak, torch.ones_like(peak), floor_px=1.0, passes=2)
+    if fit_order > 1:
+        coef = torch.cat([coef, coef.new_zeros(bsz, fit_order - 1)], dim=1)
+
+    # Width of the edge from a coarse ESF (0.5 px bins), to size the centroid window.
+    values = img.reshape(bsz, -1)
+    cb = _linear_bins(*_row_lines(coef, polarity, t, row_scale), w, values, 0.5)
+    cen0 = cb.origin[:, None] + (torch.arange(cb.n, device=dev, dtype=_F64) + 0.5) * 0.5
+    esf0 = _filled(cb.sums / torch.clamp(cb.counts, min=1.0), *_fill(cb.counts))
+    rise = _rise_width(cen0, esf0, cb.n_b)
+    rise = torch.where(torch.isfinite(rise), rise, 4.0)
+    half = torch.clamp(2.5 * rise + 3.0, min=4.0, max=0.45 * w)
+
+    band = 2 * int(math.ceil(float(half.max()))) + 1
+    for _ in range(2):
+        cents, weights = _row_centroids(img, polarity, _polyval(coef, t), half, band)
+        coef = _robust_polyfit(vn, cents, weights, floor_px=0.1, passes=1)
+
+    # Final bins, their fill and phase corrections, the ESF.
+    bin_px = 1.0 / oversampling
+    fb = _linear_bins(*_row_lines(coef, polarity, t, row_scale), w, values, bin_px)
+    nn, n_b, cnt = fb.n, fb.n_b, fb.counts
+    ar = torch.arange(nn, device=dev)
+    centres = fb.origin[:, None] + (ar.to(_F64) + 0.5) * bin_px
+    left, right, wl = _fill(cnt)
+    safe = torch.clamp(cnt, min=1.0)
+    frac = torch.frac(fb.y)  # each pixel's offset from its bin's lower boundary, in bins
+    fsum = torch.zeros(bsz * nn, dtype=_F64, device=dev).index_add_(0, fb.flat, frac.reshape(-1)).view(bsz, nn)
+    mean_pos = torch.where(cnt > 0, fb.origin[:, None] + (ar.to(_F64) + fsum / safe) * bin_px, centres)
+    inner = (ar[1:-1] < (n_b - 1)[:, None])  # bins 1 .. n_b - 2 of each item
+    shift = torch.where(inner, (centres[:, 1:-1] - mean_pos[:, 1:-1]) / (mean_pos[:, 2:] - mean_pos[:, :-2]), 0.0)
+    # the spread of the samples about their bin means: sum (f - mean f)^2 = sum f^2 - sum_bins (sum f)^2 / n
+    spread = (frac[:, None, :] @ frac[:, :, None])[:, 0, 0] - (fsum * fsum / safe).sum(1)
+    box = torch.sqrt(12.0 * torch.clamp(spread, min=0.0) / frac.shape[1]) * bin_px
+    e = _filled(fb.sums / safe, left, right, wl)
+    esf = torch.cat([e[:, :1], e[:, 1:-1] + shift * (e[:, 2:] - e[:, :-2]), e[:, -1:]], dim=1)
+
+    # Noise: robust spread of every fourth pixel about the interpolated ESF.
+    pos = fb.y[:, ::4] - 0.5
+    ii = torch.minimum(torch.floor(pos).clamp(min=0.0).to(torch.int64), (n_b - 2)[:, None])
+    e0, e1 = _take(esf, ii), _take(esf, ii + 1)
+    resid = (values[:, ::4] - (e0 + (pos - ii) * (e1 - e0))).abs()
+    m = resid.shape[1]  # the upper median (np.partition at m // 2): the least of the m - m // 2 largest
+    noise = 1.4826 * torch.topk(resid, m - m // 2, dim=1, sorted=False).values.amin(1)
+
+    # Window centre: the LSF centroid within the edge region; then its extent.
+    lsf = 0.5 * (esf[:, 2:] - esf[:, :-2])
+    lcent = centres[:, 1:-1]
+    lvalid = ar[None, : nn - 2] < (n_b - 2)[:, None]
+    pk = torch.where(lvalid, lsf, -torch.inf).argmax(1)
+    lpk = _take(lcent, pk[:, None])[:, 0]
+    sel = lvalid & ((lcent - lpk[:, None]).abs() <= half[:, None])
+    wpos = torch.where(sel, torch.clamp(lsf, min=0.0), 0.0)
+    wsum = wpos.sum(1)
+    wc = torch.where(wsum > 0, (wpos * lcent).sum(1) / torch.where(wsum > 0, wsum, 1.0), lpk)
+    span_l = wc - lcent[:, 0]
+    span_r = _take(lcent, (n_b - 3)[:, None])[:, 0] - wc
+    if window == "none":
+        flat_px = torch.stack([span_l + 1.0, span_r + 1.0], 1)
+        taper_px = torch.zeros_like(flat_px)
+    elif window == "hann":
+        hw = torch.minimum(span_l, span_r)
+        flat_px = torch.zeros(bsz, 2, dtype=_F64, device=dev)
+        taper_px = torch.stack([hw, hw], 1)
+    else:
+        cvalid = ar[None, :] < n_b[:, None]
+        ext_l, ext_r = _window_extent(lsf, lcent, lvalid, cnt, cvalid, noise, oversampling)
+        fl = torch.minimum(1.5 * (wc - ext_l) + 2.0, span_l)
+        fr = torch.minimum(1.5 * (ext_r - wc) + 2.0, span_r)
+        flat_px = torch.stack([fl, fr], 1)
+        taper_px = torch.clamp(0.5 * flat_px, min=1.0)
+    win = torch.where(lvalid, _window_weights(lcent, wc, flat_px, taper_px), 0.0)
+    return dict(
+        polarity=polarity, coefficients=coef, row_center=torch.full_like(wc, row_center),
+        row_scale=torch.full_like(wc, row_scale), bin_origin_px=fb.origin, window_center_px=wc,
+        window_flat_px=flat_px, window_taper_px=taper_px, noise_std=noise,
+        # plan pieces, local to each item (padded to this group's nn)
+        idx=fb.index, n_b=n_b, nn=nn, counts=cnt, left=left, right=right, weight_left=wl,
+        shift=shift, window=win, box_px=box,
+    )
+
+
+def _pad_last(x: torch.Tensor, n: int, value) -> torch.Tensor:
+    return F.pad(x, (0, n - x.shape[-1]), value=value) if x.shape[-1] < n else x
+
+
+def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int = 1, window: str = "auto") -> EdgeFit:
+    """Fit the edge of every ROI of a ``(B, H, W)`` batch in torch (detached, float64).
+
+    The exact fit's steps on every item (module docstring), on the batch's device; items of
+    either orientation may be mixed. Inputs are assumed checked (finite, not constant, at
+    least 16 px a side, ``oversampling``, ``fit_order`` and ``window`` valid).
+
+    Args:
+        image: ``(B, H, W)`` floating tensor (read detached).
+        oversampling: ESF bins per pixel along the normal.
+        fit_order: polynomial order of the edge.
+        window: ``"auto"``, ``"none"`` or ``"hann"`` (see :func:`airr.slanted_edge_mtf`).
+
+    Returns:
+        :class:`EdgeFit` with the batch's :class:`SpectralPlan`.
+
+    Raises:
+        ValueError: when an item's per-row edge locations carry no weight (no edge).
+    """
+    x = image.detach().to(_F64)
+    bsz, h, w = x.shape
+    dev = x.device
+    # orientation: the gradient energies along the columns and the rows (forward differences)
+    energy_x = torch.linalg.vector_norm(x[:, :, 1:] - x[:, :, :-1], dim=(1, 2))
+    transposed = torch.linalg.vector_norm(x[:, 1:, :] - x[:, :-1, :], dim=(1, 2)) > energy_x
+    n_t = int(transposed.sum())
+    groups = []
+    if n_t < bsz:
+        sel = torch.nonzero(~transposed)[:, 0] if n_t else None
+        groups.append((False, sel, x if sel is None else x[sel]))
+    if n_t:
+        sel = torch.nonzero(transposed)[:, 0] if n_t < bsz else None
+        xt = (x if sel is None else x[sel]).transpose(1, 2).contiguous()
+        groups.append((True, sel, xt))
+    fits = [(tr, sel, _fit_group(xi, oversampling, fit_order, window)) for tr, sel, xi in groups]
+    nn = max(f["nn"] for _, _, f in fits)
+
+    def merge(key, pad=None, fill=0.0):
+        out = None
+        for _, sel, f in fits:
+            v = f[key]
+            if pad is not None:
+                v = _pad_last(v, pad, fill)
+            if sel is None:
+                return v
+            if out is None:
+                out = v.new_zeros((bsz,) + tuple(v.shape[1:]))
+            out[sel] = v
+        return out
+
+    # Plan pieces in the image's own layout, padded to the common length nn.
+    for tr, _, f in fits:
+        idx = f["idx"]
+        if tr:  # analysed (W, H) row-major -> the image's (H, W) layout
+            idx = idx.view(-1, w, h).transpose(1, 2).reshape(idx.shape[0], -1)
+        f["idx_img"] = idx
+        k = torch.arange(nn, device=dev).expand(f["left"].shape[0], -1)
+        f["left_p"] = torch.where(k < f["nn"], _pad_last(f["left"], nn, 0), k)
+        f["right_p"] = torch.where(k < f["nn"], _pad_last(f["right"], nn, 0), k)
+    off = (torch.arange(bsz, device=dev) * nn)[:, None]
+    plan = SpectralPlan(
+        n_bins=nn,
+        bin_px=1.0 / oversampling,
+        index=(merge("idx_img") + off).reshape(-1),
+        counts=torch.clamp(merge("counts", nn, 1.0), min=1.0),
+        left=(merge("left_p") + off).reshape(-1),
+        right=(merge("right_p") + off).reshape(-1),
+        weight_left=merge("weight_left", nn, 1.0).reshape(-1),
+        shift=merge("shift", nn - 2, 0.0),
+        window=merge("window", nn - 2, 0.0),
+        box_px=merge("box_px"),
+        item_bins=merge("n_b"),
+    )
+    return EdgeFit(
+        shape=(h, w), oversampling=oversampling, transposed=transposed, polarity=merge("polarity"),
+        coefficients=merge("coefficients"), row_center=merge("row_center"), row_scale=merge("row_scale"),
+        bin_origin_px=merge("bin_origin_px"), window_center_px=merge("window_center_px"),
+        window_flat_px=merge("window_flat_px"), window_taper_px=merge("window_taper_px"),
+        noise_std=merge("noise_std"), plan=plan,
+    )
