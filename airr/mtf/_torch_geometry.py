@@ -234,8 +234,8 @@ def _smoothed_derivative_transfer(ny: int, nx: int, device: torch.device) -> tor
     return hit
 
 
-def _smooth_row_derivative(img: torch.Tensor) -> torch.Tensor:
-    """``(B, h, w - 2)`` row derivative (columns 1 .. w - 2) of the image smoothed as the exact fit does.
+def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor) -> torch.Tensor:
+    """``(B, h, w - 2)`` row derivative (columns 1 .. w - 2) of ``sign`` times the image smoothed as the exact fit does.
 
     The exact fit blurs with OpenCV's Gaussian (sigma 1.5 px, 13 taps, replicate border) and
     takes the central difference. Here the same kernel (kornia's) and the difference are one
@@ -249,8 +249,10 @@ def _smooth_row_derivative(img: torch.Tensor) -> torch.Tensor:
     b, h, w = img.shape
     r = _COARSE_KSIZE // 2
     ny, nx = _fft_size(h + 2 * r), _fft_size(w + 2 * r)
-    x = F.pad(img.to(torch.float32)[:, None], (r, nx - w - r, r, ny - h - r), mode="replicate")[:, 0]
-    sd = torch.fft.irfft2(torch.fft.rfft2(x) * _smoothed_derivative_transfer(ny, nx, img.device), s=(ny, nx))
+    x = img.to(torch.float32).mul_(sign.to(torch.float32)[:, None, None])
+    x = F.pad(x[:, None], (r, nx - w - r, r, ny - h - r), mode="replicate")[:, 0]
+    spec = torch.fft.rfft2(x)
+    sd = torch.fft.irfft2(spec.mul_(_smoothed_derivative_transfer(ny, nx, img.device)), s=(ny, nx))
     return sd[:, r: r + h, r + 1: r + w - 1]
 
 
@@ -312,7 +314,6 @@ class _Bins:
     n_b: torch.Tensor  # (B,) bins of each item
     n: int  # the padded length (the widest item's)
     y: torch.Tensor  # (B, h*w) distance from the origin in bins
-    index: torch.Tensor  # (B, h*w) int64: each pixel's bin
     flat: torch.Tensor  # (B*h*w,) int64: b * n + bin
     counts: torch.Tensor  # (B, n) float64
     sums: torch.Tensor  # (B, n) sum of the values in each bin
@@ -332,11 +333,11 @@ def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor,
     y = (torch.stack([a / bin_px, (b - origin[:, None]) / bin_px], dim=2) @ basis).reshape(bsz, -1)
     n_b = y.amax(1).to(torch.int64) + 1
     n = int(n_b.max())
-    index = y.to(torch.int64)
-    flat = (index + (torch.arange(bsz, device=dev) * n)[:, None]).reshape(-1)
+    # b * n + bin in one conversion (integers below 2^53 add exactly; y's fraction keeps 1e-12)
+    flat = (y + (torch.arange(bsz, device=dev, dtype=_F64) * n)[:, None]).to(torch.int64).reshape(-1)
     counts = torch.bincount(flat, minlength=bsz * n).view(bsz, n).to(_F64)
     sums = torch.zeros(bsz * n, dtype=_F64, device=dev).index_add_(0, flat, values.reshape(-1)).view(bsz, n)
-    return _Bins(origin, n_b, n, y, index, flat, counts, sums)
+    return _Bins(origin, n_b, n, y, flat, counts, sums)
 
 
 def _fill(counts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -414,14 +415,14 @@ def _window_extent(lsf: torch.Tensor, pos: torch.Tensor, valid: torch.Tensor, co
     """Batched :func:`airr.mtf.geometry._window_extent`: ``(left, right)`` extent, pixels.
 
     The LSF is smoothed by kornia's Gaussian kernel (sigma 1 px = ``oversampling`` samples)
-    with a zero border, the exact's ``np.convolve(..., mode="same")``. (kornia's
-    ``gaussian_blur2d`` on the ``(B, 1, 1, N)`` LSF gives the same values; its separable pass
-    with a 1-tap kernel and its checks made it 3x slower than one ``conv1d``, measured.)
+    with a zero border, the exact's ``np.convolve(..., mode="same")``, as one product with the
+    sliding windows. (kornia's ``gaussian_blur2d`` on the ``(B, 1, 1, N)`` LSF gives the same
+    values; its convolution of one channel with a 1-tap pass made it 3x slower, measured.)
     """
     s = float(oversampling)
     r = int(math.ceil(4 * s))
     g = kornia.filters.get_gaussian_kernel1d(2 * r + 1, torch.tensor([[s]], dtype=_F64, device=lsf.device))[0]
-    ls = F.conv1d(torch.where(valid, lsf, 0.0)[:, None, :], g.view(1, 1, -1), padding=r)[:, 0, :]
+    ls = F.pad(torch.where(valid, lsf, 0.0), (r, r)).unfold(1, 2 * r + 1, 1) @ g
     kern = 0.5 * (F.pad(g, (0, 2)) - F.pad(g, (2, 0)))  # g convolved with the central difference
     n_med = torch.clamp(_median(counts, cvalid & (counts > 0)), min=1.0)
     ls_v = torch.where(valid, ls, -torch.inf)
@@ -467,7 +468,7 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
     polarity = torch.where(0.5 * tele.sum(1) >= 0, 1.0, -1.0).to(_F64)
 
     # Pass 0: coarse per-row edge at the peak of the smoothed derivative.
-    sd = _smooth_row_derivative(img) * polarity[:, None, None].to(torch.float32)
+    sd = _smooth_row_derivative(img, polarity)
     sd[:, :, :2] = -torch.inf
     sd[:, :, -2:] = -torch.inf
     n = sd.shape[-1]
@@ -522,9 +523,9 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
 
     # Noise: robust spread of every fourth pixel about the interpolated ESF.
     pos = fb.y[:, ::4] - 0.5
-    ii = torch.minimum(torch.floor(pos).clamp(min=0.0).to(torch.int64), (n_b - 2)[:, None])
-    e0, e1 = _take(esf, ii), _take(esf, ii + 1)
-    resid = (values[:, ::4] - (e0 + (pos - ii) * (e1 - e0))).abs()
+    ii = torch.minimum(pos.to(torch.int64), (n_b - 2)[:, None])  # truncation: the floor clipped at 0
+    e0 = _take(esf, ii)
+    resid = (values[:, ::4] - torch.addcmul(e0, pos - ii, _take(esf, ii + 1) - e0)).abs_()
     m = resid.shape[1]  # the upper median (np.partition at m // 2): the least of the m - m // 2 largest
     noise = 1.4826 * torch.topk(resid, m - m // 2, dim=1, sorted=False).values.amin(1)
 
@@ -560,7 +561,7 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
         row_scale=torch.full_like(wc, row_scale), bin_origin_px=fb.origin, window_center_px=wc,
         window_flat_px=flat_px, window_taper_px=taper_px, noise_std=noise,
         # plan pieces, local to each item (padded to this group's nn)
-        idx=fb.index, n_b=n_b, nn=nn, counts=cnt, left=left, right=right, weight_left=wl,
+        flat=fb.flat, n_b=n_b, nn=nn, counts=cnt, left=left, right=right, weight_left=wl,
         shift=shift, window=win, box_px=box,
     )
 
@@ -621,10 +622,12 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
 
     # Plan pieces in the image's own layout, padded to the common length nn.
     for tr, _, f in fits:
-        idx = f["idx"]
-        if tr:  # analysed (W, H) row-major -> the image's (H, W) layout
-            idx = idx.view(-1, w, h).transpose(1, 2).reshape(idx.shape[0], -1)
-        f["idx_img"] = idx
+        if tr or len(fits) > 1:  # (one group of near-vertical edges: the flat bins are the plan's index)
+            idx = f["flat"].view(-1, h * w) - (torch.arange(f["flat"].numel() // (h * w), device=dev)
+                                               * f["nn"])[:, None]
+            if tr:  # analysed (W, H) row-major -> the image's (H, W) layout
+                idx = idx.view(-1, w, h).transpose(1, 2).reshape(idx.shape[0], -1)
+            f["idx_img"] = idx
         k = torch.arange(nn, device=dev).expand(f["left"].shape[0], -1)
         f["left_p"] = torch.where(k < f["nn"], _pad_last(f["left"], nn, 0), k)
         f["right_p"] = torch.where(k < f["nn"], _pad_last(f["right"], nn, 0), k)
@@ -632,7 +635,7 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
     plan = SpectralPlan(
         n_bins=nn,
         bin_px=1.0 / oversampling,
-        index=(merge("idx_img") + off).reshape(-1),
+        index=fits[0][2]["flat"] if "idx_img" not in fits[0][2] else (merge("idx_img") + off).reshape(-1),
         counts=torch.clamp(merge("counts", nn, 1.0), min=1.0),
         left=(merge("left_p") + off).reshape(-1),
         right=(merge("right_p") + off).reshape(-1),

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from airr.mtf import SurrogateMTF, SurrogateMTFModule, slanted_edge_mtf, surrogate_mtf
-from tests.mtf._helpers import edge_image, edge_mtf_truth, max_error_to_nyquist
+from tests.mtf._helpers import assert_same_geometry, edge_image, edge_mtf_truth, max_error_to_nyquist
 
 
 @pytest.mark.parametrize(
@@ -29,7 +29,9 @@ def test_agrees_with_the_exact_estimator_within_0_01_up_to_nyquist(angle_deg, wi
         np.testing.assert_allclose(sur.frequencies.numpy(), exact.frequencies, rtol=1e-6)
         diff = np.abs(sur.mtf.numpy() - exact.mtf)[nyq]
         assert diff.max() < 0.01  # the contract
-        assert diff.max() < (1e-4 if dtype == torch.float32 else 1e-10)  # what it really is: rounding
+        # what it really is: rounding. The own fit is the exact's in torch; its coarse smoothing runs
+        # in float32 and the centroid passes shrink that to ~1e-9 px (float64: < 1e-10 in the MTF).
+        assert diff.max() < (1e-4 if dtype == torch.float32 else 1e-10)
 
 
 def test_known_answer_on_a_caller_supplied_grid():
@@ -96,8 +98,9 @@ def test_batched_equals_single_and_mixed_orientations():
     assert isinstance(batch.geometry, tuple) and len(batch.geometry) == 3
     for i, im in enumerate(imgs):
         single = surrogate_mtf(torch.as_tensor(im), frequencies=freqs)
-        torch.testing.assert_close(batch.mtf[i], single.mtf)
-        assert single.geometry == batch.geometry[i]
+        torch.testing.assert_close(batch.mtf[i], single.mtf, rtol=0, atol=1e-10)
+        # the float32 coarse smoothing rounds differently in a batch: equal to ~1e-10 px, not bit for bit
+        assert_same_geometry(single.geometry, batch.geometry[i], coef_px=1e-8)
     mm = batch.mean_mtf(0.5)
     assert mm.shape == (3,)
     # one shared geometry for the whole batch
