@@ -10,6 +10,11 @@ Truth: exp(-2 pi^2 sigma^2 f^2) sinc(f cos phi) sinc(f sin phi) (DESIGN.md secti
 Noise-free levels 0.1 / 0.9; noisy: levels 0.15 / 0.75 with additive noise of std 0.01.
 For scale, the noise-free edges are also measured with ``window="hann"`` (the classic
 edge-centred Hann window of public implementations); it is not held to the targets.
+
+Surrogate against exact (columns ``vs_exact_before`` / ``vs_exact_after`` of the surrogate
+rows: max |MTF_surrogate - MTF_exact| up to Nyquist on the exact's grid): "before" is the
+surrogate on the exact fit's geometry (its default path until it had its own fit), "after"
+the surrogate with its own torch fit (the default now).
 """
 from __future__ import annotations
 
@@ -46,6 +51,16 @@ def write_rows(rows: list[dict], path: pathlib.Path, digits: int = 6) -> None:
             wr.writerow({k: (f"{v:.{digits}g}" if isinstance(v, float) else v) for k, v in r.items()})
 
 
+def versus_exact(img: np.ndarray) -> tuple[float, float]:
+    """max |surrogate - exact| up to Nyquist: (on the exact's geometry, with the surrogate's own fit)."""
+    r = slanted_edge_mtf(img)
+    nyq = r.frequencies <= 0.5 + 1e-12
+    f = torch.as_tensor(r.frequencies[nyq])
+    before = surrogate_mtf(torch.as_tensor(img), frequencies=f, geometry=r).mtf.numpy()
+    after = surrogate_mtf(torch.as_tensor(img), frequencies=f).mtf.numpy()
+    return float(np.abs(before - r.mtf[nyq]).max()), float(np.abs(after - r.mtf[nyq]).max())
+
+
 def measure(img: np.ndarray, angle: float, sigma: float, estimator: str) -> tuple[float, float]:
     """(max |MTF - truth| up to Nyquist, MTF50 relative error) of one estimator."""
     if estimator in ("exact", "exact-hann"):
@@ -79,17 +94,23 @@ def main(argv: list[str] | None = None) -> int:
         for sigma in SIGMAS:
             for orient in ORIENTATIONS:
                 clean = edge_image((128, 128), angle, width_px=sigma, orientation=orient, low=0.1, high=0.9)
+                vs = versus_exact(clean)
                 for est in ("exact", "surrogate", "exact-hann"):
                     err, e50 = measure(clean, angle, sigma, est)
                     rows.append(dict(case="noise-free", estimator=est, angle_deg=angle, sigma_px=sigma,
-                                     orientation=orient, seed=-1, max_err=err, mtf50_err=e50))
+                                     orientation=orient, seed=-1, max_err=err, mtf50_err=e50,
+                                     vs_exact_before=vs[0] if est == "surrogate" else "",
+                                     vs_exact_after=vs[1] if est == "surrogate" else ""))
                 for seed in range(args.noisy_seeds):
                     noisy = edge_image((128, 128), angle, width_px=sigma, orientation=orient, low=0.15, high=0.75,
                                        noise_std=0.01, rng=rng)
+                    vs = versus_exact(noisy)
                     for est in ("exact", "surrogate"):
                         err, e50 = measure(noisy, angle, sigma, est)
                         rows.append(dict(case="noise 0.01", estimator=est, angle_deg=angle, sigma_px=sigma,
-                                         orientation=orient, seed=seed, max_err=err, mtf50_err=e50))
+                                         orientation=orient, seed=seed, max_err=err, mtf50_err=e50,
+                                         vs_exact_before=vs[0] if est == "surrogate" else "",
+                                         vs_exact_after=vs[1] if est == "surrogate" else ""))
     write_rows(rows, out / "mtf_accuracy.csv")
 
     print(f"mtf_accuracy: {len(rows)} measurements in {time.time() - t0:.0f} s")
@@ -111,6 +132,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {est:9s} noise 0.01 ({len(noisy)} edges): |MTF50 err| median {figs['noisy_mtf50_median_pct']:.3f} % "
               f"(target {TARGETS['noisy_mtf50_median_pct']} %), 95th pct {np.percentile(n50, 95):.3f} %, max {n50.max():.3f} %")
         ok &= all(figs[k] <= TARGETS[k] for k in TARGETS)
+    for case in ("noise-free", "noise 0.01"):
+        sur = [r for r in rows if r["case"] == case and r["estimator"] == "surrogate"]
+        b = np.array([r["vs_exact_before"] for r in sur])
+        a = np.array([r["vs_exact_after"] for r in sur])
+        print(f"  surrogate vs exact, {case} ({len(sur)} edges), max|MTF_sur - MTF_exact| to Nyquist: "
+              f"before (exact's geometry) max {b.max():.2e} mean {b.mean():.2e}; "
+              f"after (own torch fit) max {a.max():.2e} mean {a.mean():.2e}")
     hann = [r for r in rows if r["estimator"] == "exact-hann"]
     print(f"  for scale, the same estimator with the classic edge-centred Hann window (window='hann'): "
           f"max|MTF-truth| median {np.median([r['max_err'] for r in hann]):.4f}, "

@@ -6,8 +6,12 @@ Run: ``python benchmarks/mtf_speed.py``. Prints and writes ``data/benchmarks/mtf
   median wall time per call over ``--repeats`` calls each (target: at most 3 ms).
 * surrogate: forward and backward of :func:`airr.surrogate_mtf` on a batch of 16 ROIs,
   float32, 257 frequencies, with the geometry supplied (the optimisation loop's case;
-  target: at most 50 ms) and with the detached fit done inside the call; at torch's default
-  thread count (the target) and at 1 thread (less contention on a loaded 2-core machine).
+  target: at most 50 ms) and with its own detached fit done inside the call (target: at most
+  20 ms), at torch's default thread count (the targets) and at 1 thread (less contention on
+  a loaded 2-core machine). "before" is the fit path as it was: the exact NumPy fit
+  (:func:`airr.fit_edge_geometry`) of each item, then the surrogate with those geometries;
+  "after" is the surrogate's own batched torch fit. Both run in this process, interleaved,
+  so they see the same machine load.
 
 The machine's load average is printed too: other processes on a shared 2-core CPU inflate
 wall-time medians; the minimum and the process CPU time show the uncontended cost. On an
@@ -30,7 +34,7 @@ import torch
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from airr.mtf import edge_image, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+from airr.mtf import edge_image, fit_edge_geometry, slanted_edge_mtf, surrogate_mtf  # noqa: E402
 
 
 def _times(fn, repeats: int, warmup: int = 3) -> tuple[np.ndarray, np.ndarray]:
@@ -70,26 +74,39 @@ def main(argv: list[str] | None = None) -> int:
         out_ = surrogate_mtf(x, pixel_pitch=0.1, geometry=geometry)
         out_.mean_mtf(1.0).sum().backward()
 
+    def fwd_bwd_numpy_fit():  # the fit path before the surrogate had its own: NumPy fit per item
+        x = batch.clone().requires_grad_(True)
+        det = x.detach().numpy().astype(np.float64)
+        geoms = tuple(fit_edge_geometry(det[i])[0] for i in range(det.shape[0]))
+        surrogate_mtf(x, pixel_pitch=0.1, geometry=geoms).mean_mtf(1.0).sum().backward()
+
     n_sur = max(20, args.repeats // 4)
     threads = torch.get_num_threads()
     for nt in dict.fromkeys([threads, 1]):
         torch.set_num_threads(nt)
         w, c = _times(lambda: fwd_bwd(geom), n_sur)
         rows.append((f"surrogate B=16 fwd+bwd, geometry given, {nt} thr", np.median(w), w.min(), np.median(c), 50.0))
-        w, c = _times(lambda: fwd_bwd(None), max(10, n_sur // 2))
-        rows.append((f"surrogate B=16 fwd+bwd, fit inside, {nt} thr", np.median(w), w.min(), np.median(c), None))
+        n_fit = max(10, n_sur // 2)
+        before, after = [], []
+        for _ in range(4):  # interleaved blocks: both see the same load
+            before.append(_times(fwd_bwd_numpy_fit, n_fit // 4 + 1))
+            after.append(_times(lambda: fwd_bwd(None), n_fit // 4 + 1))
+        for label, runs, target in (("before: NumPy fit per item", before, None), ("after: own torch fit", after, 20.0)):
+            w, c = np.concatenate([r[0] for r in runs]), np.concatenate([r[1] for r in runs])
+            rows.append((f"surrogate B=16 fwd+bwd, {label}, {nt} thr", np.median(w), w.min(), np.median(c), target))
     torch.set_num_threads(threads)
     load1 = os.getloadavg()[0]
 
     print(f"mtf_speed: torch {torch.__version__}, {torch.get_num_threads()} threads, {os.cpu_count()} CPUs, "
-          f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')}, load average {load0:.2f} -> {load1:.2f}")
+          f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')}, load average {load0:.2f} -> {load1:.2f} "
+          "(1-minute; above the CPU count, wall times grow with it)")
     ok = True
     with open(out / "mtf_speed.csv", "w", newline="") as fh:
         wr = csv.writer(fh)
         wr.writerow(["case", "median_wall_ms", "min_wall_ms", "median_cpu_ms", "target_ms", "load_average"])
         for name, med, mn, cpu_med, target in rows:
             verdict = "" if target is None else f"(target {target:g} ms: {'met' if med <= target else 'NOT met'})"
-            print(f"  {name:48s} wall median {med:7.2f} ms, min {mn:7.2f} ms; CPU median {cpu_med:7.2f} ms {verdict}")
+            print(f"  {name:62s} wall median {med:7.2f} ms, min {mn:7.2f} ms; CPU median {cpu_med:7.2f} ms {verdict}")
             wr.writerow([name, f"{med:.3f}", f"{mn:.3f}", f"{cpu_med:.3f}", "" if target is None else target,
                          f"{load1:.2f}"])
             if target is not None and (" thr" not in name or name.endswith(f" {threads} thr")):
