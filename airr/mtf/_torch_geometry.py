@@ -46,8 +46,8 @@ class SpectralPlan:
     Attributes:
         n_bins: ``N``, the common (padded) number of ESF bins per item.
         bin_px: bin width along the normal, pixels.
-        index: ``(B*H*W,)`` flat bin (``b * N + bin``) of every pixel, in the image's own layout
-            (row-major, not transposed).
+        index: ``(B*H*W,)`` flat bin (``b * N + bin``, int32) of every pixel, in the image's own
+            layout (row-major, not transposed).
         counts: ``(B, N)`` pixels per bin, at least 1 (float64).
         left, right: ``(B*N,)`` flat bins an empty bin interpolates between.
         weight_left: ``(B*N,)`` weight of ``left`` (float64).
@@ -81,7 +81,7 @@ class SpectralPlan:
         off = torch.arange(batch, device=self.index.device) * n
         return SpectralPlan(
             n, self.bin_px,
-            (self.index[None, :] + off[:, None]).reshape(-1),
+            (self.index[None, :] + off[:, None].to(self.index.dtype)).reshape(-1),
             self.counts.expand(batch, -1),
             (self.left[None, :] + off[:, None]).reshape(-1),
             (self.right[None, :] + off[:, None]).reshape(-1),
@@ -105,7 +105,7 @@ def plan_from_arrays(items: list[dict], n_bins: int, bin_px: float, device: torc
     for i, it in enumerate(items):
         n_b = int(it["n_b"])
         off = i * n_bins
-        idx.append(it["index"].to(device) + off)
+        idx.append((it["index"].to(device) + off).to(torch.int32))
         c = torch.ones(n_bins, dtype=_F64, device=device)
         c[:n_b] = it["counts"].to(device=device, dtype=_F64).clamp(min=1.0)
         cnt.append(c)
@@ -314,7 +314,7 @@ class _Bins:
     n_b: torch.Tensor  # (B,) bins of each item
     n: int  # the padded length (the widest item's)
     y: torch.Tensor  # (B, h*w) distance from the origin in bins
-    flat: torch.Tensor  # (B*h*w,) int64: b * n + bin
+    flat: torch.Tensor  # (B*h*w,) int32: b * n + bin
     counts: torch.Tensor  # (B, n) float64
     sums: torch.Tensor  # (B, n) sum of the values in each bin
 
@@ -333,8 +333,9 @@ def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor,
     y = (torch.stack([a / bin_px, (b - origin[:, None]) / bin_px], dim=2) @ basis).reshape(bsz, -1)
     n_b = y.amax(1).to(torch.int64) + 1
     n = int(n_b.max())
-    # b * n + bin in one conversion (integers below 2^53 add exactly; y's fraction keeps 1e-12)
-    flat = (y + (torch.arange(bsz, device=dev, dtype=_F64) * n)[:, None]).to(torch.int64).reshape(-1)
+    # b * n + bin in one conversion (integers below 2^53 add exactly; y's fraction keeps 1e-12),
+    # to int32: converting float64 to int64 took 4x longer on this CPU (no vector instruction)
+    flat = (y + (torch.arange(bsz, device=dev, dtype=_F64) * n)[:, None]).to(torch.int32).reshape(-1)
     counts = torch.bincount(flat, minlength=bsz * n).view(bsz, n).to(_F64)
     sums = torch.zeros(bsz * n, dtype=_F64, device=dev).index_add_(0, flat, values.reshape(-1)).view(bsz, n)
     return _Bins(origin, n_b, n, y, flat, counts, sums)
@@ -472,7 +473,7 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
     sd[:, :, :2] = -torch.inf
     sd[:, :, -2:] = -torch.inf
     n = sd.shape[-1]
-    kk = torch.clamp(sd.argmax(-1), 1, n - 2)[..., None]
+    kk = torch.clamp(sd.max(-1).indices, 1, n - 2)[..., None]  # (the first maximum; faster than argmax here)
     a, b, c = (_take(sd, kk + o)[..., 0].to(_F64) for o in (-1, 0, 1))
     den = a - 2 * b + c
     ok = torch.isfinite(den) & (den < 0)
@@ -516,16 +517,17 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
     inner = (ar[1:-1] < (n_b - 1)[:, None])  # bins 1 .. n_b - 2 of each item
     shift = torch.where(inner, (centres[:, 1:-1] - mean_pos[:, 1:-1]) / (mean_pos[:, 2:] - mean_pos[:, :-2]), 0.0)
     # the spread of the samples about their bin means: sum (f - mean f)^2 = sum f^2 - sum_bins (sum f)^2 / n
-    spread = (frac[:, None, :] @ frac[:, :, None])[:, 0, 0] - (fsum * fsum / safe).sum(1)
+    spread = torch.linalg.vector_norm(frac, dim=1) ** 2 - (fsum * fsum / safe).sum(1)
     box = torch.sqrt(12.0 * torch.clamp(spread, min=0.0) / frac.shape[1]) * bin_px
     e = _filled(fb.sums / safe, left, right, wl)
     esf = torch.cat([e[:, :1], e[:, 1:-1] + shift * (e[:, 2:] - e[:, :-2]), e[:, -1:]], dim=1)
 
     # Noise: robust spread of every fourth pixel about the interpolated ESF.
     pos = fb.y[:, ::4] - 0.5
-    ii = torch.minimum(pos.to(torch.int64), (n_b - 2)[:, None])  # truncation: the floor clipped at 0
+    i32 = torch.minimum(pos.to(torch.int32), (n_b - 2).to(torch.int32)[:, None])  # truncation: floor clipped at 0
+    ii = i32.long()
     e0 = _take(esf, ii)
-    resid = (values[:, ::4] - torch.addcmul(e0, pos - ii, _take(esf, ii + 1) - e0)).abs_()
+    resid = (values[:, ::4] - torch.addcmul(e0, pos - i32, _take(esf, ii + 1) - e0)).abs_()
     m = resid.shape[1]  # the upper median (np.partition at m // 2): the least of the m - m // 2 largest
     noise = 1.4826 * torch.topk(resid, m - m // 2, dim=1, sorted=False).values.amin(1)
 
@@ -635,7 +637,8 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
     plan = SpectralPlan(
         n_bins=nn,
         bin_px=1.0 / oversampling,
-        index=fits[0][2]["flat"] if "idx_img" not in fits[0][2] else (merge("idx_img") + off).reshape(-1),
+        index=(fits[0][2]["flat"] if "idx_img" not in fits[0][2]
+               else (merge("idx_img") + off).reshape(-1).to(torch.int32)),
         counts=torch.clamp(merge("counts", nn, 1.0), min=1.0),
         left=(merge("left_p") + off).reshape(-1),
         right=(merge("right_p") + off).reshape(-1),
