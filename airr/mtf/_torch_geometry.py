@@ -7,8 +7,9 @@ row derivative (kornia's kernel) with a robust line through it, the centroid win
 a coarse ESF, two passes of a Hann-weighted centroid of the row derivative with a weighted,
 outlier-rejecting polynomial fit, the 4x oversampled bins (counts, empty-bin interpolation,
 in-bin phase correction, equivalent box width), the noise estimate and the LSF window (its
-smoothing by kornia's :func:`~kornia.filters.gaussian_blur2d`). On the same image it gives the
-exact fit's geometry to rounding, so the surrogate's MTF matches the exact estimator's.
+extent from the LSF smoothed by kornia's Gaussian kernel). On the same image it gives the exact
+fit's geometry to ~1e-9 px (the coarse smoothing runs in float32; the centroid passes shrink
+its error), so the surrogate's MTF matches the exact estimator's to ~1e-9.
 
 The geometry is **detached**: it is computed from ``image.detach()`` in float64, and the
 surrogate's MTF is differentiated at a fixed geometry (see :mod:`airr.mtf.surrogate`).

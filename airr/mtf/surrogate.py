@@ -31,7 +31,7 @@ import torch
 from torch import nn
 
 from airr.mtf._common import check_oversampling, check_pixel_pitch, check_roi_shape
-from airr.mtf._torch_geometry import EdgeFit, SpectralPlan, fit_edge_plan, plan_from_arrays
+from airr.mtf._torch_geometry import SpectralPlan, fit_edge_plan, plan_from_arrays
 from airr.mtf.geometry import EdgeGeometry, bin_plan, lsf_window
 from airr.mtf.slanted_edge import MTFResult, default_frequencies_px
 
