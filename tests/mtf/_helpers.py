@@ -22,8 +22,10 @@ def max_error_to_nyquist(freq_px: np.ndarray, mtf: np.ndarray, angle_deg: float,
 def assert_same_geometry(a, b, coef_px: float, window_px: float = 1e-4) -> None:
     """Two fits of one ROI agree: the same sampling, the edge within ``coef_px``, the window within ``window_px``.
 
-    (The window centre is an LSF centroid over a range set by the LSF's peak bin; where two bins
-    tie to rounding it moves by up to ~3e-5 px.)
+    (The window centre is an LSF centroid over a range set by the LSF's peak bin. Where two bins
+    tie to rounding it moves: by 3e-5 px for the exponential edge of the tests, by 0.011 px for a
+    noise-free sinc^2 edge whose symmetric LSF peaks between two bins; the MTF does not move,
+    the window being flat over the LSF. The edges checked with this helper have no such tie.)
     """
     assert (a.shape, a.transposed, a.polarity, a.oversampling, a.n_bins) == (
         b.shape, b.transposed, b.polarity, b.oversampling, b.n_bins)
