@@ -1,4 +1,4 @@
-"""Accuracy of the MTF estimators against analytic truth (issue 4).
+"""Accuracy of the MTF estimators against analytic truth.
 
 Run: ``python benchmarks/mtf_accuracy.py`` (about a minute on 2 cores). Writes
 ``data/benchmarks/mtf_accuracy.csv`` (one row per edge and estimator) and
@@ -6,7 +6,7 @@ Run: ``python benchmarks/mtf_accuracy.py`` (about a minute on 2 cores). Writes
 
 Edges: 128 x 128, Gaussian blur sigma 0.5 to 4 px, angles 2 to 30 degrees (26.57 = atan 1/2
 left out), vertical and horizontal, exact pixel integrals (:func:`airr.mtf.edge_image`).
-Truth: exp(-2 pi^2 sigma^2 f^2) sinc(f cos phi) sinc(f sin phi) (DESIGN.md section 5).
+Truth: exp(-2 pi^2 sigma^2 f^2) sinc(f cos phi) sinc(f sin phi) (docs/design-notes.md, section 5).
 Noise-free levels 0.1 / 0.9; noisy: levels 0.15 / 0.75 with additive noise of std 0.01.
 For scale, the noise-free edges are also measured with ``window="hann"`` (the classic
 edge-centred Hann window of public implementations); it is not held to the targets.

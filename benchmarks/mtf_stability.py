@@ -1,4 +1,4 @@
-"""Stability map of the MTF estimators: where each one fails, and that it says so (issue 4).
+"""Stability map of the MTF estimators: where each one fails, and that it says so.
 
 Run: ``python benchmarks/mtf_stability.py`` (under a minute on 2 cores). Writes
 ``data/benchmarks/mtf_stability.csv`` and ``data/benchmarks/mtf_stability.png``.
@@ -17,7 +17,7 @@ For each case and estimator (exact :func:`airr.slanted_edge_mtf`, surrogate
 max |MTF - truth| up to Nyquist, and the status: ``ok``, ``warned`` (with the warnings) or
 ``raised`` (with the ValueError). "Silent failure" counts cases with an MTF50 error above
 5 % and neither a warning nor an error; the heavy-tailed PSFs are reported apart, since
-their error is the ESF truncation of a finite ROI (DESIGN.md section 4), the same for any
+their error is the ESF truncation of a finite ROI (docs/design-notes.md, section 4), the same for any
 estimator that sees only the ROI.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-# airr-bench: speed against MTF accuracy of the model settings (issue 6), airr.bench.app.
+# airr-bench: speed against MTF accuracy of the model settings, airr.bench.app.
 #
 #   python -m airr.bench                    # bench=quick (CI, < 2 min) into outputs/bench-quick
 #   OMP_WAIT_POLICY=PASSIVE python -m airr.bench bench=full out=data/benchmarks   # the committed sweep

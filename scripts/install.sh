@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs everything airr needs on a fresh Debian machine:
-#   - Debian's libllvm19 (Dr.Jit's LLVM backend crashes with the default LLVM 15, DESIGN.md 7),
+#   - Debian's libllvm19 (Dr.Jit's LLVM backend crashes with the default LLVM 15, docs/design-notes.md, section 7),
 #   - the CPU build of torch 2.13.0 (first, so that no multi-GB CUDA build is pulled in),
 #   - airr itself in editable mode with its test extra.
 set -euo pipefail

@@ -4,7 +4,7 @@
 (after a warm-up call that compiles and caches kernels, which is not timed), measures its MTF
 with each requested estimator and returns one row per estimator (:data:`COLUMNS`). The
 reference is :func:`airr.model.measure_reference` at the same resolution (same ROI, same
-estimator: compare like with like, DESIGN.md section 4).
+estimator: compare like with like, docs/design-notes.md, section 4).
 
 Memory: ``peak_rss_mb`` is the largest resident set size of the whole process (Linux
 ``/proc/self/statm``) sampled every 5 ms by a thread during the untimed warm-up call

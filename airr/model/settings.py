@@ -10,7 +10,7 @@ source stay in :class:`~airr.scene.SceneConfig`. The renderer's terms and K are
 * ``kind``: ``auto`` (a config's request: :func:`airr.model.resolve_setting` replaces it by
   the setting :func:`airr.model.select_model` picks for the scene, within ``tolerance``),
   ``rendered`` (Mitsuba, :func:`airr.render_midair`, valid at every angle) or
-  ``analytic`` (:func:`airr.reduced.render_midair_analytic`, DESIGN.md section 4, valid only
+  ``analytic`` (:func:`airr.reduced.render_midair_analytic`, docs/design-notes.md, section 4, valid only
   at observation angle 0: :meth:`ModelSetting.why_invalid` says so for any other scene);
 * the renderer's terms: ``stray_paths``, ``effective_area``, ``angle_dependent_shift``
   (off: the normal-incidence shift tables), and for ablations ``diffraction``, ``ray_shift``;

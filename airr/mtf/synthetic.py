@@ -1,6 +1,6 @@
 """Analytic slanted edges: exact pixel values and their MTF along the edge normal.
 
-The ground truth of the MTF tests and benchmarks (DESIGN.md section 5). An edge blurred by a
+The ground truth of the MTF tests and benchmarks (docs/design-notes.md, section 5). An edge blurred by a
 line spread function (LSF) ``l(d)`` along its normal has the edge spread function
 ``e(d) = integral of l`` and a pixel (a unit square, box filter) records the integral of
 ``e`` over its area. Along the normal the pixel box projects onto two boxes of widths

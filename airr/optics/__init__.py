@@ -1,5 +1,5 @@
 """Retroreflector optics core: corner-cube ray simulation, ray-shift tables, the sinc²
-diffraction lobe and the GGX rough-dielectric surface term (DESIGN.md section 2)."""
+diffraction lobe and the GGX rough-dielectric surface term (docs/design-notes.md, section 2)."""
 from __future__ import annotations
 
 from airr.optics.corner_cube import RayShiftResult, incident_direction, simulate_ray_shift

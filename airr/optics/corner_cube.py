@@ -1,6 +1,6 @@
 """Ray simulation of one triangular corner-cube cell (the source of the ray-shift tables).
 
-Conventions (used by :mod:`airr.optics.ray_shift_table` and the renderer; DESIGN.md section 2):
+Conventions (used by :mod:`airr.optics.ray_shift_table` and the renderer; docs/design-notes.md, section 2):
 
 * **Cube.** Cube edge c = 1 (every length here is in units of c). The apex is at the origin,
   the three mirror faces lie on the coordinate planes x = 0, y = 0, z = 0 (the cell is

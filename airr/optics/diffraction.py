@@ -1,4 +1,4 @@
-"""The sinc² diffraction lobe of the corner-cube sub-apertures (DESIGN.md section 2, f_CC).
+"""The sinc² diffraction lobe of the corner-cube sub-apertures (docs/design-notes.md, section 2, f_CC).
 
 Convention (stated once, here). With ``(u, v)`` the angular deviation, in radians, of the
 outgoing direction from the exact retro direction, measured in a frame rotated by
@@ -50,7 +50,7 @@ DEFAULT_K_LOBES: float = 10.0
 
 The untruncated sinc² has infinite variance, so it must be cut. The mass beyond ``K π`` is
 ``(2/π) ∫_{Kπ}^∞ sin²t/t² dt ≈ 1/(K π²)`` per axis: about 1 % at ``K = 10`` (the ripple
-that truncation adds to the MTF, DESIGN.md section 4, is of the same order). A larger ``K``
+that truncation adds to the MTF, docs/design-notes.md, section 4, is of the same order). A larger ``K``
 keeps more of the tail but widens the reach on the image plane, ``R tan(K π / a)``, which
 must stay inside the source display: at ``R = 250 mm`` and ``a = 600`` the reach at
 ``K = 10`` is 13 mm. ``K = 10`` balances the two; it is a parameter wherever it matters.

@@ -1,4 +1,4 @@
-"""The surface term f_R of the retroreflector sheet (DESIGN.md section 2, "Surface f_R").
+"""The surface term f_R of the retroreflector sheet (docs/design-notes.md, section 2, "Surface f_R").
 
 Reflection at the sheet's rough transparent coating: the microfacet model of Walter et al.
 (2007, "Microfacet models for refraction through rough surfaces") with the GGX distribution,

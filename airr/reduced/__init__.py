@@ -1,6 +1,6 @@
-"""The reduced (analytic) image-formation model at observation angle 0 (issue 6).
+"""The reduced (analytic) image-formation model at observation angle 0.
 
-The cheap, differentiable model of DESIGN.md section 4 and the renderer's independent check
+The cheap, differentiable model of docs/design-notes.md, section 4 and the renderer's independent check
 at 0 degrees: the mid-air image is the source convolved with one PSF (sinc² diffraction in
 six lattice frames, ray shift over the normal-incidence hexagon), box-filtered over pixels
 and scaled by the luminance factor. Conventions are written once, in

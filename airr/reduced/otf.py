@@ -1,4 +1,4 @@
-"""Transfer functions of the reduced (analytic) model at observation angle 0 (DESIGN.md s. 4).
+"""Transfer functions of the reduced (analytic) model at observation angle 0 (docs/design-notes.md, section 4).
 
 The mid-air image at 0 degrees is the source convolved with one PSF, the law of the image-plane
 displacement d = d_diffraction + d_shift of a ray, then integrated over square pixels. Its

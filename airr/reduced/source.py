@@ -1,6 +1,6 @@
 """The source display as the reduced model sees it: exact cell averages of a bilinear texture.
 
-The renderer reads the source image with a bilinear bitmap texture (DESIGN.md section 7:
+The renderer reads the source image with a bilinear bitmap texture (docs/design-notes.md, section 7:
 ``raw=True``, bilinear filter). Its continuous pattern is
 
     S(x, y) = sum_ij S[i, j] hat((x - x_j) / t_x) hat((v - v_i) / t_y),   v = -y,

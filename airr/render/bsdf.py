@@ -1,6 +1,6 @@
 """The ``airr_retroreflector`` BSDF: surface reflection f_R plus the retro term f_t f_CC f_t.
 
-Model and conventions: DESIGN.md section 2. In the local shading frame (z = sheet normal,
+Model and conventions: docs/design-notes.md, section 2. In the local shading frame (z = sheet normal,
 ``si.wi`` pointing back toward where the traced ray came from):
 
 * component 0, **surface**: Walter et al. GGX rough-dielectric reflection

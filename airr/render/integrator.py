@@ -2,7 +2,7 @@
 
 The scene (built by :func:`airr.render.mitsuba_scene.scene_dict`) has three shapes with the
 ids ``beam_splitter``, ``sheet`` (BSDF ``airr_retroreflector``) and ``source`` (an area
-emitter with a bitmap texture). Paths are traced from the camera (DESIGN.md section 3):
+emitter with a bitmap texture). Paths are traced from the camera (docs/design-notes.md, section 3):
 
 * image-forming path (always): transmit through the beam splitter (weight T_bs), hit the
   sheet and sample its retro component (lobe direction, reparameterised in ``a``), move the

@@ -1,6 +1,6 @@
 """The luminance ratio of Eq. 8 and the bright region it is taken over.
 
-Definition (DESIGN.md section 3, made exact here). The **bright region** of a slanted-edge
+Definition (docs/design-notes.md, section 3, made exact here). The **bright region** of a slanted-edge
 view is the set of pixels of the *direct view of the source* (:func:`airr.render_source`, or
 a capture of the display itself) that
 

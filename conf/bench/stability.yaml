@@ -1,4 +1,4 @@
-# bench=stability: the stability of the fit itself (issue 6), airr.bench.fit_stability; no sweep.
+# bench=stability: the stability of the fit itself, airr.bench.fit_stability; no sweep.
 #   OMP_WAIT_POLICY=PASSIVE python -m airr.bench bench=stability out=data/benchmarks   # the committed files
 # Writes data/benchmarks/stability_{fits.csv,fits.png,command.txt} (~30 min on
 # the shared 2-core machine: 54 reduced fits of ~30 s). Each fit is airr-fit's default config

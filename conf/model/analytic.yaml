@@ -1,4 +1,4 @@
-# model=analytic: the reduced model of DESIGN.md section 4 (airr.reduced), observation angle 0
+# model=analytic: the reduced model of docs/design-notes.md, section 4 (airr.reduced), observation angle 0
 # only (airr.model.render refuses any other scene). Microseconds per MTF curve, differentiable.
 defaults:
   - model_schema

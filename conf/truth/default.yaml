@@ -2,9 +2,9 @@
 # Used by:  python -m airr.synth            (truth_file defaults to this file)
 #
 # It goes with the scene of conf/synth.yaml: d_rr = retroreflector_distance_mm = 400 mm
-# (not DESIGN.md's 150: with 150 the camera sees the sheet beside the beam splitter beyond
+# (not the default scene's 150: with 150 the camera sees the sheet beside the beam splitter beyond
 # ~37 degrees at L = 50 mm, so no 40-degree capture exists; airr.data.synth.blocked_view).
-# Why these values (DESIGN.md sections 2 and 4; f in lp/mm at the mid-air image plane):
+# Why these values (docs/design-notes.md, sections 2 and 4; f in lp/mm at the mid-air image plane):
 # - a (1/rad): the diffraction term tri(pi f R / a) cuts off at f = a / (pi R). With
 #   R = d_rr + L = 450..650 mm for L = 50..250 mm, a = 1400 cuts off at 0.99 lp/mm at the
 #   shortest distance (a is identifiable there from the MTF below 1 lp/mm) and at 0.69 lp/mm

@@ -1,5 +1,5 @@
 """``model=auto`` (airr.model.select_model) on two scenes that need different settings, and the
-model settings' contract (issue 6, "Model selection")."""
+model settings' contract ("Model selection")."""
 from __future__ import annotations
 
 import math

@@ -1,4 +1,4 @@
-"""The ablation notebooks (issue 6): every one runs in quick mode, and says what it claims.
+"""The ablation notebooks: every one runs in quick mode, and says what it claims.
 
 Each notebook composes ``conf/notebooks/{full,quick}.yaml`` and ends with one line
 ``SUMMARY {json}`` of its key figures; the slow test executes a copy of it with nbclient in

@@ -1,4 +1,4 @@
-"""Tests of the sinc² diffraction lobe (airr/optics/diffraction.py, DESIGN.md section 2)."""
+"""Tests of the sinc² diffraction lobe (airr/optics/diffraction.py, docs/design-notes.md, section 2)."""
 from __future__ import annotations
 
 import math

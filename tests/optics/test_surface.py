@@ -1,4 +1,4 @@
-"""Tests of the GGX rough-dielectric surface term (airr/optics/surface.py, DESIGN.md §2)."""
+"""Tests of the GGX rough-dielectric surface term (airr/optics/surface.py, docs/design-notes.md, section 2)."""
 from __future__ import annotations
 
 import math
@@ -19,7 +19,7 @@ from airr.optics.surface import (
 
 ALPHAS = (0.05, 0.1, 0.3, 0.6)
 ETA = DEFAULT_ETA
-# Relative tolerance with an absolute floor (issue 2): |x - ref| <= REL * |ref| + ABS.
+# Relative tolerance with an absolute floor: |x - ref| <= REL * |ref| + ABS.
 REL, ABS = 1e-4, 1e-6
 
 

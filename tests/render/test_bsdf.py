@@ -1,5 +1,5 @@
 """The airr_retroreflector BSDF: sampling against its pdf (mitsuba.chi2), the surface term
-against Mitsuba's roughdielectric, and the retro weight (issue 3)."""
+against Mitsuba's roughdielectric, and the retro weight."""
 from __future__ import annotations
 
 import math

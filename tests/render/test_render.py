@@ -1,5 +1,5 @@
 """Renderer tests: gradients against finite differences, image formation, determinism,
-kernel reuse and bad input (issue 3)."""
+kernel reuse and bad input."""
 from __future__ import annotations
 
 import math
