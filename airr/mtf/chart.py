@@ -1,0 +1,498 @@
+"""Chart-aware edge finding: the slanted dark square of an ISO 12233-style chart.
+
+A real capture of a mid-air image holds many straight edges: the display bezel, the torn
+paper mask that cuts the lit area, bars and labels of the chart. Only the four sides of the
+chart's slanted dark square are edges of the image itself with the chart's own contrast on
+both sides. :func:`find_chart_square` finds that square and :func:`measure_chart_square`
+measures all four sides with the ISO estimator (:func:`airr.mtf.slanted_edge_mtf`) and
+combines them into one MTF per capture.
+
+How the square is found (:func:`find_chart_square`, OpenCV):
+
+1. The image is reduced to about 1500 px on its long side (area average), contrast-stretched
+   and split into lit and dark by Otsu's threshold. The largest lit component is the chart.
+2. The square is a *hole* of that component: a dark region enclosed by lit chart on every
+   side. A bezel or the unlit area beyond the torn mask touches the outside of the chart and
+   is never a hole, so neither can be taken for the square. Holes are kept if their convex
+   hull simplifies to 4 vertices, their solidity (area / hull area) is at least 0.95, the
+   ratio of the longest to the shortest side is at most 1.5 (oblique views up to about 45
+   degrees) and every corner is 90 +- 25 degrees. The largest survivor wins.
+3. Each side is refined at full resolution: along its middle 70 %, profiles across the side
+   (bilinear samples of the lightly smoothed image) give the sub-pixel position where the
+   profile crosses the middle between the square's level and the lit level; a line is fitted
+   to those points (total least squares) and the corners are the intersections of adjacent
+   lines. The RMS distance of the points from their line is the side's straightness residual.
+
+Which edges are measured (:func:`measure_chart_square`): one square ROI per side, centred on
+the side's midpoint, at most 60 % of the side long (so no corner enters it); near-horizontal
+sides are rotated by 90 degrees for the estimator. A side is rejected, with the reason
+recorded, when
+
+* its ROI is not inside the image;
+* its straightness residual exceeds ``max_straightness_px`` (a torn or wavy edge);
+* its edge angle is outside 1 to 40 degrees from the nearer axis (the estimator's range);
+* the ESF's plateaus are not the square's dark level on one side and the lit chart's level on
+  the other (each within ``level_tolerance`` of the lit-dark range): something else than
+  the square and the lit chart is inside the ROI;
+* the contrast ``bright / dark`` is below ``min_contrast``.
+
+The capture's MTF is the mean over the accepted sides; its uncertainty is their spread,
+``std / sqrt(n)`` (ddof 1), which also holds any real anisotropy of the blur between the
+horizontal and vertical directions.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from airr.mtf._common import MIN_ROI_PX, check_pixel_pitch, check_roi_array
+from airr.mtf.slanted_edge import MTFResult, slanted_edge_mtf
+
+__all__ = [
+    "SIDE_NAMES",
+    "ChartMTF",
+    "ChartSquare",
+    "EdgeMTF",
+    "SquareEdge",
+    "find_chart_square",
+    "measure_chart_square",
+]
+
+_API = "airr.mtf.find_chart_square()"
+_MEASURE_API = "airr.mtf.measure_chart_square()"
+#: The sides in the order the corners run (clockwise on screen, from the top-left corner).
+SIDE_NAMES = ("top", "right", "bottom", "left")
+_WORK_PX = 1500  # long side of the reduced image the square is searched in
+_MIN_SOLIDITY = 0.95
+_MAX_SIDE_RATIO = 1.5
+_MAX_CORNER_DEV_DEG = 25.0
+
+
+@dataclass(frozen=True)
+class SquareEdge:
+    """One side of the chart square and its ROI.
+
+    Attributes:
+        name: ``"top"``, ``"right"``, ``"bottom"`` or ``"left"``.
+        p0, p1: the side's end points (its corners), ``(x, y)`` in image pixels.
+        length_px: the side's length (px).
+        angle_deg: the side's angle from the nearer image axis (degrees, signed).
+        orientation: ``"vertical"`` or ``"horizontal"`` (the nearer axis).
+        straightness_px: RMS distance of the refined edge points from their fitted line (px).
+        roi: ``(x, y, w, h)`` of the square ROI around the side's midpoint (x = column).
+        inside: whether the ROI lies inside the image.
+    """
+
+    name: str
+    p0: tuple[float, float]
+    p1: tuple[float, float]
+    length_px: float
+    angle_deg: float
+    orientation: str
+    straightness_px: float
+    roi: tuple[int, int, int, int]
+    inside: bool
+
+    def crop(self, image: np.ndarray) -> np.ndarray:
+        """The ROI of ``image``, rotated by 90 degrees for a horizontal side (so the edge is
+        near-vertical, as :func:`airr.mtf.slanted_edge_mtf` prefers)."""
+        x, y, w, h = self.roi
+        out = np.asarray(image)[y : y + h, x : x + w]
+        return np.ascontiguousarray(np.rot90(out)) if self.orientation == "horizontal" else out
+
+
+@dataclass(frozen=True)
+class ChartSquare:
+    """The chart's slanted dark square found in a capture.
+
+    Attributes:
+        corners: ``(4, 2)`` corners ``(x, y)`` in image pixels, top-left first, then
+            clockwise on screen (top-right, bottom-right, bottom-left).
+        edges: the four :class:`SquareEdge` (top, right, bottom, left).
+        dark_level: median of the square's interior (image units).
+        lit_level: median of the lit chart in a band around the square (image units).
+        image_shape: ``(H, W)`` of the image it was found in.
+    """
+
+    corners: np.ndarray
+    edges: tuple[SquareEdge, ...]
+    dark_level: float
+    lit_level: float
+    image_shape: tuple[int, int]
+
+    @property
+    def side_lengths_px(self) -> np.ndarray:
+        """``(4,)`` side lengths (px) in :data:`SIDE_NAMES` order."""
+        return np.array([e.length_px for e in self.edges])
+
+    @property
+    def rois(self) -> list[tuple[int, int, int, int]]:
+        return [e.roi for e in self.edges]
+
+
+@dataclass
+class EdgeMTF:
+    """One side's measurement.
+
+    Attributes:
+        edge: the side.
+        accepted: whether it passed every test of :func:`measure_chart_square`.
+        reason: why it was rejected ("" when accepted).
+        result: the estimator's :class:`~airr.mtf.MTFResult` (None if it could not run).
+    """
+
+    edge: SquareEdge
+    accepted: bool
+    reason: str = ""
+    result: MTFResult | None = None
+
+    def mean_mtf(self, f_max: float) -> float:
+        return float("nan") if self.result is None else self.result.mean_mtf(f_max)
+
+
+@dataclass
+class ChartMTF:
+    """One capture's MTF from the accepted sides of its chart square.
+
+    Attributes:
+        edges: every side's :class:`EdgeMTF` (accepted or not).
+        pixel_pitch_mm: the pitch the frequencies are scaled with (mm).
+        f_max: the upper frequencies (lp/mm) of the mean MTFs in ``mean_mtf``.
+        mean_mtf: ``{f_max: mean over accepted sides of the mean MTF over 0 < f <= f_max}``.
+        mean_mtf_stderr: ``{f_max: std / sqrt(n)`` (ddof 1) of those sides; NaN for n < 2}``.
+        mtf50, mtf50_stderr: the same for MTF50 (lp/mm).
+        warnings: sentences about anything doubtful (rejected sides, estimator warnings).
+    """
+
+    edges: list[EdgeMTF]
+    pixel_pitch_mm: float
+    f_max: tuple[float, ...]
+    mean_mtf: dict[float, float]
+    mean_mtf_stderr: dict[float, float]
+    mtf50: float
+    mtf50_stderr: float
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def accepted(self) -> list[EdgeMTF]:
+        return [e for e in self.edges if e.accepted]
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.accepted)
+
+
+# --- finding ----------------------------------------------------------------------------------
+
+
+def _stretch_u8(img: np.ndarray) -> np.ndarray:
+    hi = float(np.percentile(img, 99.5))
+    lo = float(min(np.percentile(img, 0.5), 0.0)) if hi > 0 else float(np.percentile(img, 0.5))
+    if hi <= lo:
+        hi = lo + 1.0
+    v = np.clip((img - lo) / (hi - lo), 0.0, 1.0)
+    # a perceptual curve so that Otsu separates the dark classes of a linear image too
+    return np.rint(255.0 * np.sqrt(v)).astype(np.uint8)
+
+
+def _corner_angles_deg(q: np.ndarray) -> np.ndarray:
+    out = []
+    for i in range(4):
+        a, b, c = q[i - 1], q[i], q[(i + 1) % 4]
+        u, v = a - b, c - b
+        cosang = float(np.dot(u, v) / (np.linalg.norm(u) * np.linalg.norm(v) + 1e-12))
+        out.append(math.degrees(math.acos(max(-1.0, min(1.0, cosang)))))
+    return np.array(out)
+
+
+def _order_corners(q: np.ndarray) -> np.ndarray:
+    """Top-left first, then clockwise on screen (y down)."""
+    c = q.mean(axis=0)
+    ang = np.arctan2(q[:, 1] - c[1], q[:, 0] - c[0])
+    q = q[np.argsort(ang)]  # increasing angle = clockwise on screen with y down
+    start = int(np.argmin(q[:, 0] + q[:, 1]))
+    return np.roll(q, -start, axis=0)
+
+
+def _coarse_square(img: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """Corners (full-resolution px) of the best square hole of the lit chart, and the scale."""
+    h, w = img.shape
+    scale = min(1.0, _WORK_PX / max(h, w))
+    small = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA) if scale < 1 else img
+    small = cv2.GaussianBlur(small.astype(np.float32), (0, 0), 1.0)
+    u8 = _stretch_u8(small)
+    _, lit = cv2.threshold(u8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(lit)
+    if n < 2:
+        return None
+    chart = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    chart_mask = (labels == chart).astype(np.uint8) * 255
+    contours, hierarchy = cv2.findContours(chart_mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    if hierarchy is None:
+        return None
+    min_area = (MIN_ROI_PX * 2 * scale) ** 2
+    best: tuple[float, np.ndarray] | None = None
+    for i, c in enumerate(contours):
+        if hierarchy[0, i, 3] < 0:  # an outer boundary, not a hole
+            continue
+        area = cv2.contourArea(c)
+        if area < min_area:
+            continue
+        hull = cv2.convexHull(c)
+        if area / max(cv2.contourArea(hull), 1e-9) < _MIN_SOLIDITY:
+            continue
+        quad = cv2.approxPolyDP(hull, 0.03 * cv2.arcLength(hull, True), True).reshape(-1, 2).astype(float)
+        if len(quad) != 4:
+            continue
+        sides = np.linalg.norm(quad - np.roll(quad, -1, axis=0), axis=1)
+        if sides.max() > _MAX_SIDE_RATIO * sides.min():
+            continue
+        if np.any(np.abs(_corner_angles_deg(quad) - 90.0) > _MAX_CORNER_DEV_DEG):
+            continue
+        if best is None or area > best[0]:
+            best = (area, quad)
+    if best is None:
+        return None
+    # hole contours run along the lit pixels around the hole; the hull is about half a
+    # reduced pixel outside the dark region, which the refinement removes
+    return _order_corners((best[1] + 0.5) / scale - 0.5), scale
+
+
+def _bilinear(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return cv2.remap(img, x.astype(np.float32), y.astype(np.float32), cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE)
+
+
+def _fit_line(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Total least squares: (centroid, unit direction, RMS residual)."""
+    c = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - c, full_matrices=False)
+    d = vt[0]
+    nrm = np.array([-d[1], d[0]])
+    rms = float(np.sqrt(np.mean(((pts - c) @ nrm) ** 2)))
+    return c, d, rms
+
+
+def _intersect(c1: np.ndarray, d1: np.ndarray, c2: np.ndarray, d2: np.ndarray) -> np.ndarray:
+    a = np.array([d1, -d2]).T
+    t = np.linalg.solve(a, c2 - c1)
+    return c1 + t[0] * d1
+
+
+def _levels(img: np.ndarray, corners: np.ndarray) -> tuple[float, float]:
+    """(median inside the shrunk square, median of a band just outside it)."""
+    h, w = img.shape
+    c = corners.mean(axis=0)
+    side = float(np.mean(np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1)))
+    x0, x1 = int(max(0, c[0] - 1.2 * side)), int(min(w, c[0] + 1.2 * side + 1))
+    y0, y1 = int(max(0, c[1] - 1.2 * side)), int(min(h, c[1] + 1.2 * side + 1))
+    sub = img[y0:y1, x0:x1]
+    local = (corners - [x0, y0]).astype(np.float32)
+
+    def poly_mask(k: float) -> np.ndarray:
+        m = np.zeros(sub.shape, np.uint8)
+        q = (c - [x0, y0]) + k * (local - (c - [x0, y0]))
+        cv2.fillPoly(m, [np.rint(q).astype(np.int32)], 1)
+        return m.astype(bool)
+
+    inner = poly_mask(0.6)
+    band = poly_mask(1.45) & ~poly_mask(1.15)
+    dark = float(np.median(sub[inner])) if inner.any() else float("nan")
+    lit = float(np.median(sub[band])) if band.any() else float("nan")
+    return dark, lit
+
+
+def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSquare:
+    """Find the chart's slanted dark square and one ROI per side (method: module docstring).
+
+    Args:
+        image: ``(H, W)`` capture, linear intensities (any numeric type), bright chart.
+        roi_size_px: wanted side of each square edge ROI (px); it is reduced to 60 % of the
+            shortest side of the square if that is smaller (no corner inside an ROI).
+
+    Returns:
+        :class:`ChartSquare` with sub-pixel corners and the four edge ROIs.
+
+    Raises:
+        ValueError: for a bad image (as :func:`airr.mtf.slanted_edge_mtf`), ``roi_size_px``
+            under 16, or when no dark square enclosed by lit chart is found (the message says
+            what was looked for), or when the square is too small for a 16 px ROI.
+    """
+    img = check_roi_array(_API, image)
+    if isinstance(roi_size_px, bool) or int(roi_size_px) != roi_size_px or roi_size_px < MIN_ROI_PX:
+        raise ValueError(f"{_API}: roi_size_px must be an integer of at least {MIN_ROI_PX}; got {roi_size_px!r}.")
+    h, w = img.shape
+    found = _coarse_square(img)
+    if found is None:
+        raise ValueError(
+            f"{_API}: no chart square found in the {w} x {h} image: looked for a dark 4-sided "
+            "region enclosed by lit chart on every side (solidity >= 0.95, sides within 1.5x, "
+            "corners 90 +- 25 deg); a square cut by the mask or the frame is not one, give an roi"
+        )
+    corners, scale = found
+    dark, lit = _levels(img, corners)
+    smooth = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 1.0)
+    mid = 0.5 * (dark + lit)
+    reach = max(6.0, 3.0 / scale)  # profile half-length (px): the coarse corner error and more
+    lines = []
+    for k in range(4):
+        p0, p1 = corners[k], corners[(k + 1) % 4]
+        d = (p1 - p0) / np.linalg.norm(p1 - p0)
+        nrm = np.array([-d[1], d[0]])
+        n_pts = max(16, int(np.linalg.norm(p1 - p0) * 0.7 / 2))
+        t = np.linspace(0.15, 0.85, n_pts)
+        base = p0[None, :] + t[:, None] * (p1 - p0)[None, :]
+        s = np.linspace(-reach, reach, int(4 * reach) + 1)
+        xs = base[:, 0:1] + s[None, :] * nrm[0]
+        ys = base[:, 1:2] + s[None, :] * nrm[1]
+        prof = _bilinear(smooth, xs, ys)
+        pts = []
+        for j in range(n_pts):
+            above = prof[j] > mid
+            flips = np.nonzero(above[1:] != above[:-1])[0]
+            if len(flips) != 1:  # no clean single crossing (noise, a feature): skip the point
+                continue
+            i = flips[0]
+            f0, f1 = prof[j, i] - mid, prof[j, i + 1] - mid
+            si = s[i] + (s[i + 1] - s[i]) * f0 / (f0 - f1)
+            pts.append(base[j] + si * nrm)
+        if len(pts) < 8:
+            raise ValueError(
+                f"{_API}: the {SIDE_NAMES[k]} side of the square found at corners "
+                f"{np.round(corners).astype(int).tolist()} has no clean edge profile; give an roi"
+            )
+        lines.append(_fit_line(np.array(pts)))
+    refined = np.array([_intersect(*lines[k - 1][:2], *lines[k][:2]) for k in range(4)])
+    corners = refined  # corner k is where sides k - 1 and k meet: the order is kept
+    dark, lit = _levels(img, corners)
+    sides = np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1)
+    size = int(min(roi_size_px, math.floor(0.6 * sides.min())))
+    if size < MIN_ROI_PX:
+        raise ValueError(
+            f"{_API}: the square found has sides of {sides.min():.0f} px; an edge ROI needs "
+            f"{MIN_ROI_PX} px within 60 % of a side"
+        )
+    edges = []
+    for k in range(4):
+        p0, p1 = corners[k], corners[(k + 1) % 4]
+        dx, dy = p1 - p0
+        vertical = abs(dy) >= abs(dx)
+        ang = math.degrees(math.atan2(dx, dy) if vertical else math.atan2(dy, dx))
+        ang = (ang + 90.0) % 180.0 - 90.0
+        m = 0.5 * (p0 + p1)
+        x, y = int(round(m[0] - size / 2)), int(round(m[1] - size / 2))
+        edges.append(
+            SquareEdge(
+                name=SIDE_NAMES[k],
+                p0=(float(p0[0]), float(p0[1])),
+                p1=(float(p1[0]), float(p1[1])),
+                length_px=float(sides[k]),
+                angle_deg=float(ang),
+                orientation="vertical" if vertical else "horizontal",
+                straightness_px=float(lines[k][2]),
+                roi=(x, y, size, size),
+                inside=x >= 0 and y >= 0 and x + size <= w and y + size <= h,
+            )
+        )
+    return ChartSquare(corners=corners, edges=tuple(edges), dark_level=dark, lit_level=lit, image_shape=(h, w))
+
+
+# --- measuring --------------------------------------------------------------------------------
+
+
+def measure_chart_square(
+    image: np.ndarray,
+    square: ChartSquare,
+    pixel_pitch_mm: float,
+    *,
+    f_max: tuple[float, ...] = (1.0, 0.6),
+    max_straightness_px: float = 1.0,
+    level_tolerance: float = 0.25,
+    min_contrast: float = 2.0,
+    min_angle_deg: float = 1.0,
+    max_angle_deg: float = 40.0,
+) -> ChartMTF:
+    """Measure the four sides of a chart square and combine the accepted ones.
+
+    Args:
+        image: ``(H, W)`` linear capture the square was found in.
+        square: from :func:`find_chart_square` on ``image``.
+        pixel_pitch_mm: pixel pitch at the mid-air image plane (mm); frequencies in lp/mm.
+        f_max: upper frequencies (lp/mm) of the mean MTFs to report (the paper's 1.0 first).
+        max_straightness_px: largest accepted RMS residual of a side from its line (px).
+        level_tolerance: how far (fraction of lit - dark) an ESF plateau may be from the
+            square's dark level or the chart's lit level.
+        min_contrast: smallest accepted ``bright / dark`` plateau ratio.
+        min_angle_deg, max_angle_deg: accepted edge angles from the nearer axis.
+
+    Returns:
+        :class:`ChartMTF`: per-side results and the combined mean MTF with its uncertainty.
+
+    Raises:
+        ValueError: a bad pitch or ``f_max``, or an ``image`` of another shape than the
+            square was found in.
+    """
+    pitch = check_pixel_pitch(_MEASURE_API, pixel_pitch_mm)
+    f_max = tuple(float(f) for f in f_max)
+    if not f_max or any(not (math.isfinite(f) and f > 0) for f in f_max):
+        raise ValueError(f"{_MEASURE_API}: f_max must be positive frequencies (lp/mm); got {f_max!r}.")
+    img = np.asarray(image, dtype=np.float64)
+    if img.shape != tuple(square.image_shape):
+        raise ValueError(
+            f"{_MEASURE_API}: image shape {img.shape} differs from the {tuple(square.image_shape)} "
+            "image the square was found in."
+        )
+    span = square.lit_level - square.dark_level
+    results: list[EdgeMTF] = []
+    warnings: list[str] = []
+    for edge in square.edges:
+        if not edge.inside:
+            results.append(EdgeMTF(edge, False, f"its ROI {list(edge.roi)} is not inside the image"))
+            continue
+        if not edge.straightness_px <= max_straightness_px:
+            results.append(EdgeMTF(edge, False, f"straightness residual {edge.straightness_px:.2f} px > "
+                                                f"{max_straightness_px:g} px (not a straight edge)"))
+            continue
+        if not min_angle_deg <= abs(edge.angle_deg) <= max_angle_deg:
+            results.append(EdgeMTF(edge, False, f"edge angle {edge.angle_deg:.2f} deg outside "
+                                                f"{min_angle_deg:g}..{max_angle_deg:g} deg"))
+            continue
+        try:
+            res = slanted_edge_mtf(edge.crop(img), pitch)
+        except ValueError as exc:
+            results.append(EdgeMTF(edge, False, f"the estimator refused it: {exc}"))
+            continue
+        lo, hi = res.levels
+        reason = ""
+        if abs(lo - square.dark_level) > level_tolerance * span:
+            reason = (f"its dark plateau {lo:.4g} is not the square's level {square.dark_level:.4g} "
+                      f"(tolerance {level_tolerance:g} of the range)")
+        elif abs(hi - square.lit_level) > level_tolerance * span:
+            reason = (f"its bright plateau {hi:.4g} is not the lit chart's level {square.lit_level:.4g} "
+                      f"(tolerance {level_tolerance:g} of the range)")
+        elif not hi > min_contrast * max(lo, 1e-12):
+            reason = f"contrast {hi / max(lo, 1e-12):.2f} < {min_contrast:g}"
+        results.append(EdgeMTF(edge, not reason, reason, res))
+        if not reason and res.warnings:
+            warnings.extend(f"{edge.name} edge: {w}" for w in res.warnings)
+    for r in results:
+        if not r.accepted:
+            warnings.append(f"{r.edge.name} edge rejected: {r.reason}")
+    ok = [r for r in results if r.accepted]
+    means: dict[float, float] = {}
+    errs: dict[float, float] = {}
+    for f in f_max:
+        vals = np.array([r.mean_mtf(f) for r in ok])
+        means[f] = float(vals.mean()) if len(vals) else float("nan")
+        errs[f] = float(vals.std(ddof=1) / math.sqrt(len(vals))) if len(vals) >= 2 else float("nan")
+    m50 = np.array([r.result.mtf50 for r in ok]) if ok else np.array([])
+    m50 = m50[np.isfinite(m50)]
+    mtf50 = float(m50.mean()) if len(m50) else float("nan")
+    mtf50_err = float(m50.std(ddof=1) / math.sqrt(len(m50))) if len(m50) >= 2 else float("nan")
+    if len(ok) < 2:
+        warnings.append(f"only {len(ok)} edge(s) accepted: the capture's uncertainty cannot be estimated "
+                        "from the spread between edges")
+    return ChartMTF(results, pitch, f_max, means, errs, mtf50, mtf50_err, warnings)
