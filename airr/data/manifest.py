@@ -21,8 +21,14 @@ A dataset is a folder holding ``manifest.yaml`` and the image files it names. Ex
     generator: {...}          # optional, free-form provenance (airr-synth writes its settings)
 
 Top-level keys: ``version`` (required, 1), ``images`` (required, a non-empty list),
-``scene``, ``image_defaults``, ``description``, ``generator`` (optional). Any other key is an
-error (a typo must not be ignored).
+``scene``, ``image_defaults``, ``description``, ``generator``, ``source_captures``,
+``pixel_pitch_rtol`` (optional). Any other key is an error (a typo must not be ignored).
+
+``source_captures`` (default true): false for a dataset with no direct views of the source
+(real photos often have none); the source cross-check below is skipped and the luminance
+ratio (so mu) cannot be fitted from it. ``pixel_pitch_rtol`` (default :data:`PITCH_RTOL`,
+at most 0.5): how far a capture's pitch may be from the scene's (photos whose EXIF focal
+lengths differ); MTFs are in lp/mm with each capture's own pitch.
 
 ``scene`` is validated by :func:`airr.render.scene.config_from_mapping` (unknown fields
 refused). ``floating_distance_mm`` and ``observation_angle_deg`` are per image and refused
@@ -60,8 +66,13 @@ default's ``gamma``):
   decoded images carry absolute luminance ratios. airr-synth writes the scale that decodes
   to the renderer's units (the source's bright level = ``scene.bright_level``).
 
-Cross checks: no two captures share (kind, floating distance, angle); at least one
-``midair`` capture at 0 degrees (stage 1 fits a and c there); every ``midair`` capture has a
+Per image, for captures cut from photos (``airr-ingest`` writes them): ``shot`` (the photo's
+name), ``edge`` (which side of the chart square) and ``mean_mtf_stderr`` (>= 0, the photo's
+mean-MTF uncertainty from the spread between its edges).
+
+Cross checks: no two captures share (kind, floating distance, angle, shot, edge); at least one
+``midair`` capture at 0 degrees (stage 1 fits a and c there); unless ``source_captures:
+false``, every ``midair`` capture has a
 ``source`` capture at its observation angle: the one at its floating distance if there is
 one, else the one with no ``floating_distance_mm`` (a direct view of the display does not
 depend on L, so one source per angle suffices; :meth:`Dataset.source_for`).
@@ -105,7 +116,16 @@ PITCH_RTOL = 0.01
 #: Two angles (or distances, in mm) closer than this are the same.
 ANGLE_ATOL_DEG = 1e-6
 
-_TOP_KEYS = ("version", "description", "scene", "image_defaults", "images", "generator")
+_TOP_KEYS = (
+    "version",
+    "description",
+    "scene",
+    "image_defaults",
+    "images",
+    "generator",
+    "source_captures",
+    "pixel_pitch_rtol",
+)
 _IMAGE_KEYS = (
     "file",
     "kind",
@@ -118,6 +138,9 @@ _IMAGE_KEYS = (
     "gamma",
     "black_level",
     "scale",
+    "shot",
+    "edge",
+    "mean_mtf_stderr",
 )
 _CAMERA_KEYS = ("focal_length_mm", "sensor_pixel_um", "distance_mm")
 _PER_CAPTURE = ("floating_distance_mm", "observation_angle_deg")
@@ -141,6 +164,11 @@ class Capture:
         image: (H, W) float32 CPU tensor of linear luminance (scale, black level and ROI
             applied), H = W = the scene's resolution.
         index: the entry's position in the manifest's ``images`` list.
+        shot: the photo this capture was cut from (several edges of one photo share it;
+            two photos at the same distance and angle differ in it), or None.
+        edge: which edge of the photo's chart square (``top``, ``right``, ...), or None.
+        mean_mtf_stderr: the capture's own uncertainty of its mean MTF (f <= 1 lp/mm),
+            e.g. the spread between the edges of its photo, or None if not known.
     """
 
     path: Path
@@ -151,6 +179,9 @@ class Capture:
     roi: tuple[int, int, int, int] | None
     image: torch.Tensor
     index: int = -1
+    shot: str | None = None
+    edge: str | None = None
+    mean_mtf_stderr: float | None = None
 
     @property
     def is_midair(self) -> bool:
@@ -340,7 +371,15 @@ def _roi(where: _Where, value: Any) -> tuple[int, int, int, int]:
     return int(x), int(y), int(w), int(h)
 
 
-def _capture(manifest: str, root: Path, index: int, entry: Any, defaults: dict, scene: SceneConfig) -> Capture:
+def _capture(
+    manifest: str,
+    root: Path,
+    index: int,
+    entry: Any,
+    defaults: dict,
+    scene: SceneConfig,
+    pitch_rtol: float = PITCH_RTOL,
+) -> Capture:
     where = _Where(manifest, f"images[{index}]")
     if not isinstance(entry, dict):
         raise where.error(None, f"must be a mapping with keys file, kind, ...; got {entry!r}")
@@ -378,13 +417,13 @@ def _capture(manifest: str, root: Path, index: int, entry: Any, defaults: dict, 
     elif kind == "midair":
         raise where.error("floating_distance_mm", "is missing (required for kind: midair)")
     pitch, pitch_from = _pixel_pitch(where, merged)
-    if abs(pitch - scene.pixel_pitch_mm) > PITCH_RTOL * scene.pixel_pitch_mm:
+    if abs(pitch - scene.pixel_pitch_mm) > pitch_rtol * scene.pixel_pitch_mm:
         raise where.error(
             None,
             f"pixel pitch {pitch:.6g} mm (from {pitch_from}) differs from the scene's "
             f"image_size_mm/resolution = {scene.image_size_mm:g}/{scene.resolution} = "
-            f"{scene.pixel_pitch_mm:.6g} mm by more than {PITCH_RTOL:.0%}; fix the pitch or "
-            "scene.image_size_mm/resolution",
+            f"{scene.pixel_pitch_mm:.6g} mm by more than {pitch_rtol:.1%} (pixel_pitch_rtol); fix the pitch "
+            "or scene.image_size_mm/resolution",
         )
     roi = _roi(where, merged["roi"]) if merged.get("roi") is not None else None
 
@@ -400,6 +439,15 @@ def _capture(manifest: str, root: Path, index: int, entry: Any, defaults: dict, 
     if black and encoding not in (None, "linear"):
         raise where.error("black_level", f"is only allowed with encoding: linear, not {encoding!r}")
     scale = _number(where, "scale", merged.get("scale", 1.0), gt=0.0)
+    labels: dict[str, str | None] = {}
+    for key in ("shot", "edge"):
+        value = merged.get(key)
+        if value is not None and not (isinstance(value, str) and value):
+            raise where.error(key, f"={value!r} must be a non-empty string")
+        labels[key] = value
+    stderr = merged.get("mean_mtf_stderr")
+    if stderr is not None:
+        stderr = _number(where, "mean_mtf_stderr", stderr, ge=0.0)
 
     path = Path(file) if os.path.isabs(file) else root / file
     if not path.is_file():
@@ -439,6 +487,9 @@ def _capture(manifest: str, root: Path, index: int, entry: Any, defaults: dict, 
         roi=roi,
         image=torch.from_numpy(image.copy()),
         index=index,
+        shot=labels["shot"],
+        edge=labels["edge"],
+        mean_mtf_stderr=stderr,
     )
 
 
@@ -463,17 +514,19 @@ def _scene(manifest: str, root: Path, block: Any) -> SceneConfig:
         raise DatasetError(f"{manifest}: scene: {exc}") from None
 
 
-def _cross_checks(manifest: str, captures: list[Capture]) -> None:
+def _cross_checks(manifest: str, captures: list[Capture], need_sources: bool = True) -> None:
     seen: dict[tuple, int] = {}
     for c in captures:
         dist = None if c.floating_distance_mm is None else round(c.floating_distance_mm, 6)
-        key = (c.kind, dist, round(c.observation_angle_deg, 6))
+        key = (c.kind, dist, round(c.observation_angle_deg, 6), c.shot, c.edge)
         if key in seen:
             raise DatasetError(
                 f"{manifest}: images[{c.index}] ({c.path.name!r}) repeats images[{seen[key]}]: "
                 f"same kind {c.kind}, floating_distance_mm="
                 f"{'none' if c.floating_distance_mm is None else format(c.floating_distance_mm, 'g')}, "
                 f"observation_angle_deg={c.observation_angle_deg:g}"
+                + (f", shot {c.shot!r}" if c.shot else "")
+                + (f", edge {c.edge!r}" if c.edge else "")
             )
         seen[key] = c.index
     if not any(c.is_midair and abs(c.observation_angle_deg) <= ANGLE_ATOL_DEG for c in captures):
@@ -481,6 +534,8 @@ def _cross_checks(manifest: str, captures: list[Capture]) -> None:
             f"{manifest}: no midair capture at observation_angle_deg=0 (stage 1 fits a and c "
             "there); add one"
         )
+    if not need_sources:
+        return
     probe = Dataset(Path("."), SceneConfig(), tuple(captures))
     for c in probe.midair():
         try:
@@ -537,6 +592,11 @@ def load_dataset(root: str | os.PathLike) -> Dataset:
     images = doc.get("images")
     if not isinstance(images, list) or not images:
         raise DatasetError(f"{manifest}: images={images!r} must be a non-empty list of captures")
-    captures = [_capture(manifest, root, i, e, defaults, scene) for i, e in enumerate(images)]
-    _cross_checks(manifest, captures)
+    need_sources = doc.get("source_captures", True)
+    if not isinstance(need_sources, bool):
+        raise DatasetError(f"{manifest}: source_captures={need_sources!r} must be true or false")
+    rtol = _number(_Where(manifest, "top level"), "pixel_pitch_rtol", doc.get("pixel_pitch_rtol", PITCH_RTOL),
+                   gt=0.0, le=0.5)
+    captures = [_capture(manifest, root, i, e, defaults, scene, rtol) for i, e in enumerate(images)]
+    _cross_checks(manifest, captures, need_sources)
     return Dataset(root=root.resolve(), scene=scene, captures=tuple(captures))
