@@ -21,7 +21,8 @@ How the square is found (:func:`find_chart_square`, OpenCV):
    (bilinear samples of the lightly smoothed image) give the sub-pixel position where the
    profile crosses the middle between the square's level and the lit level; a line is fitted
    to those points (total least squares) and the corners are the intersections of adjacent
-   lines. The RMS distance of the points from their line is the side's straightness residual.
+   lines. The RMS distance of the points inside the ROI's span from their own line is the
+   side's straightness residual.
 
 Which edges are measured (:func:`measure_chart_square`): one square ROI per side, centred on
 the side's midpoint, at most 60 % of the side long (so no corner enters it); near-horizontal
@@ -81,7 +82,8 @@ class SquareEdge:
         length_px: the side's length (px).
         angle_deg: the side's angle from the nearer image axis (degrees, signed).
         orientation: ``"vertical"`` or ``"horizontal"`` (the nearer axis).
-        straightness_px: RMS distance of the refined edge points from their fitted line (px).
+        straightness_px: RMS distance of the refined edge points inside the ROI's span from
+            their fitted line (px).
         roi: ``(x, y, w, h)`` of the square ROI around the side's midpoint (x = column).
         inside: whether the ROI lies inside the image.
     """
@@ -336,8 +338,12 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSqua
     dark, lit = _levels(img, corners)
     smooth = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 1.0)
     mid = 0.5 * (dark + lit)
-    reach = max(6.0, 3.0 / scale)  # profile half-length (px): the coarse corner error and more
+    # profile half-length (px): the coarse outline follows Otsu's level, not the middle level,
+    # so on a blurred edge it can sit a tenth of the side inside the square
+    coarse_side = float(np.median(np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1)))
+    reach = max(8.0, 3.0 / scale, 0.12 * coarse_side)
     lines = []
+    side_pts: list[np.ndarray] = []
     for k in range(4):
         p0, p1 = corners[k], corners[(k + 1) % 4]
         d = (p1 - p0) / np.linalg.norm(p1 - p0)
@@ -365,6 +371,7 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSqua
                 f"{np.round(corners).astype(int).tolist()} has no clean edge profile; give an roi"
             )
         lines.append(_fit_line(np.array(pts)))
+        side_pts.append(np.array(pts))
     refined = np.array([_intersect(*lines[k - 1][:2], *lines[k][:2]) for k in range(4)])
     corners = refined  # corner k is where sides k - 1 and k meet: the order is kept
     dark, lit = _levels(img, corners)
@@ -384,6 +391,11 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSqua
         ang = (ang + 90.0) % 180.0 - 90.0
         m = 0.5 * (p0 + p1)
         x, y = int(round(m[0] - size / 2)), int(round(m[1] - size / 2))
+        # straightness over the span the ROI sees (a gentle bow of the whole side is not a
+        # torn edge, and the estimator fits a line per ROI)
+        along = (side_pts[k] - m) @ ((p1 - p0) / sides[k])
+        near = side_pts[k][np.abs(along) <= size / 2]
+        rms = _fit_line(near)[2] if len(near) >= 8 else lines[k][2]
         edges.append(
             SquareEdge(
                 name=SIDE_NAMES[k],
@@ -392,7 +404,7 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSqua
                 length_px=float(sides[k]),
                 angle_deg=float(ang),
                 orientation="vertical" if vertical else "horizontal",
-                straightness_px=float(lines[k][2]),
+                straightness_px=float(rms),
                 roi=(x, y, size, size),
                 inside=x >= 0 and y >= 0 and x + size <= w and y + size <= h,
             )

@@ -1,0 +1,546 @@
+"""Real captures in: a folder of camera files + ``captures.yaml`` -> a standard dataset.
+
+:func:`ingest` reads ``captures.yaml`` (schema: :func:`load_captures`, docs/real-captures.md),
+decodes every photo to linear luminance (:mod:`airr.data.camera`), derives its pixel pitch
+at the mid-air image plane, finds the chart square (:func:`airr.mtf.find_chart_square`;
+oblique captures are first rectified with the square's homography,
+:func:`airr.mtf.rectify.rectify_chart`), measures its edges
+(:func:`airr.mtf.measure_chart_square`) and writes, into a temporary folder moved into place
+at the end (bad input leaves nothing in ``out``):
+
+* ``manifest.yaml`` (:mod:`airr.data.manifest`): one ``midair`` capture per accepted edge,
+  ``shot`` = the photo's name, ``edge`` = the side, ``mean_mtf_stderr`` = the photo's spread
+  between edges; ``source_captures: false`` when there are no ``kind: source`` photos;
+* one linear 16-bit PNG per edge (``<photo>_<edge>.png``, rotated so the edge is near-vertical,
+  code = 65535 x linear luminance, ``scale: 1``);
+* ``contact_sheet.png``: every photo's thumbnail with the square (blue), accepted ROIs (green)
+  and rejected ones (red);
+* ``ingest.json``: per photo its pitch, ROIs in the photo's own pixels, edge angles, mean MTF
+  (f <= 1 and <= 0.6 lp/mm) with the spread between edges, MTF50 and the warnings.
+
+Pitch (mm at the image plane), in this order: ``chart.square_side_mm`` / the square's side in
+pixels if given (checked against the camera's pitch, when that can be computed too, to 5 %);
+else ``pixel_size * (distance - f) / f`` with ``pixel_size`` = ``camera.pixel_size_mm`` or
+``camera.sensor_width_mm`` / the photo's width, ``f`` = the image's or camera's
+``focal_length_mm`` or the file's EXIF focal length.
+"""
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import cv2
+import numpy as np
+import yaml
+
+from airr.data.camera import CAMERA_ENCODINGS, exif_focal_length_mm, pixel_pitch_mm, read_camera_image
+from airr.data.manifest import MANIFEST_NAME, MANIFEST_VERSION, load_dataset
+from airr.mtf.chart import ChartMTF, ChartSquare, find_chart_square, measure_chart_square
+from airr.mtf.slanted_edge import slanted_edge_mtf
+
+__all__ = [
+    "CAPTURES_NAME",
+    "PITCH_AGREEMENT",
+    "CaptureSpec",
+    "CapturesFile",
+    "IngestError",
+    "IngestResult",
+    "ingest",
+    "load_captures",
+]
+
+CAPTURES_NAME = "captures.yaml"
+#: Largest relative disagreement between two sources of the pixel pitch.
+PITCH_AGREEMENT = 0.05
+#: Largest relative disagreement between sensor_width_mm / width and pixel_size_mm.
+PIXEL_SIZE_AGREEMENT = 0.01
+_API = "airr.data.ingest()"
+_TOP = ("camera", "chart", "encoding", "scene", "images", "description")
+_CAMERA = ("sensor_width_mm", "pixel_size_mm", "focal_length_mm", "distance_mm")
+_CHART = ("square_side_mm",)
+_IMAGE = ("file", "kind", "floating_distance_mm", "observation_angle_deg", "distance_mm",
+          "focal_length_mm", "roi")
+_KINDS = ("midair", "source")
+
+
+class IngestError(ValueError):
+    """Bad ingest input; ``str()`` is one line naming the file and the problem."""
+
+
+@dataclass(frozen=True)
+class CaptureSpec:
+    """One ``images`` entry of ``captures.yaml`` (validated)."""
+
+    file: str
+    kind: str
+    floating_distance_mm: float | None
+    observation_angle_deg: float
+    distance_mm: float | None
+    focal_length_mm: float | None
+    rois: tuple[tuple[int, int, int, int], ...] | None
+
+
+@dataclass(frozen=True)
+class CapturesFile:
+    """``captures.yaml`` (validated): camera, chart, encoding, scene block and images."""
+
+    path: Path
+    sensor_width_mm: float | None
+    pixel_size_mm: float | None
+    focal_length_mm: float | None
+    distance_mm: float | None
+    square_side_mm: float | None
+    encoding: str
+    scene: dict
+    images: tuple[CaptureSpec, ...]
+    description: str = ""
+
+
+@dataclass
+class IngestResult:
+    """What :func:`ingest` wrote: the folder, the per-photo records of ``ingest.json`` and the
+    number of edges (captures) in the manifest."""
+
+    out: Path
+    images: list[dict]
+    n_edges: int
+    warnings: list[str] = field(default_factory=list)
+
+
+# --- captures.yaml ----------------------------------------------------------------------------
+
+
+def _err(path: Path, where: str, text: str) -> IngestError:
+    return IngestError(f"{_API}: {path}: {where}{': ' if where else ''}{text}")
+
+
+def _unknown(path: Path, where: str, mapping: dict, allowed: tuple[str, ...]) -> None:
+    for key in mapping:
+        if key not in allowed:
+            near = difflib.get_close_matches(str(key), allowed, n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise _err(path, where, f"unknown key {key!r}{hint}; allowed: {', '.join(allowed)}")
+
+
+def _num(path: Path, where: str, key: str, value: Any, *, gt: float | None = None,
+         ge: float | None = None, le: float | None = None, optional: bool = True) -> float | None:
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        raise _err(path, where, f"{key}={value!r} must be a finite number")
+    x = float(value)
+    if gt is not None and not x > gt:
+        raise _err(path, where, f"{key}={value!r} must be > {gt:g}")
+    if ge is not None and not x >= ge:
+        raise _err(path, where, f"{key}={value!r} must be >= {ge:g}")
+    if le is not None and not x <= le:
+        raise _err(path, where, f"{key}={value!r} must be <= {le:g}")
+    return x
+
+
+def _rois(path: Path, where: str, value: Any) -> tuple[tuple[int, int, int, int], ...] | None:
+    if value is None:
+        return None
+
+    def one(v: Any) -> tuple[int, int, int, int]:
+        if not (isinstance(v, (list, tuple)) and len(v) == 4
+                and all(isinstance(i, int) and not isinstance(i, bool) for i in v)):
+            raise _err(path, where, f"roi={value!r} must be [x, y, w, h] (integers) or a list of them")
+        if v[0] < 0 or v[1] < 0 or v[2] < 16 or v[3] < 16:
+            raise _err(path, where, f"roi={list(v)!r} needs x, y >= 0 and w, h >= 16")
+        return tuple(int(i) for i in v)  # type: ignore[return-value]
+
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, (list, tuple)) for v in value):
+        return tuple(one(v) for v in value)
+    return (one(value),)
+
+
+def load_captures(folder: str | os.PathLike) -> CapturesFile:
+    """Read and check ``folder/captures.yaml`` (schema in docs/real-captures.md).
+
+    Raises:
+        IngestError: a missing or invalid file, an unknown key, a wrong type or value; the
+            message names the file, the entry and the key.
+    """
+    folder = Path(folder)
+    path = folder / CAPTURES_NAME
+    if not folder.is_dir():
+        raise IngestError(f"{_API}: input folder {str(folder)!r} does not exist")
+    if not path.is_file():
+        raise IngestError(f"{_API}: {path}: does not exist (the input folder needs {CAPTURES_NAME})")
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise IngestError(f"{_API}: {path}: is not valid YAML: {' '.join(str(exc).split())}") from None
+    if not isinstance(doc, dict):
+        raise _err(path, "", "must be a mapping with keys " + ", ".join(_TOP))
+    _unknown(path, "top level", doc, _TOP)
+    cam = doc.get("camera") or {}
+    if not isinstance(cam, dict):
+        raise _err(path, "camera", f"={cam!r} must be a mapping")
+    _unknown(path, "camera", cam, _CAMERA)
+    chart = doc.get("chart") or {}
+    if not isinstance(chart, dict):
+        raise _err(path, "chart", f"={chart!r} must be a mapping")
+    _unknown(path, "chart", chart, _CHART)
+    encoding = doc.get("encoding", "srgb")
+    if encoding not in CAMERA_ENCODINGS:
+        raise _err(path, "", f"encoding={encoding!r} is unknown; allowed: {', '.join(CAMERA_ENCODINGS)}")
+    scene = doc.get("scene") or {}
+    if not isinstance(scene, dict):
+        raise _err(path, "scene", f"={scene!r} must be a mapping of SceneConfig fields")
+    description = doc.get("description", "")
+    if not isinstance(description, str):
+        raise _err(path, "", f"description={description!r} must be a string")
+    images = doc.get("images")
+    if not isinstance(images, list) or not images:
+        raise _err(path, "", f"images={images!r} must be a non-empty list")
+    specs = []
+    for i, e in enumerate(images):
+        where = f"images[{i}]"
+        if not isinstance(e, dict):
+            raise _err(path, where, f"must be a mapping with keys {', '.join(_IMAGE)}; got {e!r}")
+        file = e.get("file")
+        if not isinstance(file, str) or not file:
+            raise _err(path, where, f"file={file!r} must be a non-empty path string")
+        where = f"images[{i}] (file {file!r})"
+        _unknown(path, where, e, _IMAGE)
+        kind = e.get("kind", "midair")
+        if kind not in _KINDS:
+            raise _err(path, where, f"kind={kind!r} is unknown; allowed: {', '.join(_KINDS)}")
+        if "observation_angle_deg" not in e:
+            raise _err(path, where, "observation_angle_deg is missing")
+        angle = _num(path, where, "observation_angle_deg", e["observation_angle_deg"], ge=-40, le=40, optional=False)
+        dist = _num(path, where, "floating_distance_mm", e.get("floating_distance_mm"), gt=0)
+        if kind == "midair" and dist is None:
+            raise _err(path, where, "floating_distance_mm is missing (required for kind: midair)")
+        specs.append(CaptureSpec(
+            file=file,
+            kind=kind,
+            floating_distance_mm=dist,
+            observation_angle_deg=float(angle),
+            distance_mm=_num(path, where, "distance_mm", e.get("distance_mm"), gt=0),
+            focal_length_mm=_num(path, where, "focal_length_mm", e.get("focal_length_mm"), gt=0),
+            rois=_rois(path, where, e.get("roi")),
+        ))
+    files = [s.file for s in specs]
+    for i, f in enumerate(files):
+        if f in files[:i]:
+            raise _err(path, f"images[{i}] (file {f!r})", f"repeats images[{files.index(f)}]")
+    return CapturesFile(
+        path=path,
+        sensor_width_mm=_num(path, "camera", "sensor_width_mm", cam.get("sensor_width_mm"), gt=0),
+        pixel_size_mm=_num(path, "camera", "pixel_size_mm", cam.get("pixel_size_mm"), gt=0),
+        focal_length_mm=_num(path, "camera", "focal_length_mm", cam.get("focal_length_mm"), gt=0),
+        distance_mm=_num(path, "camera", "distance_mm", cam.get("distance_mm"), gt=0),
+        square_side_mm=_num(path, "chart", "square_side_mm", chart.get("square_side_mm"), gt=0),
+        encoding=encoding,
+        scene=dict(scene),
+        images=tuple(specs),
+        description=description,
+    )
+
+
+# --- per photo --------------------------------------------------------------------------------
+
+
+def _camera_pitch(cf: CapturesFile, spec: CaptureSpec, file: Path, width: int, where: str) -> tuple[float | None, str]:
+    """The camera's pitch (mm) and how it was derived, or (None, why not)."""
+    pix = cf.pixel_size_mm
+    if cf.sensor_width_mm is not None:
+        from_width = cf.sensor_width_mm / width
+        if pix is not None and abs(from_width / pix - 1) > PIXEL_SIZE_AGREEMENT:
+            raise _err(cf.path, where,
+                       f"camera.sensor_width_mm={cf.sensor_width_mm:g} / {width} px = {from_width:.6g} mm "
+                       f"contradicts camera.pixel_size_mm={pix:g} (more than {PIXEL_SIZE_AGREEMENT:.0%} apart); "
+                       "give one of them")
+        pix = from_width if pix is None else pix
+    if pix is None:
+        return None, "no camera.sensor_width_mm or pixel_size_mm"
+    dist = spec.distance_mm if spec.distance_mm is not None else cf.distance_mm
+    if dist is None:
+        return None, "no distance_mm"
+    f, f_from = spec.focal_length_mm, "focal_length_mm"
+    if f is None:
+        f, f_from = cf.focal_length_mm, "camera.focal_length_mm"
+    if f is None:
+        f, f_from = exif_focal_length_mm(file), "EXIF"
+    if f is None:
+        return None, "no focal length (none given and none in the file's EXIF)"
+    if dist <= f:
+        raise _err(cf.path, where, f"distance_mm={dist:g} must exceed the focal length {f:g} mm ({f_from})")
+    return pixel_pitch_mm(pix, dist, f), f"camera: pixel {pix * 1e3:.4g} um, f {f:g} mm ({f_from}), distance {dist:g} mm"
+
+
+def _measure_rois(img: np.ndarray, rois, pitch: float, cf: CapturesFile, where: str, angle: float):
+    """Given ROIs (no finder): each measured as it is; near-vertical edges of an oblique
+    capture use the horizontal pitch pitch / cos(angle) (no rectification without a square)."""
+    h, w = img.shape
+    out = []
+    for roi in rois:
+        x, y, rw, rh = roi
+        if x + rw > w or y + rh > h:
+            raise _err(cf.path, where, f"roi={list(roi)!r} reaches outside the {w}x{h} photo")
+        crop = img[y : y + rh, x : x + rw]
+        try:
+            res = slanted_edge_mtf(crop, pitch)
+        except ValueError as exc:
+            raise _err(cf.path, where, f"roi={list(roi)!r}: no measurable slanted edge ({exc})") from None
+        if res.orientation == "vertical" and angle:
+            res = slanted_edge_mtf(crop, pitch / math.cos(math.radians(angle)))
+        if res.orientation == "horizontal":
+            crop = np.ascontiguousarray(np.rot90(crop))
+            res = slanted_edge_mtf(crop, res.pixel_pitch)
+        out.append((roi, crop, res))
+    return out
+
+
+def _srgb_u8(img: np.ndarray, white: float) -> np.ndarray:
+    v = np.clip(img / max(white, 1e-12), 0, 1)
+    v = np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1 / 2.4) - 0.055)
+    return np.rint(255 * v).astype(np.uint8)
+
+
+def _thumbnail(img: np.ndarray, rec: dict, square_corners, width: int = 480) -> np.ndarray:
+    h, w = img.shape
+    s = width / w
+    small = cv2.resize(img, (width, max(1, int(round(h * s)))), interpolation=cv2.INTER_AREA)
+    th = cv2.cvtColor(_srgb_u8(small, float(np.percentile(small, 99.5))), cv2.COLOR_GRAY2BGR)
+    if square_corners is not None:
+        cv2.polylines(th, [np.rint(np.asarray(square_corners) * s).astype(np.int32)], True, (255, 128, 0), 1)
+    for roi, ok in rec["_draw"]:
+        x, y, rw, rh = roi
+        p0 = (int(round(x * s)), int(round(y * s)))
+        p1 = (int(round((x + rw) * s)), int(round((y + rh) * s)))
+        cv2.rectangle(th, p0, p1, (0, 200, 0) if ok else (0, 0, 255), 1)
+    label = f"{rec['file']}  {rec['mean_mtf']:.3f}+-{rec['mean_mtf_stderr']:.3f}" if rec["rois"] else rec["file"]
+    cv2.putText(th, label, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    return th
+
+
+def _contact_sheet(thumbs: list[np.ndarray], cols: int = 4) -> np.ndarray:
+    hh = max(t.shape[0] for t in thumbs)
+    ww = max(t.shape[1] for t in thumbs)
+    rows = math.ceil(len(thumbs) / cols)
+    sheet = np.zeros((rows * hh, min(cols, len(thumbs)) * ww, 3), np.uint8)
+    for i, t in enumerate(thumbs):
+        r, c = divmod(i, cols)
+        sheet[r * hh : r * hh + t.shape[0], c * ww : c * ww + t.shape[1]] = t
+    return sheet
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def ingest(
+    in_dir: str | os.PathLike,
+    out_dir: str | os.PathLike,
+    *,
+    roi_size_px: int = 128,
+    overwrite: bool = False,
+    progress: Callable[[str], None] | None = None,
+) -> IngestResult:
+    """Turn camera files + ``captures.yaml`` into a dataset (contents: module docstring).
+
+    Args:
+        in_dir: folder with ``captures.yaml`` and the files it names.
+        out_dir: dataset folder to write (must not exist or be empty, unless ``overwrite``).
+        roi_size_px: side of each edge ROI and of the dataset's captures (px, >= 16).
+        overwrite: replace an existing ``out_dir``.
+        progress: called with one line per photo.
+
+    Returns:
+        :class:`IngestResult`.
+
+    Raises:
+        IngestError: bad input (nothing is written); the message names the file and problem.
+    """
+    say = progress or (lambda line: None)
+    in_dir, out_dir = Path(in_dir), Path(out_dir)
+    if isinstance(roi_size_px, bool) or int(roi_size_px) != roi_size_px or roi_size_px < 16:
+        raise IngestError(f"{_API}: roi_size_px={roi_size_px!r} must be an integer >= 16")
+    cf = load_captures(in_dir)
+    if out_dir.exists() and (not out_dir.is_dir() or (any(out_dir.iterdir()) and not overwrite)):
+        raise IngestError(f"{_API}: out {str(out_dir)!r} exists and is not an empty folder; set overwrite=true")
+    for i, spec in enumerate(cf.images):  # every file first: fail before any work
+        if not (in_dir / spec.file).is_file():
+            raise _err(cf.path, f"images[{i}]", f"file {spec.file!r} does not exist in {str(in_dir)!r}")
+    records: list[dict] = []
+    entries: list[dict] = []
+    crops: dict[str, np.ndarray] = {}
+    thumbs: list[np.ndarray] = []
+    all_warnings: list[str] = []
+    for i, spec in enumerate(cf.images):
+        where = f"images[{i}] (file {spec.file!r})"
+        file = in_dir / spec.file
+        try:
+            cam = read_camera_image(file, cf.encoding)
+        except ValueError as exc:
+            raise _err(cf.path, where, str(exc).split(": ", 1)[-1]) from None
+        img = cam.image.astype(np.float64)
+        h, w = img.shape
+        warnings = list(cam.warnings)
+        cam_pitch, cam_from = _camera_pitch(cf, spec, file, w, where)
+        stem = Path(spec.file).stem
+        square: ChartSquare | None = None
+        rectified = None
+        draw: list[tuple[list[int], bool]] = []
+        if spec.rois is None:
+            try:
+                square = find_chart_square(img, roi_size_px=roi_size_px)
+                if spec.observation_angle_deg != 0:
+                    from airr.mtf.rectify import rectify_chart
+
+                    rectified = rectify_chart(img, square)
+                    work = rectified.image
+                    square_r = find_chart_square(work, roi_size_px=roi_size_px)
+                else:
+                    work, square_r = img, square
+            except ValueError as exc:
+                raise _err(cf.path, where, str(exc).split(": ", 1)[-1]) from None
+            side_px = float(np.mean(square_r.side_lengths_px))
+        else:
+            work, square_r, side_px = img, None, float("nan")
+        # pitch: from the square's size when given, checked against the camera's
+        if cf.square_side_mm is not None:
+            if square_r is None:
+                raise _err(cf.path, where, "chart.square_side_mm needs the square, but roi is given")
+            pitch, pitch_from = cf.square_side_mm / side_px, f"chart.square_side_mm / {side_px:.1f} px"
+            if cam_pitch is not None and abs(pitch / cam_pitch - 1) > PITCH_AGREEMENT:
+                raise _err(cf.path, where,
+                           f"chart.square_side_mm={cf.square_side_mm:g} gives a pitch of {pitch:.5g} mm, the "
+                           f"camera ({cam_from}) {cam_pitch:.5g} mm: more than {PITCH_AGREEMENT:.0%} apart")
+        elif cam_pitch is not None:
+            pitch, pitch_from = cam_pitch, cam_from
+        else:
+            raise _err(cf.path, where, f"cannot derive the pixel pitch: {cam_from}, and no chart.square_side_mm")
+        measured: list[tuple[str, tuple[int, int, int, int], list[int], np.ndarray, Any]] = []
+        chart_mtf: ChartMTF | None = None
+        if square_r is not None:
+            chart_mtf = measure_chart_square(work, square_r, pitch)
+            warnings.extend(chart_mtf.warnings)
+            for em in chart_mtf.edges:
+                roi_photo = list(em.edge.roi) if rectified is None else rectified.roi_to_photo(em.edge.roi)
+                draw.append((roi_photo, em.accepted))
+                if em.accepted:
+                    measured.append((em.edge.name, em.edge.roi, roi_photo, em.edge.crop(work), em.result))
+            if rectified is not None:
+                warnings.append(f"rectified with the chart square's homography (observation angle "
+                                f"{spec.observation_angle_deg:g} deg); ROIs are bounding boxes in the photo")
+        else:
+            if spec.observation_angle_deg:
+                warnings.append("given ROIs on an oblique capture: not rectified; near-vertical edges use the "
+                                "horizontal pitch pitch / cos(angle)")
+            for k, (roi, crop, res) in enumerate(_measure_rois(img, spec.rois, pitch, cf, where,
+                                                              spec.observation_angle_deg)):
+                measured.append((f"roi{k}", roi, list(roi), crop, res))
+                draw.append((list(roi), True))
+                warnings.extend(f"roi{k}: {t}" for t in res.warnings)
+        if not measured:
+            raise _err(cf.path, where, "no edge of the chart square passed the checks: "
+                       + "; ".join(warnings[-4:]))
+        vals = {f: np.array([m[4].mean_mtf(f) for m in measured]) for f in (1.0, 0.6)}
+        n = len(measured)
+
+        def stderr(v: np.ndarray) -> float:
+            return float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) >= 2 else float("nan")
+
+        m50 = np.array([m[4].mtf50 for m in measured])
+        rec = {
+            "file": spec.file,
+            "kind": spec.kind,
+            "floating_distance_mm": spec.floating_distance_mm,
+            "observation_angle_deg": spec.observation_angle_deg,
+            "pixel_pitch_mm": pitch,
+            "pixel_pitch_from": pitch_from,
+            "image_size_px": [w, h],
+            "rectified": rectified is not None,
+            "square_corners": None if square is None else np.round(square.corners, 2).tolist(),
+            "square_side_px": _finite(side_px),
+            "edges": [m[0] for m in measured],
+            "rois": [m[2] for m in measured],
+            "edge_angles_deg": [round(float(m[4].edge_angle_deg), 3) for m in measured],
+            "edge_mean_mtf": [round(float(m[4].mean_mtf(1.0)), 5) for m in measured],
+            "mean_mtf": float(vals[1.0].mean()),
+            "mean_mtf_stderr": _finite(stderr(vals[1.0])),
+            "mean_mtf_f06": float(vals[0.6].mean()),
+            "mean_mtf_f06_stderr": _finite(stderr(vals[0.6])),
+            "mtf50_lp_mm": _finite(float(np.nanmean(m50))) if np.isfinite(m50).any() else None,
+            "mtf50_stderr": _finite(stderr(m50[np.isfinite(m50)])),
+            "rejected": [{"edge": e.edge.name, "reason": e.reason} for e in (chart_mtf.edges if chart_mtf else [])
+                         if not e.accepted],
+            "warnings": warnings,
+        }
+        rec["_draw"] = draw
+        thumbs.append(_thumbnail(img, {**rec, "mean_mtf_stderr": rec["mean_mtf_stderr"] or float("nan")},
+                                 None if square is None else square.corners))
+        del rec["_draw"]
+        records.append(rec)
+        all_warnings.extend(f"{spec.file}: {t}" for t in warnings)
+        for name, _, roi_photo, crop, _ in measured:
+            if crop.shape != (roi_size_px, roi_size_px):
+                raise _err(cf.path, where, f"the {name} edge's ROI is {crop.shape[1]}x{crop.shape[0]} px; the "
+                           f"dataset's captures are roi_size_px={roi_size_px} square (give a smaller roi_size_px)")
+            fname = f"{stem}_{name}.png"
+            crops[fname] = np.clip(np.rint(crop * 65535.0), 0, 65535).astype(np.uint16)
+            entry = {
+                "file": fname,
+                "kind": spec.kind,
+                "observation_angle_deg": spec.observation_angle_deg,
+                "pixel_pitch_mm": round(pitch, 8),
+                "shot": stem,
+                "edge": name,
+            }
+            if spec.floating_distance_mm is not None:
+                entry["floating_distance_mm"] = spec.floating_distance_mm
+            if rec["mean_mtf_stderr"] is not None:
+                entry["mean_mtf_stderr"] = round(rec["mean_mtf_stderr"], 6)
+            entries.append(entry)
+        say(f"{spec.file}: pitch {pitch:.5f} mm, {n} edge(s), mean MTF (f <= 1) {rec['mean_mtf']:.4f} +- "
+            f"{rec['mean_mtf_stderr'] if rec['mean_mtf_stderr'] is not None else float('nan'):.4f}")
+    pitches = np.array([e["pixel_pitch_mm"] for e in entries])
+    scene_pitch = float(np.median(pitches))
+    spread = float(np.max(np.abs(pitches / scene_pitch - 1)))
+    scene = {"image_size_mm": round(scene_pitch * roi_size_px, 6), "resolution": int(roi_size_px), **cf.scene}
+    manifest = {
+        "version": MANIFEST_VERSION,
+        "description": cf.description or f"ingested by airr-ingest from {in_dir.name}",
+        "scene": scene,
+        "image_defaults": {"encoding": "linear", "scale": 1.0},
+        "source_captures": any(s.kind == "source" for s in cf.images),
+        "pixel_pitch_rtol": max(0.01, math.ceil(spread * 1000) / 1000 + 0.001),
+        "images": entries,
+        "generator": {"program": "airr-ingest", "roi_size_px": int(roi_size_px), "encoding": cf.encoding,
+                      "captures": CAPTURES_NAME},
+    }
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        for fname, codes in crops.items():
+            if not cv2.imwrite(str(tmp / fname), codes):
+                raise OSError(f"cannot write {fname}")
+        (tmp / MANIFEST_NAME).write_text(
+            "# written by airr-ingest (airr.data.ingest); format: airr/data/manifest.py\n"
+            + yaml.safe_dump(manifest, sort_keys=False, width=110)
+        )
+        cv2.imwrite(str(tmp / "contact_sheet.png"), _contact_sheet(thumbs))
+        (tmp / "ingest.json").write_text(json.dumps({"images": records}, indent=1) + "\n")
+        try:
+            ds = load_dataset(tmp)
+        except ValueError as exc:  # e.g. a scene block the manifest refuses
+            raise IngestError(f"{_API}: {cf.path}: the dataset written does not load: {exc}") from None
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        os.replace(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return IngestResult(out=out_dir, images=records, n_edges=len(ds.captures), warnings=all_warnings)
