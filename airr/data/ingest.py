@@ -13,8 +13,8 @@ at the end (bad input leaves nothing in ``out``):
   between edges; ``source_captures: false`` when there are no ``kind: source`` photos;
 * one linear 16-bit PNG per edge (``<photo>_<edge>.png``, rotated so the edge is near-vertical,
   code = 65535 x linear luminance, ``scale: 1``);
-* ``contact_sheet.png``: every photo's thumbnail with the square (blue), accepted ROIs (green)
-  and rejected ones (red);
+* ``contact_sheet.png``: every photo's thumbnail and a zoom on its square, with the square
+  (blue), accepted ROIs (green) and rejected ones (red);
 * ``ingest.json``: per photo its pitch, ROIs in the photo's own pixels, edge angles, mean MTF
   (f <= 1 and <= 0.6 lp/mm) with the spread between edges, MTF50 and the warnings.
 
@@ -308,24 +308,45 @@ def _srgb_u8(img: np.ndarray, white: float) -> np.ndarray:
     return np.rint(255 * v).astype(np.uint8)
 
 
-def _thumbnail(img: np.ndarray, rec: dict, square_corners, width: int = 480) -> np.ndarray:
+def _thumbnail(img: np.ndarray, rec: dict, square_corners, width: int = 240) -> np.ndarray:
+    """The whole photo (``width`` px wide) and, beside it, a zoom on the square and its ROIs,
+    with the square (blue), accepted ROIs (green) and rejected ones (red) drawn on both."""
     h, w = img.shape
-    s = width / w
-    small = cv2.resize(img, (width, max(1, int(round(h * s)))), interpolation=cv2.INTER_AREA)
-    th = cv2.cvtColor(_srgb_u8(small, float(np.percentile(small, 99.5))), cv2.COLOR_GRAY2BGR)
+    boxes = np.array([r for r, _ in rec["_draw"]], dtype=float).reshape(-1, 4)
+    pts = np.r_[boxes[:, :2], boxes[:, :2] + boxes[:, 2:]]
     if square_corners is not None:
-        cv2.polylines(th, [np.rint(np.asarray(square_corners) * s).astype(np.int32)], True, (255, 128, 0), 1)
-    for roi, ok in rec["_draw"]:
-        x, y, rw, rh = roi
-        p0 = (int(round(x * s)), int(round(y * s)))
-        p1 = (int(round((x + rw) * s)), int(round((y + rh) * s)))
-        cv2.rectangle(th, p0, p1, (0, 200, 0) if ok else (0, 0, 255), 1)
-    label = f"{rec['file']}  {rec['mean_mtf']:.3f}+-{rec['mean_mtf_stderr']:.3f}" if rec["rois"] else rec["file"]
-    cv2.putText(th, label, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
-    return th
+        pts = np.r_[pts, np.asarray(square_corners)]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    half = 0.65 * float(max(hi - lo)) + 8
+    cx, cy = 0.5 * (lo + hi)
+    zx0, zy0 = int(max(0, cx - half)), int(max(0, cy - half))
+    zx1, zy1 = int(min(w, cx + half)), int(min(h, cy + half))
+    white = float(np.percentile(img[zy0:zy1, zx0:zx1], 99.5))
+    panels = []
+    for x0, y0, x1, y1 in ((0, 0, w, h), (zx0, zy0, zx1, zy1)):
+        s = width / max(x1 - x0, y1 - y0)
+        sub = img[y0:y1, x0:x1]
+        small = cv2.resize(sub, (max(1, int(round((x1 - x0) * s))), max(1, int(round((y1 - y0) * s)))),
+                           interpolation=cv2.INTER_AREA)
+        th = cv2.cvtColor(_srgb_u8(small, white), cv2.COLOR_GRAY2BGR)
+        if square_corners is not None:
+            q = (np.asarray(square_corners) - [x0, y0]) * s
+            cv2.polylines(th, [np.rint(q).astype(np.int32)], True, (255, 128, 0), 1)
+        for roi, ok in rec["_draw"]:
+            x, y, rw, rh = roi
+            p0 = (int(round((x - x0) * s)), int(round((y - y0) * s)))
+            p1 = (int(round((x + rw - x0) * s)), int(round((y + rh - y0) * s)))
+            cv2.rectangle(th, p0, p1, (0, 200, 0) if ok else (0, 0, 255), 1)
+        canvas = np.zeros((width, width, 3), np.uint8)
+        canvas[: th.shape[0], : th.shape[1]] = th
+        panels.append(canvas)
+    out = np.hstack(panels)
+    label = f"{rec['file']}  {rec['mean_mtf']:.3f} +- {rec['mean_mtf_stderr']:.3f}"
+    cv2.putText(out, label, (5, width - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+    return out
 
 
-def _contact_sheet(thumbs: list[np.ndarray], cols: int = 4) -> np.ndarray:
+def _contact_sheet(thumbs: list[np.ndarray], cols: int = 3) -> np.ndarray:
     hh = max(t.shape[0] for t in thumbs)
     ww = max(t.shape[1] for t in thumbs)
     rows = math.ceil(len(thumbs) / cols)
@@ -531,7 +552,7 @@ def ingest(
             "# written by airr-ingest (airr.data.ingest); format: airr/data/manifest.py\n"
             + yaml.safe_dump(manifest, sort_keys=False, width=110)
         )
-        cv2.imwrite(str(tmp / "contact_sheet.png"), _contact_sheet(thumbs))
+        cv2.imwrite(str(tmp / "contact_sheet.png"), _contact_sheet(thumbs), [cv2.IMWRITE_PNG_COMPRESSION, 9])
         (tmp / "ingest.json").write_text(json.dumps({"images": records}, indent=1) + "\n")
         try:
             ds = load_dataset(tmp)

@@ -1,0 +1,24 @@
+# The ten original photos of a real AIRR mid-air image (uec-2024-09-06; MIT licence, see ../LICENSE).
+# Put the 6000 x 4000 JPEGs beside this file, then: airr-ingest in=<this folder> out=DIR
+description: real AIRR captures, UEC 2024-09-06 (Sony ILCE-7M3, 35 mm, f/4, 8-bit sRGB JPEG)
+camera:
+  sensor_width_mm: 35.9     # 6000 px across: 5.983 um pixels
+  focal_length_mm: null     # from each file's EXIF
+  distance_mm: 300          # the lab's camera distance
+chart:
+  square_side_mm: null
+encoding: srgb
+scene: {}
+images:
+  - {file: L15_a0.jpg, kind: midair, floating_distance_mm: 15, observation_angle_deg: 0}
+  - {file: L20_a0.jpg, kind: midair, floating_distance_mm: 20, observation_angle_deg: 0}
+  - {file: L25_a0.jpg, kind: midair, floating_distance_mm: 25, observation_angle_deg: 0}
+  - {file: L30_a0.jpg, kind: midair, floating_distance_mm: 30, observation_angle_deg: 0}
+  - {file: L30_a0_b.jpg, kind: midair, floating_distance_mm: 30, observation_angle_deg: 0}
+  - {file: L35_a0.jpg, kind: midair, floating_distance_mm: 35, observation_angle_deg: 0}
+  - {file: L40_a0.jpg, kind: midair, floating_distance_mm: 40, observation_angle_deg: 0}
+  - {file: L45_a0.jpg, kind: midair, floating_distance_mm: 45, observation_angle_deg: 0}
+  - {file: L30_a5.jpg, kind: midair, floating_distance_mm: 30, observation_angle_deg: 5}
+  # the square is cut by the torn mask on its left: the finder refuses it; three edges by hand
+  - {file: L30_a10.jpg, kind: midair, floating_distance_mm: 30, observation_angle_deg: 10,
+     roi: [[2786, 1676, 128, 128], [2978, 1876, 128, 128], [2786, 2068, 128, 128]]}
