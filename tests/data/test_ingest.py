@@ -1,0 +1,162 @@
+"""airr-ingest: the bundled real inputs end to end, and one clear line for each bad input."""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from airr.data import load_dataset
+from airr.data.camera import TONE_CURVE_WARNING, pixel_pitch_mm, read_camera_image
+from airr.data.ingest import IngestError, ingest, load_captures
+
+REPO = Path(__file__).resolve().parents[2]
+INPUTS = REPO / "data/real/uec-2024-09-06/inputs"
+
+
+def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"}
+    import os
+
+    env = {**os.environ, **env}
+    return subprocess.run([sys.executable, "-m", "airr.ingest", *args], cwd=cwd, capture_output=True,
+                          text=True, env=env, timeout=300)
+
+
+@pytest.fixture
+def small_inputs(tmp_path: Path) -> Path:
+    """Three of the bundled photos (one with hand-given ROIs) and a captures.yaml for them."""
+    d = tmp_path / "in"
+    d.mkdir()
+    doc = yaml.safe_load((INPUTS / "captures.yaml").read_text())
+    keep = [e for e in doc["images"] if e["file"] in ("L15_a0.jpg", "L30_a5.jpg", "L30_a10.jpg")]
+    doc["images"] = keep
+    for e in keep:
+        shutil.copy(INPUTS / e["file"], d / e["file"])
+    (d / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    return d
+
+
+@pytest.mark.slow
+def test_bundled_inputs_ingest_and_load(tmp_path: Path):
+    out = tmp_path / "ds"
+    proc = _cli(f"in={INPUTS}", f"out={out}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert TONE_CURVE_WARNING in proc.stdout  # the log says the JPEG tone curve is assumed sRGB
+    ds = load_dataset(out)
+    # 9 photos with the square found (4 edges each) + L30_a10 with 3 given ROIs
+    assert len(ds.captures) == 39
+    assert {c.shot for c in ds.captures} == {p.stem for p in INPUTS.glob("*.jpg")}
+    assert all(c.image.shape == (128, 128) for c in ds.captures)
+    assert all(c.mean_mtf_stderr is not None and c.mean_mtf_stderr > 0 for c in ds.captures)
+    rec = json.loads((out / "ingest.json").read_text())["images"]
+    assert len(rec) == 10 and (out / "contact_sheet.png").is_file()
+    by = {r["file"]: r for r in rec}
+    assert by["L30_a5.jpg"]["rectified"] and not by["L15_a0.jpg"]["rectified"]
+    for r in rec:
+        assert len(r["rois"]) == len(r["edge_angles_deg"]) == len(r["edges"])
+        assert r["pixel_pitch_mm"] == pytest.approx(pixel_pitch_mm(0.0059833, 300, 35.0), rel=1e-6)
+        assert 0.2 < r["mean_mtf"] < 0.7 and 0 < r["mean_mtf_stderr"] < 0.05
+        assert TONE_CURVE_WARNING in r["warnings"]
+    # the committed dataset is this command's output
+    committed = json.loads((REPO / "data/real/uec-2024-09-06/dataset/ingest.json").read_text())["images"]
+    for a, b in zip(committed, rec):
+        assert a["mean_mtf"] == pytest.approx(b["mean_mtf"], abs=1e-9)
+
+
+@pytest.mark.slow
+def test_small_ingest_writes_loadable_dataset(small_inputs: Path, tmp_path: Path):
+    res = ingest(small_inputs, tmp_path / "ds")
+    assert res.n_edges == 4 + 4 + 3
+    ds = load_dataset(tmp_path / "ds")
+    assert len(ds.midair(angle=0)) == 4 and len(ds.midair(angle=10)) == 3
+
+
+def _write(d: Path, doc: dict) -> None:
+    (d / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+
+
+def _doc(small_inputs: Path) -> dict:
+    return yaml.safe_load((small_inputs / "captures.yaml").read_text())
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: d["images"][0].update(file="missing.jpg"), r"images\[0\]: file 'missing.jpg' does not exist"),
+        (lambda d: d.update(encoding="log"), r"encoding='log' is unknown; allowed: srgb, linear, raw"),
+        (lambda d: d["camera"].update(focal_lenght_mm=35), r"camera: unknown key 'focal_lenght_mm' \(did you mean 'focal_length_mm'\?\)"),
+        (lambda d: d["camera"].update(distance_mm="far"), r"camera: distance_mm='far' must be a finite number"),
+        (lambda d: d["images"][0].update(kind="direct"), r"images\[0\] \(file 'L15_a0.jpg'\): kind='direct' is unknown"),
+        (lambda d: d["camera"].update(sensor_width_mm=35.9),
+         r"images\[0\] \(file 'L15_a0.jpg'\): camera.sensor_width_mm=35.9 / 800 px = 0.044875 mm contradicts camera.pixel_size_mm"),
+        (lambda d: d["chart"].update(square_side_mm=10.0),
+         r"images\[0\] \(file 'L15_a0.jpg'\): chart.square_side_mm=10 gives a pitch of .* more than 5% apart"),
+    ],
+)
+def test_bad_input_is_one_line_and_writes_nothing(small_inputs: Path, tmp_path: Path, change, message):
+    doc = _doc(small_inputs)
+    doc["images"] = doc["images"][:1]
+    change(doc)
+    _write(small_inputs, doc)
+    out = tmp_path / "out"
+    with pytest.raises(IngestError, match=r"^airr\.data\.ingest\(\): .*" + message) as info:
+        ingest(small_inputs, out)
+    assert "\n" not in str(info.value)
+    assert not out.exists() and not list(tmp_path.glob(".out.*"))
+
+
+def test_photo_without_square_is_one_line(small_inputs: Path, tmp_path: Path):
+    doc = _doc(small_inputs)
+    img = np.full((400, 400, 3), 3, np.uint8)  # a lit chart with no square inside it
+    img[60:340, 80:330] = 200
+    cv2.imwrite(str(small_inputs / "blank.jpg"), img)
+    doc["images"] = [{"file": "blank.jpg", "kind": "midair", "floating_distance_mm": 10, "observation_angle_deg": 0}]
+    doc["camera"]["focal_length_mm"] = 35
+    _write(small_inputs, doc)
+    proc = _cli(f"in={small_inputs}", f"out={tmp_path / 'out'}", cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "blank.jpg" in lines[0] and "no chart square found" in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_typo_and_missing_input(tmp_path: Path):
+    proc = _cli("in=x", "out=y", "roi_size=64", cwd=tmp_path)
+    assert proc.returncode == 2 and "Key 'roi_size' not in 'IngestConfig'" in proc.stderr
+    proc = _cli("in=nothere", "out=y", cwd=tmp_path)
+    assert proc.returncode == 2 and "input folder" in proc.stderr and "does not exist" in proc.stderr
+    assert not (tmp_path / "y").exists()
+
+
+def test_captures_schema_checks_types(small_inputs: Path):
+    doc = _doc(small_inputs)
+    doc["images"][0]["roi"] = [1, 2, 3]
+    _write(small_inputs, doc)
+    with pytest.raises(IngestError, match=r"roi=\[1, 2, 3\] must be \[x, y, w, h\]"):
+        load_captures(small_inputs)
+
+
+def test_pitch_relation():
+    # 35 mm lens, 300 mm away, 5.983 um pixels: 0.0453 mm at the image plane
+    assert pixel_pitch_mm(35.9 / 6000, 300, 35) == pytest.approx(35.9 / 6000 * 265 / 35)
+    with pytest.raises(ValueError, match=r"distance_mm=30 must exceed focal_length_mm=35"):
+        pixel_pitch_mm(0.006, 30, 35)
+
+
+def test_raw_reads_linear(tmp_path: Path):
+    """rawpy decodes RAW files linearly (gamma 1, no auto brightness). No DNG writer is
+    installed (rawpy and Pillow only read DNG; tifffile, pidng are absent), so the RAW path
+    cannot be checked against a known file here: the test checks the refusal of a non-RAW file."""
+    rawpy = pytest.importorskip("rawpy", reason="rawpy not installed")
+    fake = tmp_path / "x.dng"
+    fake.write_bytes(b"not a raw file")
+    with pytest.raises(ValueError, match=r"x.dng' cannot be read as a RAW file"):
+        read_camera_image(fake, "raw")
+    assert rawpy is not None
