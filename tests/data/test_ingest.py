@@ -150,13 +150,45 @@ def test_pitch_relation():
         pixel_pitch_mm(0.006, 30, 35)
 
 
+def _write_ramp_dng(path: Path, w: int = 96, h: int = 64) -> np.ndarray:
+    """A 12-bit RGGB DNG of a horizontal ramp (the same in every channel); returns the ramp."""
+    from pidng.core import RAW2DNG, DNGTags, Tag
+    from pidng.defs import CalibrationIlluminant, CFAPattern, DNGVersion, Orientation, PhotometricInterpretation
+
+    ramp = np.linspace(200, 3800, w)
+    t = DNGTags()
+    for tag, value in (
+        (Tag.ImageWidth, w), (Tag.ImageLength, h), (Tag.TileWidth, w), (Tag.TileLength, h),
+        (Tag.Orientation, Orientation.Horizontal),
+        (Tag.PhotometricInterpretation, PhotometricInterpretation.Color_Filter_Array),
+        (Tag.SamplesPerPixel, 1), (Tag.BitsPerSample, 12), (Tag.CFARepeatPatternDim, [2, 2]),
+        (Tag.CFAPattern, CFAPattern.RGGB), (Tag.BlackLevel, 0), (Tag.WhiteLevel, 4095),
+        (Tag.ColorMatrix1, [[1, 1], [0, 1], [0, 1], [0, 1], [1, 1], [0, 1], [0, 1], [0, 1], [1, 1]]),
+        (Tag.CalibrationIlluminant1, CalibrationIlluminant.D65), (Tag.AsShotNeutral, [[1, 1], [1, 1], [1, 1]]),
+        (Tag.DNGVersion, DNGVersion.V1_4), (Tag.DNGBackwardVersion, DNGVersion.V1_2),
+    ):
+        t.set(tag, value)
+    r = RAW2DNG()
+    r.options(t, path="", compress=False)
+    r.convert(np.tile(ramp, (h, 1)).astype(np.uint16), filename=str(path.with_suffix("")))
+    return ramp
+
+
 def test_raw_reads_linear(tmp_path: Path):
-    """rawpy decodes RAW files linearly (gamma 1, no auto brightness). No DNG writer is
-    installed (rawpy and Pillow only read DNG; tifffile, pidng are absent), so the RAW path
-    cannot be checked against a known file here: the test checks the refusal of a non-RAW file."""
-    rawpy = pytest.importorskip("rawpy", reason="rawpy not installed")
+    """rawpy's decoding (gamma 1, no auto brightness, camera white balance, 16 bit) is linear:
+    a DNG of a 12-bit ramp comes back as a straight line (residual < 0.2 % of full scale;
+    LibRaw's demosaic and colour steps at the ramp's ends are cut off)."""
+    pytest.importorskip("rawpy", reason="rawpy not installed")
+    pytest.importorskip("pidng", reason="pidng (the DNG writer this test uses) not installed")
+    dng = tmp_path / "ramp.dng"
+    ramp = _write_ramp_dng(dng)
+    cam = read_camera_image(dng, "raw")
+    assert cam.image.shape == (64, 96) and cam.warnings == ()
+    x, y = ramp[4:-4], cam.image[32, 4:-4].astype(float)
+    fit = np.polyfit(x, y, 1)
+    assert np.max(np.abs(np.polyval(fit, x) - y)) < 2e-3 * y.max()
+    assert fit[0] > 0
     fake = tmp_path / "x.dng"
     fake.write_bytes(b"not a raw file")
     with pytest.raises(ValueError, match=r"x.dng' cannot be read as a RAW file"):
         read_camera_image(fake, "raw")
-    assert rawpy is not None
