@@ -5,11 +5,15 @@
   estimator in torch, differentiable with respect to the pixels.
 * :func:`read_image` (16-bit PNG/TIFF, 8-bit with linearisation) and :func:`find_edge_roi`
   for real photographs.
+* :func:`find_chart_square` -> :class:`ChartSquare` and :func:`measure_chart_square` ->
+  :class:`ChartMTF`: the chart's slanted square in a real photo, its four edges measured and
+  combined (:mod:`airr.mtf.chart`); :mod:`airr.mtf.rectify` for oblique views.
 * :func:`edge_image` / :func:`edge_mtf_truth`: analytic slanted edges (the tests' truth).
 * :func:`mtf_difference`: max or RMS |MTF - MTF_ref| over 0 <= f <= f_max, any two grids.
 """
 from __future__ import annotations
 
+from airr.mtf.chart import ChartMTF, ChartSquare, EdgeMTF, SquareEdge, find_chart_square, measure_chart_square
 from airr.mtf.compare import MTF_DIFFERENCE_METRICS, mtf_difference
 from airr.mtf.geometry import EdgeGeometry, fit_edge_geometry
 from airr.mtf.io import read_image
@@ -20,6 +24,12 @@ from airr.mtf.synthetic import edge_image, edge_mtf_crossing, edge_mtf_truth
 
 __all__ = [
     "MTF_DIFFERENCE_METRICS",
+    "ChartMTF",
+    "ChartSquare",
+    "EdgeMTF",
+    "SquareEdge",
+    "find_chart_square",
+    "measure_chart_square",
     "EdgeGeometry",
     "EdgeROI",
     "MTFResult",

@@ -9,9 +9,10 @@ not foreshortened: a rectified pixel keeps the photo's pitch at the image plane)
 rotation from the mean edge angle, and warps a window around the square with
 ``kornia.geometry.transform.warp_perspective`` (bicubic).
 
-Resampling blurs a little: the bicubic kernel's transfer at f = 1 lp/mm for a 0.045 mm pitch
-(0.045 cycles/px) is above 0.995, so the rectified MTF below 1 lp/mm is within 0.5 % of the
-unresampled one. Captures at 0 degrees are measured unwarped.
+Resampling blurs a little. Measured on three real 0-degree photos (0.0453 mm pitch, where
+1 lp/mm is 0.045 cycles/px), rectifying moved the mean MTF (f <= 1 lp/mm) by -0.0002 to
++0.0009 (docs/real-captures.md), well inside the spread between edges; captures at 0 degrees
+are nevertheless measured unwarped.
 """
 from __future__ import annotations
 
