@@ -215,3 +215,57 @@ def test_missing_folder_manifest_and_bad_yaml(tmp_path):
     with pytest.raises(DatasetError, match=r"manifest\.yaml: is not valid YAML"):
         load_dataset(tmp_path)
     assert issubclass(DatasetError, ValueError)
+
+
+# --- captures cut from photos (airr-ingest): no sources, several edges per photo ----------
+
+
+def _edge_entries() -> list[dict]:
+    base = {"kind": "midair", "floating_distance_mm": 50, "observation_angle_deg": 0, "pixel_pitch_mm": 0.1}
+    return [
+        {**base, "file": "a_top.png", "shot": "a", "edge": "top", "mean_mtf_stderr": 0.01},
+        {**base, "file": "a_left.png", "shot": "a", "edge": "left", "mean_mtf_stderr": 0.01},
+        {**base, "file": "b_top.png", "shot": "b", "edge": "top"},
+    ]
+
+
+def test_source_less_dataset_with_edges_and_shots(tmp_path):
+    root = write_dataset(tmp_path, _edge_entries(), extra={"source_captures": False})
+    ds = load_dataset(root)
+    assert len(ds.midair(angle=0, distance=50)) == 3 and ds.sources() == []
+    a_top = ds.captures[0]
+    assert (a_top.shot, a_top.edge, a_top.mean_mtf_stderr) == ("a", "top", 0.01)
+    assert ds.captures[2].mean_mtf_stderr is None
+    # without the flag the missing source is still an error
+    root2 = write_dataset(tmp_path / "x", _edge_entries())
+    with pytest.raises(DatasetError, match="has no source capture"):
+        load_dataset(root2)
+
+
+def test_edge_captures_bad_fields(tmp_path):
+    entries = _edge_entries()
+    entries[2].update(shot="a", edge="top")
+    with pytest.raises(DatasetError, match=r"images\[2\] \('b_top.png'\) repeats images\[0\]: .* shot 'a', edge 'top'"):
+        load_dataset(write_dataset(tmp_path / "1", entries, extra={"source_captures": False}))
+    entries = _edge_entries()
+    entries[0]["mean_mtf_stderr"] = -1
+    with pytest.raises(DatasetError, match=r"images\[0\]\.mean_mtf_stderr=-1 must be >= 0"):
+        load_dataset(write_dataset(tmp_path / "2", entries, extra={"source_captures": False}))
+    entries = _edge_entries()
+    entries[0]["edge"] = 3
+    with pytest.raises(DatasetError, match=r"images\[0\]\.edge=3 must be a non-empty string"):
+        load_dataset(write_dataset(tmp_path / "3", entries, extra={"source_captures": False}))
+    with pytest.raises(DatasetError, match=r"source_captures='no' must be true or false"):
+        load_dataset(write_dataset(tmp_path / "4", _edge_entries(), extra={"source_captures": "no"}))
+
+
+def test_pixel_pitch_rtol(tmp_path):
+    entries = _edge_entries()
+    entries[1]["pixel_pitch_mm"] = 0.103  # 3 % off the scene's 0.1 mm
+    extra = {"source_captures": False}
+    with pytest.raises(DatasetError, match=r"differs from the scene's .* by more than 1.0% \(pixel_pitch_rtol\)"):
+        load_dataset(write_dataset(tmp_path / "1", entries, extra=extra))
+    ds = load_dataset(write_dataset(tmp_path / "2", entries, extra={**extra, "pixel_pitch_rtol": 0.04}))
+    assert ds.captures[1].pixel_pitch_mm == pytest.approx(0.103)
+    with pytest.raises(DatasetError, match=r"pixel_pitch_rtol=0.9 must be <= 0.5"):
+        load_dataset(write_dataset(tmp_path / "3", entries, extra={**extra, "pixel_pitch_rtol": 0.9}))
