@@ -112,6 +112,7 @@ def test_bad_input_is_one_line_and_writes_nothing(small_inputs: Path, tmp_path: 
     assert not out.exists() and not list(tmp_path.glob(".out.*"))
 
 
+@pytest.mark.slow
 def test_photo_without_square_is_one_line(small_inputs: Path, tmp_path: Path):
     doc = _doc(small_inputs)
     img = np.full((400, 400, 3), 3, np.uint8)  # a lit chart with no square inside it
@@ -127,11 +128,18 @@ def test_photo_without_square_is_one_line(small_inputs: Path, tmp_path: Path):
     assert not (tmp_path / "out").exists()
 
 
-def test_cli_typo_and_missing_input(tmp_path: Path):
-    proc = _cli("in=x", "out=y", "roi_size=64", cwd=tmp_path)
-    assert proc.returncode == 2 and "Key 'roi_size' not in 'IngestConfig'" in proc.stderr
-    proc = _cli("in=nothere", "out=y", cwd=tmp_path)
-    assert proc.returncode == 2 and "input folder" in proc.stderr and "does not exist" in proc.stderr
+def test_cli_typo_and_missing_input(tmp_path: Path, capsys, monkeypatch):
+    """In process (the subprocess runs are the slow tests above): exit 2 and one line."""
+    from airr.ingest import main
+
+    monkeypatch.chdir(tmp_path)
+    for argv, text in ((["in=x", "out=y", "roi_size=64"], "Key 'roi_size' not in 'IngestConfig'"),
+                       (["in=nothere", "out=y"], "input folder '" + str(tmp_path / "nothere") + "' does not exist"),
+                       (["in=x", "out=y", "overwrite=maybe"], "Value 'maybe' is not a valid bool")):
+        with pytest.raises(SystemExit) as info:
+            main(argv)
+        err = capsys.readouterr().err.strip().splitlines()
+        assert info.value.code == 2 and len(err) == 1 and err[0].startswith("airr-ingest: ") and text in err[0], err
     assert not (tmp_path / "y").exists()
 
 
