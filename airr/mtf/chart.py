@@ -35,6 +35,8 @@ recorded, when
 * the ESF's plateaus are not the square's dark level on one side and the lit chart's level on
   the other (each within ``level_tolerance`` of the lit-dark range): something else than
   the square and the lit chart is inside the ROI;
+* the dark plateau is below ``min_dark_fraction`` of the square's level: the unlit surround
+  beyond the torn mask or a bezel (darker than the printed black seen through the display);
 * the contrast ``bright / dark`` is below ``min_contrast``.
 
 The capture's MTF is the mean over the accepted sides; its uncertainty is their spread,
@@ -423,6 +425,7 @@ def measure_chart_square(
     f_max: tuple[float, ...] = (1.0, 0.6),
     max_straightness_px: float = 1.0,
     level_tolerance: float = 0.25,
+    min_dark_fraction: float = 0.5,
     min_contrast: float = 2.0,
     min_angle_deg: float = 1.0,
     max_angle_deg: float = 40.0,
@@ -437,6 +440,9 @@ def measure_chart_square(
         max_straightness_px: largest accepted RMS residual of a side from its line (px).
         level_tolerance: how far (fraction of lit - dark) an ESF plateau may be from the
             square's dark level or the chart's lit level.
+        min_dark_fraction: the dark plateau must be at least this fraction of the square's
+            level: the unlit surround beyond a mask or a bezel is darker than the chart's
+            printed black seen through the display, which the range test cannot tell apart.
         min_contrast: smallest accepted ``bright / dark`` plateau ratio.
         min_angle_deg, max_angle_deg: accepted edge angles from the nearer axis.
 
@@ -482,6 +488,9 @@ def measure_chart_square(
         if abs(lo - square.dark_level) > level_tolerance * span:
             reason = (f"its dark plateau {lo:.4g} is not the square's level {square.dark_level:.4g} "
                       f"(tolerance {level_tolerance:g} of the range)")
+        elif lo < min_dark_fraction * square.dark_level:
+            reason = (f"its dark plateau {lo:.4g} is below {min_dark_fraction:g} x the square's level "
+                      f"{square.dark_level:.4g}: the unlit surround or a bezel, not the square")
         elif abs(hi - square.lit_level) > level_tolerance * span:
             reason = (f"its bright plateau {hi:.4g} is not the lit chart's level {square.lit_level:.4g} "
                       f"(tolerance {level_tolerance:g} of the range)")

@@ -21,7 +21,10 @@ def chart_image(angle_deg: float = 6.0, side: float = 300.0, n: int = 900, torn:
     ss = 4
     big = np.full((n * ss, n * ss), 0.001, np.float32)
     y = np.arange(n * ss)
-    wave = (0.08 * n + 12 * np.sin(y / 37.0) + 7 * np.sin(y / 11.0)) * ss if torn else np.full(len(y), 0.08 * n * ss)
+    if torn:
+        wave = (0.08 * n + 12 * np.sin(y / 37.0) + 7 * np.sin(y / 11.0)) * ss
+    else:  # a straight mask edge slanted by 5 deg
+        wave = 0.08 * n * ss + (y - n * ss / 2) * math.tan(math.radians(5.0))
     lit = np.zeros_like(big, dtype=np.uint8)
     for r in range(n * ss):
         lit[r, int(wave[r]) : int(0.92 * n * ss)] = 1
@@ -93,6 +96,22 @@ def test_wavy_edge_is_rejected_by_straightness():
     m = measure_chart_square(img, sq, 0.05, max_straightness_px=0.0)
     assert m.n_edges == 0 and all("straightness" in e.reason for e in m.edges)
     assert any("only 0 edge" in w for w in m.warnings)
+
+
+def test_mask_edge_in_an_roi_is_rejected():
+    """An ROI moved onto the (straight, slanted) mask border sees the unlit surround on its
+    dark side: rejected by the dark-level test, not measured."""
+    import dataclasses
+
+    img, _ = chart_image(torn=False)
+    sq = find_chart_square(img, roi_size_px=96)
+    left = sq.edges[3]
+    moved = dataclasses.replace(left, roi=(72 - 48, 450 - 48, 96, 96))
+    sq2 = dataclasses.replace(sq, edges=(*sq.edges[:3], moved))
+    m = measure_chart_square(img, sq2, 0.05)
+    assert m.n_edges == 3 and not m.edges[3].accepted
+    assert "the unlit surround or a bezel" in m.edges[3].reason
+    assert any(w.startswith("left edge rejected: its dark plateau") for w in m.warnings)
 
 
 def test_no_square_is_one_clear_error():
