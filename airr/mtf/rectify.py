@@ -24,7 +24,7 @@ import torch
 
 from airr.mtf.chart import ChartSquare
 
-__all__ = ["RectifiedChart", "rectify_chart", "square_homography"]
+__all__ = ["RectifiedChart", "rectify_chart"]
 
 _API = "airr.mtf.rectify_chart()"
 
@@ -57,7 +57,7 @@ class RectifiedChart:
         return [int(x0), int(y0), int(x1 - x0), int(y1 - y0)]
 
 
-def square_homography(square: ChartSquare, margin: float = 0.75) -> tuple[np.ndarray, tuple[int, int], float]:
+def _square_homography(square: ChartSquare, margin: float = 0.75) -> tuple[np.ndarray, tuple[int, int], float]:
     """The homography taking the found quadrilateral onto a square, in a window around it.
 
     Args:
@@ -111,7 +111,7 @@ def rectify_chart(image: np.ndarray, square: ChartSquare, *, margin: float = 0.7
         raise ValueError(f"{_API}: image shape {img.shape} differs from the square's {tuple(square.image_shape)}.")
     if not (isinstance(margin, (int, float)) and 0 < margin <= 5):
         raise ValueError(f"{_API}: margin must be in (0, 5] (units of the square's side); got {margin!r}.")
-    hom, (hh, ww), side = square_homography(square, margin)
+    hom, (hh, ww), side = _square_homography(square, margin)
     # warp only the part of the photo the window needs (kornia samples the whole input)
     inv = np.linalg.inv(hom)
     box = np.array([[0, 0, 1], [ww, 0, 1], [ww, hh, 1], [0, hh, 1]], dtype=float) @ inv.T
