@@ -200,3 +200,15 @@ def test_raw_reads_linear(tmp_path: Path):
     fake.write_bytes(b"not a raw file")
     with pytest.raises(ValueError, match=r"x.dng' cannot be read as a RAW file"):
         read_camera_image(fake, "raw")
+
+
+def test_square_side_calibrates_the_pitch(small_inputs: Path, tmp_path: Path):
+    doc = _doc(small_inputs)
+    doc["images"] = doc["images"][:1]  # L15_a0: its square is 400.5 px
+    doc["chart"]["square_side_mm"] = 18.0  # 0.0449 mm/px, 0.9 % from the camera's 0.0453
+    _write(small_inputs, doc)
+    res = ingest(small_inputs, tmp_path / "ds")
+    rec = res.images[0]
+    assert rec["pixel_pitch_from"].startswith("chart.square_side_mm / ")
+    assert rec["pixel_pitch_mm"] == pytest.approx(18.0 / rec["square_side_px"])
+    assert rec["pixel_pitch_mm"] == pytest.approx(0.04494, rel=2e-3)
