@@ -38,7 +38,8 @@ def chart_source(n: int = 4096, display_mm: float = 120.0) -> torch.Tensor:
 
 def run(spp: int = 32, resolution: int = 600, quality: int = 95, out: Path | None = None, seed: int = 0) -> dict:
     from airr.data.ingest import ingest
-    from airr.render import SceneConfig, render_midair
+    from airr.render import render_midair
+    from airr.scene import SceneConfig
     from airr.render.variant import ensure_variant
 
     ensure_variant()
