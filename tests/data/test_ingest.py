@@ -64,10 +64,12 @@ def test_bundled_inputs_ingest_and_load(tmp_path: Path):
         assert r["pixel_pitch_mm"] == pytest.approx(pixel_pitch_mm(0.0059833, 300, 35.0), rel=1e-6)
         assert 0.2 < r["mean_mtf"] < 0.7 and 0 < r["mean_mtf_stderr"] < 0.05
         assert TONE_CURVE_WARNING in r["warnings"]
-    # the committed dataset is this command's output
+    # the committed dataset is this command's output (bit for bit here; 1e-4 leaves room for
+    # another JPEG decoder's rounding, far below the edges' spread of 0.007-0.024)
     committed = json.loads((REPO / "data/real/uec-2024-09-06/dataset/ingest.json").read_text())["images"]
+    assert [a["file"] for a in committed] == [b["file"] for b in rec]
     for a, b in zip(committed, rec):
-        assert a["mean_mtf"] == pytest.approx(b["mean_mtf"], abs=1e-9)
+        assert a["mean_mtf"] == pytest.approx(b["mean_mtf"], abs=1e-4)
 
 
 @pytest.mark.slow
