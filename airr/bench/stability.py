@@ -21,10 +21,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from airr.scene import SceneConfig
+
+if TYPE_CHECKING:
+    from airr.mtf import MTFOnGrid
 
 __all__ = ["StabilityConfig", "run_stability", "INIT_COLUMNS", "C_COLUMNS"]
 
@@ -59,13 +63,14 @@ class StabilityConfig:
     c_table_points: int = 97
 
 
-def _mtf(img, pitch: float):
-    from airr.model import measure_mtf
+def _mtf(img: np.ndarray, pitch: float) -> MTFOnGrid:
+    """The exact MTF of ``img`` on the estimator's own grid (:class:`airr.mtf.MTFOnGrid`)."""
+    from airr.mtf import mtf_on_grid
 
-    return measure_mtf(img, pitch, "exact")
+    return mtf_on_grid(img, pitch)
 
 
-def _table(scene: SceneConfig, values: np.ndarray, make) -> list[tuple[np.ndarray, np.ndarray]]:
+def _table(scene: SceneConfig, values: np.ndarray, make) -> list[MTFOnGrid]:
     from airr.reduced import render_midair_analytic
 
     out = []
@@ -76,10 +81,12 @@ def _table(scene: SceneConfig, values: np.ndarray, make) -> list[tuple[np.ndarra
     return out
 
 
-def _loss_fn(log_grid: np.ndarray, table, f_meas: np.ndarray, m_meas: np.ndarray, f_max: float):
-    sel = (f_meas > 0) & (f_meas <= f_max)
-    fq, mq = f_meas[sel], m_meas[sel]
-    curves = np.stack([np.interp(fq, f, m) for f, m in table])  # (n_grid, n_f)
+def _loss_fn(log_grid: np.ndarray, table: list[MTFOnGrid], measured: MTFOnGrid, f_max: float):
+    from airr.mtf import band_mask
+
+    sel = band_mask(measured.frequencies, f_max)
+    fq, mq = measured.frequencies[sel], measured.mtf[sel]
+    curves = np.stack([t.at(fq) for t in table])  # (n_grid, n_f)
 
     def loss(x: float) -> float:
         x = min(max(float(x), log_grid[0]), log_grid[-1])
@@ -128,8 +135,7 @@ def run_stability(cfg: StabilityConfig, progress=print) -> tuple[list[dict], lis
             clean = _capture(scene, cfg.a, cfg.c_mm, cfg.mu, spp, seed)
             for noise in cfg.noise_stds:
                 img = _noisy(clean, noise, np.random.default_rng(1000 * seed + 7))
-                f, m = _mtf(img, pitch)
-                loss = _loss_fn(np.log(a_grid), a_table, f, m, cfg.f_max)
+                loss = _loss_fn(np.log(a_grid), a_table, _mtf(img, pitch), cfg.f_max)
                 for ratio in cfg.init_ratios:
                     x0 = math.log(cfg.a * ratio)
                     res = minimize(lambda x: loss(x[0]), [x0], method="Nelder-Mead",
@@ -154,8 +160,7 @@ def run_stability(cfg: StabilityConfig, progress=print) -> tuple[list[dict], lis
             clean = _capture(scene, cfg.a, c_true, cfg.mu, cfg.c_spp, seed)
             for noise in cfg.c_noise_stds:
                 img = _noisy(clean, noise, np.random.default_rng(1000 * seed + 11))
-                f, m = _mtf(img, pitch)
-                loss = _loss_fn(np.log(c_grid), c_table, f, m, cfg.f_max)
+                loss = _loss_fn(np.log(c_grid), c_table, _mtf(img, pitch), cfg.f_max)
                 res = minimize_scalar(loss, bounds=(lo, hi), method="bounded", options={"xatol": 1e-4})
                 c_hat = math.exp(float(res.x))
                 c_rows.append({"study": "c_vs_diffraction_blur", "spp": cfg.c_spp, "noise_std": noise, "seed": seed,

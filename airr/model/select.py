@@ -37,6 +37,7 @@ import numpy as np
 import torch
 
 from airr.model.settings import ModelSetting, render
+from airr.mtf.grid import MTF_METHODS, mtf_on_grid  # MTF_METHODS: the estimators, exact and surrogate
 from airr.scene import DisplayEdgeWarning, SceneConfig
 
 __all__ = [
@@ -55,9 +56,6 @@ __all__ = [
 ]
 
 _API = "airr.model.select_model()"
-#: The MTF estimators: ``exact`` (:func:`airr.mtf.slanted_edge_mtf`) and ``surrogate``
-#: (:func:`airr.mtf.surrogate_mtf`, the differentiable one a fit uses).
-MTF_METHODS = ("exact", "surrogate")
 #: Seeds of the reference's two half renders.
 REFERENCE_SEEDS = (1000, 1001)
 
@@ -72,20 +70,15 @@ def measure_mtf(image: np.ndarray | torch.Tensor, pixel_pitch_mm: float, method:
         image: (H, W) image holding one slanted edge (the scene's source).
         pixel_pitch_mm: its pixel pitch at the mid-air image plane (mm).
         method: ``exact`` or ``surrogate`` (:data:`MTF_METHODS`).
+
+    :func:`airr.mtf.mtf_on_grid` on the estimator's own grid, the image detached.
     """
-    if method not in MTF_METHODS:
-        raise ValueError(f"airr.model.measure_mtf(): method={method!r} is unknown; allowed: {', '.join(MTF_METHODS)}.")
+    if isinstance(image, torch.Tensor):
+        image = image.detach()
+    res = mtf_on_grid(image, pixel_pitch_mm, method=method, api="airr.model.measure_mtf()")
     if method == "exact":
-        from airr.mtf import slanted_edge_mtf
-
-        arr = image.detach().cpu().numpy() if isinstance(image, torch.Tensor) else np.asarray(image)
-        res = slanted_edge_mtf(np.asarray(arr, dtype=np.float64), pixel_pitch_mm)
-        return np.asarray(res.frequencies, float), np.asarray(res.mtf, float)
-    from airr.mtf import surrogate_mtf
-
-    t = image.detach() if isinstance(image, torch.Tensor) else torch.as_tensor(np.asarray(image))
-    res = surrogate_mtf(t.to(torch.float64), pixel_pitch_mm)
-    return res.frequencies.detach().cpu().numpy().astype(float), res.mtf.detach().cpu().numpy().astype(float)
+        return res.frequencies, res.mtf
+    return res.frequencies.cpu().numpy().astype(float), res.mtf.cpu().numpy().astype(float)
 
 
 def mtf_error(frequencies: np.ndarray, mtf: np.ndarray, ref_frequencies: np.ndarray, ref_mtf: np.ndarray,

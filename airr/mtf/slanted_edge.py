@@ -19,34 +19,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from airr.mtf.band import mean_mtf
 from airr.mtf._common import check_oversampling, check_pixel_pitch, check_roi_array, spectral_correction
 from airr.mtf.geometry import EdgeGeometry, bin_plan, esf_from_plan, fit_edge_geometry, lsf_window
 
-__all__ = ["MTFResult", "slanted_edge_mtf", "mean_mtf"]
+__all__ = ["MTFResult", "slanted_edge_mtf"]
 
 _API = "airr.slanted_edge_mtf()"
 _WINDOWS = ("auto", "none", "hann")
-
-
-def mean_mtf(frequencies: np.ndarray, mtf: np.ndarray, f_max: float, *, api: str = "mean_mtf()") -> float:
-    """Continuous mean of an MTF curve over ``0 <= f <= f_max``.
-
-    ``(1 / f_max) * integral_0^f_max MTF(f) df`` by the trapezoidal rule on the curve's grid,
-    the MTF linearly interpolated at ``f_max``; independent of the grid spacing to second
-    order. This is the paper's "mean MTF below 1 lp/mm" with ``f_max = 1`` and frequencies in
-    lp/mm.
-    """
-    f = np.asarray(frequencies, dtype=float)
-    m = np.asarray(mtf, dtype=float)
-    if not (math.isfinite(f_max) and 0 < f_max <= f[-1]):
-        raise ValueError(
-            f"{api}: f_max must be in (0, {f[-1]:.6g}] (the highest frequency of the curve); got {f_max!r}."
-        )
-    inside = f < f_max
-    fx = np.concatenate([f[inside], [f_max]])
-    mx = np.concatenate([m[inside], [np.interp(f_max, f, m)]])
-    # (explicit trapezoid sum: np.trapezoid needs NumPy 2, the project allows 1.24)
-    return float(np.sum(0.5 * (mx[1:] + mx[:-1]) * np.diff(fx)) / f_max)
 
 
 @dataclass
@@ -93,7 +73,7 @@ class MTFResult:
     def mean_mtf(self, f_max: float) -> float:
         """Mean MTF over ``0 < f <= f_max`` (``f_max`` in cycles per unit of the pitch).
 
-        See :func:`airr.mtf.slanted_edge.mean_mtf`; ``f_max=1.0`` with a pitch in mm is the
+        See :func:`airr.mtf.mean_mtf`; ``f_max=1.0`` with a pitch in mm is the
         paper's mean below 1 lp/mm.
         """
         return mean_mtf(self.frequencies, self.mtf, f_max, api="MTFResult.mean_mtf()")

@@ -75,21 +75,9 @@ class SurrogateMTF:
         Uses the grid points up to ``f_max`` and the MTF linearly interpolated at ``f_max``,
         like :meth:`MTFResult.mean_mtf`. Returns a scalar, or ``(B,)`` for a batch.
         """
-        f = self.frequencies
-        if f.numel() < 2 or not bool(torch.all(f[1:] > f[:-1])):
-            raise ValueError("SurrogateMTF.mean_mtf(): needs an increasing frequency grid of at least 2 points.")
-        fmax_grid = float(f[-1])
-        if not (math.isfinite(f_max) and float(f[0]) < f_max <= fmax_grid):
-            raise ValueError(
-                f"SurrogateMTF.mean_mtf(): f_max must be in ({float(f[0]):.6g}, {fmax_grid:.6g}]; got {f_max!r}."
-            )
-        k = int(torch.searchsorted(f, torch.as_tensor(f_max, dtype=f.dtype, device=f.device)))
-        k = min(max(k, 1), f.numel() - 1)  # f[k-1] < f_max <= f[k]
-        t = (f_max - f[k - 1]) / (f[k] - f[k - 1])
-        m_end = self.mtf[..., k - 1] + t * (self.mtf[..., k] - self.mtf[..., k - 1])
-        fx = torch.cat([f[:k], f.new_tensor([f_max])])
-        mx = torch.cat([self.mtf[..., :k], m_end.unsqueeze(-1)], dim=-1)
-        return torch.trapezoid(mx, fx, dim=-1) / f_max
+        from airr.mtf.band import mean_mtf
+
+        return mean_mtf(self.frequencies, self.mtf, f_max, api="SurrogateMTF.mean_mtf()")
 
 
 def _as_geometries(api: str, geometry, batch: int, shape: tuple[int, int]) -> tuple[EdgeGeometry, ...] | None:

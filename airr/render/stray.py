@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from airr.mtf import band_frequencies, mean_mtf, mtf_on_grid
 from airr.render.api import render_midair, render_source
 from airr.render.luminance import DEFAULT_MARGIN_MM, bright_mask, luminance_ratio
 from airr.scene import SceneConfig
@@ -90,24 +91,15 @@ class StrayEffect:
         return float((np.abs(self.delta) + factor * self.delta_se).max())
 
 
-def _mtf_on(image: np.ndarray, pitch: float, grid: np.ndarray) -> tuple[np.ndarray, float]:
-    from airr.mtf import slanted_edge_mtf
-
-    r = slanted_edge_mtf(np.asarray(image, np.float64), pitch)
-    return np.interp(grid, r.frequencies, r.mtf), r
+def _mtf_on(image: np.ndarray, pitch: float, grid: np.ndarray) -> np.ndarray:
+    """The exact MTF of ``image`` on ``grid`` (lp/mm)."""
+    return mtf_on_grid(image, pitch, grid, api="airr.render.stray").mtf
 
 
 def _band(pitch: float, image: np.ndarray, f_max: float) -> np.ndarray:
-    from airr.mtf import slanted_edge_mtf
-
-    f = slanted_edge_mtf(np.asarray(image, np.float64), pitch).frequencies
-    if f[-1] < f_max:
-        raise ValueError(f"airr.render.stray: f_max={f_max!r} lies beyond the MTF's range ({f[-1]:.4g}).")
-    return np.concatenate([f[f < f_max], [f_max]])
-
-
-def _mean_mtf(grid: np.ndarray, m: np.ndarray) -> float:
-    return float(np.sum(0.5 * (m[1:] + m[:-1]) * np.diff(grid)) / grid[-1])
+    """The band grid up to ``f_max`` (:func:`airr.mtf.band_frequencies`) of ``image``'s exact MTF."""
+    f = mtf_on_grid(image, pitch, api="airr.render.stray").frequencies
+    return band_frequencies(f, f_max, api="airr.render.stray")
 
 
 def _setup(scene: SceneConfig, margin_mm: float):
@@ -164,10 +156,10 @@ def surface_reflection_effect(
         both = img + ghost
         if grid is None:
             grid = _band(pitch, img, f_max)
-        m0, _ = _mtf_on(img, pitch, grid)
-        m1, _ = _mtf_on(both, pitch, grid)
+        m0 = _mtf_on(img, pitch, grid)
+        m1 = _mtf_on(both, pitch, grid)
         deltas.append(m1 - m0)
-        d_means.append(_mean_mtf(grid, m1) - _mean_mtf(grid, m0))
+        d_means.append(mean_mtf(grid, m1, grid[-1]) - mean_mtf(grid, m0, grid[-1]))
         lums.append(luminance_ratio(both, src, mask) / luminance_ratio(img, src, mask) - 1.0)
     return _effect("surface reflection", grid, deltas, d_means, lums, seeds, spp, term_spp, t0)
 
@@ -211,10 +203,10 @@ def stray_path_effect(
     parts = []
     for sel in (slice(0, h), slice(h, None), slice(None)):
         i_mean, s_mean = np.mean(imgs[sel], axis=0), np.mean(strays[sel], axis=0)
-        m0, _ = _mtf_on(i_mean, pitch, grid)
-        m1, _ = _mtf_on(s_mean, pitch, grid)
+        m0 = _mtf_on(i_mean, pitch, grid)
+        m1 = _mtf_on(s_mean, pitch, grid)
         lum = luminance_ratio(s_mean, src, mask) / luminance_ratio(i_mean, src, mask) - 1.0
-        parts.append((m1 - m0, _mean_mtf(grid, m1) - _mean_mtf(grid, m0), lum))
+        parts.append((m1 - m0, mean_mtf(grid, m1, grid[-1]) - mean_mtf(grid, m0, grid[-1]), lum))
     (d1, dm1, l1), (d2, dm2, l2), (d, dm, lum) = parts
     return StrayEffect(
         term="stray paths", frequencies=grid, delta=d, delta_se=np.abs(d1 - d2) / 2.0, d_mean=dm,
