@@ -63,14 +63,14 @@ class MTFOnGrid:
     def at(self, frequencies: np.ndarray | torch.Tensor | Sequence[float]) -> np.ndarray:
         """``(J,)`` this curve linearly interpolated at ``frequencies`` (float64 NumPy, detached).
 
-        Nothing is extrapolated: ``frequencies`` must lie in ``[0, frequencies[-1]]``. One curve
+        Nothing is extrapolated: ``frequencies`` must lie in ``[frequencies[0], frequencies[-1]]``. One curve
         only (a surrogate batch: index the estimate instead).
         """
         f_own = _to_numpy(self.frequencies)
         m_own = _to_numpy(self.mtf)
         if m_own.shape != f_own.shape:
             raise ValueError(f"MTFOnGrid.at(): needs one curve; this result's mtf has shape {tuple(m_own.shape)}.")
-        f = _grid_numpy("MTFOnGrid.at()", frequencies, float(f_own[-1]))
+        f = _grid_numpy("MTFOnGrid.at()", frequencies, float(f_own[0]), float(f_own[-1]))
         return np.interp(f, f_own, m_own)
 
     def mean_mtf(self, f_max: float | None = None) -> float | torch.Tensor:
@@ -84,14 +84,14 @@ def _to_numpy(x: Any) -> np.ndarray:
     return np.asarray(x, dtype=np.float64)
 
 
-def _grid_numpy(api: str, frequencies: Any, f_top: float) -> np.ndarray:
+def _grid_numpy(api: str, frequencies: Any, f_low: float, f_top: float) -> np.ndarray:
     f = _to_numpy(frequencies)
     if f.ndim != 1 or f.size < 1:
         raise ValueError(f"{api}: frequencies must be a non-empty 1-D grid; got shape {tuple(f.shape)}.")
-    bad = ~np.isfinite(f) | (f < 0) | (f > f_top)
+    bad = ~np.isfinite(f) | (f < f_low) | (f > f_top)
     if bad.any():
         raise ValueError(
-            f"{api}: frequencies must be finite and in [0, {f_top:.6g}] (the exact estimator's range, nothing is "
+            f"{api}: frequencies must be finite and in [{f_low:.6g}, {f_top:.6g}] (the curve's range, nothing is "
             f"extrapolated); got {float(f[bad][0])!r}."
         )
     return f
@@ -141,7 +141,7 @@ def mtf_on_grid(
         native = MTFOnGrid(_to_numpy(res.frequencies), _to_numpy(res.mtf), method, res)
         if frequencies is None:
             return native
-        f = _grid_numpy(api, frequencies, float(native.frequencies[-1]))
+        f = _grid_numpy(api, frequencies, float(native.frequencies[0]), float(native.frequencies[-1]))
         return MTFOnGrid(f, native.at(f), method, res)
     t = image if isinstance(image, torch.Tensor) else torch.as_tensor(np.asarray(image))
     res = surrogate_mtf(t.to(torch.float64), pixel_pitch_mm, frequencies=frequencies, geometry=geometry,

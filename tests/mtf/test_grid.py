@@ -147,6 +147,8 @@ def test_bad_input_messages(edge):
         measure_mtf(edge, PITCH_MM, "fast")
     with pytest.raises(ValueError, match=r"^MTFOnGrid\.at\(\): frequencies must be .*; got 11\.0"):
         mtf_on_grid(edge, PITCH_MM).at([11.0])
+    with pytest.raises(ValueError, match=r"^MTFOnGrid\.at\(\): frequencies must be finite and in \[1, 5\] .*; got 0\.5"):
+        mtf_on_grid(edge, PITCH_MM, [1.0, 5.0]).at([0.5, 2.0])
     f = np.linspace(0.0, 1.0, 5)
     for mtf in (np.ones(5), torch.ones(5)):
         with pytest.raises(ValueError, match=r"^airr\.mtf\.mean_mtf\(\): f_max must be in \(0, 1\] .*; got 20"):
