@@ -119,13 +119,16 @@ def _mean_torch(frequencies: Any, mtf: Any, f_max: float | None, api: str) -> An
     m = mtf if _is_tensor(mtf) else torch.as_tensor(np.asarray(mtf, dtype=np.float64))
     f = frequencies if _is_tensor(frequencies) else torch.as_tensor(np.asarray(frequencies), dtype=m.dtype)
     f = f.to(device=m.device)
-    f_np = f.detach().cpu().numpy()
-    _check_grid(api, f_np)
+    # checked in torch: the surrogate's path never reads a tensor back to NumPy
+    if f.dim() != 1 or f.numel() < 2:
+        raise ValueError(f"{api}: frequencies must be a 1-D grid of at least 2 points; got shape {tuple(f.shape)}.")
+    if not bool(torch.isfinite(f).all() & (f[1:] > f[:-1]).all()):
+        raise ValueError(f"{api}: frequencies must be finite and strictly increasing; got {f!r}.")
     if m.dim() < 1 or m.shape[-1] != f.numel():
         raise ValueError(f"{api}: mtf must end in the frequencies' length {f.numel()}; got shape {tuple(m.shape)}.")
     if f_max is None:
         return torch.trapezoid(m, f, dim=-1) / (f[-1] - f[0])
-    x = _check_f_max(api, f_np, f_max)
+    x = _check_f_max(api, f.detach(), f_max)
     k = int(torch.searchsorted(f, torch.as_tensor(x, dtype=f.dtype, device=f.device)))  # f[:k] < f_max <= f[k]
     k = min(max(k, 1), f.numel() - 1)
     t = (x - f[k - 1]) / (f[k] - f[k - 1])
