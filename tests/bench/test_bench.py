@@ -152,8 +152,12 @@ def test_every_config_composes(bench, model):
         cfg = OmegaConf.to_object(compose(config_name="bench", overrides=[f"bench={bench}", f"model={model}"]))
     assert isinstance(cfg, BenchConfig)
     assert cfg.bench.mode == bench
-    assert isinstance(cfg.model, ModelSetting) and cfg.model.kind == model
-    cfg.model.validate()
+    from airr.bench.app import model_setting
+    from airr.fit.config import ModelConfig
+
+    assert isinstance(cfg.model, ModelConfig) and cfg.model.kind == model
+    assert isinstance(model_setting(cfg), ModelSetting)
+    model_setting(cfg).validate()
     for case in cfg.bench.scenes:
         airr.SceneConfig(floating_distance_mm=case.floating_distance_mm,
                          observation_angle_deg=case.observation_angle_deg,
