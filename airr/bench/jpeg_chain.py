@@ -1,7 +1,7 @@
 """Synthetic check of the real-capture chain: a rendered chart square through 8-bit sRGB JPEG
 against the same render as 16-bit linear PNG, both through airr-ingest.
 
-    python benchmarks/jpeg_chain.py [--spp 32] [--resolution 600] [--quality 95] [--out DIR]
+    python -m airr.bench.jpeg_chain [--spp 32] [--resolution 600] [--quality 95] [--out DIR]
 
 The source display shows a lit chart (24 mm, level 1) with a 10 mm dark square (level 0.05)
 turned by 6 deg, on a dark surround (0.01). ``airr.render_midair`` renders the mid-air image
@@ -9,7 +9,8 @@ turned by 6 deg, on a dark surround (0.01). ``airr.render_midair`` renders the m
 pitch). The linear render is written twice with OpenCV: as a 16-bit linear PNG and as an
 sRGB-encoded 8-bit JPEG; each is ingested (``encoding: linear`` / ``srgb``) and the two mean
 MTFs are compared with the reported uncertainty (spread between the four edges). Prints
-what it measured; the figures are in docs/real-captures.md.
+what it measured; the figures are in docs/real-captures.md. ``--out`` (relative to the current
+folder) keeps the PNG, JPEG and ingested datasets; without it they go to a temporary folder.
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ import cv2
 import numpy as np
 import torch
 import yaml
+
+PROG = "python -m airr.bench.jpeg_chain"
 
 
 def chart_source(n: int = 4096, display_mm: float = 120.0) -> torch.Tensor:
@@ -76,13 +79,13 @@ def run(spp: int = 32, resolution: int = 600, quality: int = 95, out: Path | Non
             "edge_diff": np.array(b["edge_mean_mtf"]) - np.array(a["edge_mean_mtf"])}
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     ap.add_argument("--spp", type=int, default=32)
     ap.add_argument("--resolution", type=int, default=600)
     ap.add_argument("--quality", type=int, default=95)
-    ap.add_argument("--out", default=None)
-    args = ap.parse_args()
+    ap.add_argument("--out", default=None, help="folder to keep the images and datasets in (default: a temporary one)")
+    args = ap.parse_args(argv)
     r = run(args.spp, args.resolution, args.quality, Path(args.out) if args.out else None)
     for k in ("linear16", "srgb8"):
         x = r[k]
@@ -91,7 +94,8 @@ def main() -> None:
               f"lp/mm, edges {x['edge_mean_mtf']}")
     print(f"JPEG - 16-bit: {r['diff']:+.4f} (reported uncertainty {r['err']:.4f}, {abs(r['diff']) / r['err']:.2f} sigma); "
           f"per edge {np.round(r['edge_diff'], 4).tolist()}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

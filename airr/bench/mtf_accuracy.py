@@ -1,8 +1,9 @@
 """Accuracy of the MTF estimators against analytic truth.
 
-Run: ``python benchmarks/mtf_accuracy.py`` (about a minute on 2 cores). Writes
-``data/benchmarks/mtf_accuracy.csv`` (one row per edge and estimator) and
-``data/benchmarks/mtf_accuracy.png``, and prints the figures against the targets.
+Run from the repository root: ``python -m airr.bench.mtf_accuracy`` (about a minute on 2 cores).
+Writes ``data/benchmarks/mtf_accuracy.csv`` (one row per edge and estimator) and
+``data/benchmarks/mtf_accuracy.png`` (``--out``: another folder; relative to the current one),
+and prints the figures against the targets.
 
 Edges: 128 x 128, Gaussian blur sigma 0.5 to 4 px, angles 2 to 30 degrees (26.57 = atan 1/2
 left out), vertical and horizontal, exact pixel integrals (:func:`airr.mtf.edge_image`).
@@ -21,16 +22,14 @@ from __future__ import annotations
 import argparse
 import csv
 import pathlib
-import sys
 import time
 
 import numpy as np
 import torch
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf
 
-from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+PROG = "python -m airr.bench.mtf_accuracy"
 
 ANGLES = [2.0, 3.5, 5.0, 6.5, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0, 22.0, 24.0, 28.0, 30.0]
 SIGMAS = [0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0]
@@ -81,8 +80,9 @@ def measure(img: np.ndarray, angle: float, sigma: float, estimator: str) -> tupl
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(ROOT / "data" / "benchmarks"))
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="data/benchmarks",
+                    help="folder for mtf_accuracy.csv and .png (default: data/benchmarks)")
     ap.add_argument("--noisy-seeds", type=int, default=2, help="noise realisations per noisy edge")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)

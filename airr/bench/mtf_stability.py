@@ -1,7 +1,8 @@
 """Stability map of the MTF estimators: where each one fails, and that it says so.
 
-Run: ``python benchmarks/mtf_stability.py`` (under a minute on 2 cores). Writes
-``data/benchmarks/mtf_stability.csv`` and ``data/benchmarks/mtf_stability.png``.
+Run from the repository root: ``python -m airr.bench.mtf_stability`` (under a minute on 2 cores).
+Writes ``data/benchmarks/mtf_stability.csv`` and ``data/benchmarks/mtf_stability.png``
+(``--out``: another folder; relative to the current one).
 
 Baseline edge: 128 x 128, 5 deg, Gaussian sigma 1 px, levels 0.1 / 0.9, noise-free. Each
 sweep changes one thing:
@@ -24,18 +25,15 @@ from __future__ import annotations
 
 import argparse
 import pathlib
-import sys
 import time
 
 import numpy as np
 import torch
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))
+from airr.bench.mtf_accuracy import write_rows
+from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf
 
-from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf  # noqa: E402
-from mtf_accuracy import write_rows  # noqa: E402
+PROG = "python -m airr.bench.mtf_stability"
 
 
 def truth_mtf50(angle: float, width: float, psf: str) -> float:
@@ -87,8 +85,9 @@ def _run(est: str, img: np.ndarray, c: dict, t50: float) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(ROOT / "data" / "benchmarks"))
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="data/benchmarks",
+                    help="folder for mtf_stability.csv and .png (default: data/benchmarks)")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

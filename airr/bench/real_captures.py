@@ -1,25 +1,31 @@
 """Measurements on the real captures: mean MTF against floating distance, the tone curve's
 effect, and the two D = 30 mm shots (figures for docs/real-captures.md).
 
-    python benchmarks/real_captures.py DATASET [--photos DIR]
+    python -m airr.bench.real_captures DATASET [--photos DIR] [--out DIR]
 
 DATASET is a folder airr-ingest wrote (its ingest.json is read): the bundled
 data/real/uec-2024-09-06/dataset or one ingested from the full photos. With ``--photos``
 (the input folder, captures.yaml and the files), each photo at 0 deg is decoded three ways
 (inverse sRGB, a pure 2.2 power law, and no linearisation) and measured on the same square,
-to show how much the tone-curve assumption moves MTF50 and the mean MTF. Writes
-data/real/uec-2024-09-06/mean_mtf_vs_distance.csv and docs/figures/real_mean_mtf_vs_distance.png.
+to show how much the tone-curve assumption moves MTF50 and the mean MTF. Run from the
+repository root, it writes data/real/uec-2024-09-06/mean_mtf_vs_distance.csv and
+docs/figures/real_mean_mtf_vs_distance.png (``--out``: another folder to write those two
+paths under; relative to the current one).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+PROG = "python -m airr.bench.real_captures"
+#: Where the two outputs go, under ``--out``.
+CSV_PATH = Path("data/real/uec-2024-09-06/mean_mtf_vs_distance.csv")
+FIGURE_PATH = Path("docs/figures/real_mean_mtf_vs_distance.png")
 
 
 def weighted_line(x: np.ndarray, y: np.ndarray, s: np.ndarray) -> dict:
@@ -36,12 +42,16 @@ def weighted_line(x: np.ndarray, y: np.ndarray, s: np.ndarray) -> dict:
             "dof": dof}
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("dataset")
-    ap.add_argument("--photos", default=None)
-    args = ap.parse_args()
-    recs = json.loads((Path(args.dataset) / "ingest.json").read_text())["images"]
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
+    ap.add_argument("dataset", help="a folder airr-ingest wrote (its ingest.json is read)")
+    ap.add_argument("--photos", default=None, help="the ingest input folder: also compare tone curves")
+    ap.add_argument("--out", default=".", help="folder the two outputs are written under (default: the current one)")
+    args = ap.parse_args(argv)
+    manifest = Path(args.dataset) / "ingest.json"
+    if not manifest.is_file():
+        sys.exit(f"{PROG}: DATASET {args.dataset!r} has no ingest.json; allowed: a folder airr-ingest wrote")
+    recs = json.loads(manifest.read_text())["images"]
     zero = sorted((r for r in recs if r["observation_angle_deg"] == 0), key=lambda r: (r["floating_distance_mm"], r["file"]))
     rows = []
     print("file, D, n_edges, mean MTF f<=1 +- stderr, f<=0.6 +- stderr, MTF50 +- stderr (lp/mm), pitch")
@@ -50,7 +60,8 @@ def main() -> None:
         print(f"{r['file']:14s} D={r['floating_distance_mm']:4g} angle={r['observation_angle_deg']:3g} n={len(r['edges'])} "
               f"{r['mean_mtf']:.4f} +- {r['mean_mtf_stderr']:.4f}  {r['mean_mtf_f06']:.4f} +- {r['mean_mtf_f06_stderr']:.4f}  "
               f"{r['mtf50_lp_mm']:.3f} +- {r['mtf50_stderr']:.3f}  pitch {r['pixel_pitch_mm']:.5f}")
-    csv = ROOT / "data/real/uec-2024-09-06/mean_mtf_vs_distance.csv"
+    csv = Path(args.out) / CSV_PATH
+    csv.parent.mkdir(parents=True, exist_ok=True)
     with csv.open("w") as fh:
         fh.write("file,floating_distance_mm,observation_angle_deg,n_edges,mean_mtf_f1,mean_mtf_f1_stderr,"
                  "mean_mtf_f06,mean_mtf_f06_stderr,mtf50_lp_mm,mtf50_stderr,pixel_pitch_mm,square_side_px\n")
@@ -105,11 +116,13 @@ def main() -> None:
     ax.set_ylim(0.25, 0.86)
     ax.legend(fontsize=6.5, loc="upper right", ncol=1)
     fig.tight_layout()
-    out = ROOT / "docs/figures/real_mean_mtf_vs_distance.png"
+    out = Path(args.out) / FIGURE_PATH
+    out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     print(f"wrote {out}")
     if args.photos:
         tone_curves(Path(args.photos), zero)
+    return 0
 
 
 def tone_curves(photos: Path, zero: list[dict]) -> None:
@@ -149,4 +162,4 @@ def tone_curves(photos: Path, zero: list[dict]) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
