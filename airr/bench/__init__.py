@@ -19,9 +19,15 @@ root where it writes under ``data/benchmarks``):
 * :mod:`airr.bench.reduced_model`: the reduced (analytic) model's time and sampling error;
 * :mod:`airr.bench.mtf_speed`: the MTF estimators' time (``data/benchmarks/mtf_speed.csv``);
 * :mod:`airr.bench.mtf_stray_paths`: the stray paths' effect on the MTF, with noise floors;
-* :mod:`airr.bench.default_fit`: the default ``airr-fit`` run's wall time and parameter errors.
-
-``benchmarks/mtf_accuracy.py`` and ``benchmarks/mtf_stability.py`` are still scripts there.
+* :mod:`airr.bench.default_fit`: the default ``airr-fit`` run's wall time and parameter errors;
+* :mod:`airr.bench.mtf_accuracy`: the MTF estimators against analytic truth
+  (``data/benchmarks/mtf_accuracy.{csv,png}``);
+* :mod:`airr.bench.mtf_stability`: where each MTF estimator fails, and that it says so
+  (``data/benchmarks/mtf_stability.{csv,png}``);
+* :mod:`airr.bench.real_captures`: the real captures' mean MTF against floating distance, the
+  tone curve's effect, the two D = 30 mm shots;
+* :mod:`airr.bench.jpeg_chain`: a render through 8-bit sRGB JPEG against 16-bit linear PNG,
+  both through ``airr-ingest``.
 """
 from __future__ import annotations
 

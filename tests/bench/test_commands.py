@@ -7,9 +7,9 @@ import pathlib
 
 import pytest
 
-#: Every benchmark command that lives in airr.bench (benchmarks/ keeps mtf_accuracy.py and
-#: mtf_stability.py until they move too).
-COMMANDS = ["corner_cube", "default_fit", "display_edge", "mtf_speed", "mtf_stray_paths", "reduced_model", "render_speed"]
+#: Every single benchmark command; all of them live in airr.bench.
+COMMANDS = ["corner_cube", "default_fit", "display_edge", "jpeg_chain", "mtf_accuracy", "mtf_speed", "mtf_stability",
+            "mtf_stray_paths", "real_captures", "reduced_model", "render_speed"]
 
 
 @pytest.mark.parametrize("name", COMMANDS)
@@ -22,10 +22,8 @@ def test_help_names_the_module_command(name, capsys):
 
 
 def test_no_benchmark_reaches_for_sys_path(repo_root):
-    offenders = {p.name for p in [*(repo_root / "airr" / "bench").glob("*.py"), *(repo_root / "benchmarks").glob("*.py")]
-                 if "sys.path.insert" in p.read_text()}
-    # benchmarks/mtf_stability.py imports benchmarks/mtf_accuracy.py through sys.path until both move
-    assert offenders <= {"mtf_accuracy.py", "mtf_stability.py"}, offenders
+    offenders = {p.name for p in (repo_root / "airr" / "bench").glob("*.py") if "sys.path.insert" in p.read_text()}
+    assert not offenders, offenders
 
 
 def test_corner_cube_prints_throughputs(tmp_path, capsys):
@@ -56,8 +54,34 @@ def test_reduced_model_prints_its_timing(capsys):
     assert "forward:" in out and "forward+backward:" in out and "ms wall" in out
 
 
-def test_the_benchmarks_folder_holds_only_the_two_mtf_scripts(repo_root):
-    scripts = sorted(p.name for p in (repo_root / "benchmarks").glob("*.py"))
-    assert scripts == ["mtf_accuracy.py", "mtf_stability.py"], (
-        f"benchmarks/ has {scripts}: a new benchmark belongs in airr/bench/ as a python -m airr.bench.<name> module")
+def test_mtf_stability_reuses_mtf_accuracy_as_a_module():
+    from airr.bench import mtf_accuracy, mtf_stability
+
+    assert mtf_stability.write_rows is mtf_accuracy.write_rows
+
+
+@pytest.mark.slow
+def test_real_captures_measures_the_bundled_dataset(repo_root, tmp_path, capsys):
+    from airr.bench.real_captures import CSV_PATH, FIGURE_PATH, main
+
+    assert main([str(repo_root / "data" / "real" / "uec-2024-09-06" / "dataset"), "--out", str(tmp_path)]) == 0
+    lines = (tmp_path / CSV_PATH).read_text().splitlines()
+    assert lines[0].startswith("file,floating_distance_mm,observation_angle_deg,n_edges,mean_mtf_f1") and len(lines) > 2
+    assert (tmp_path / FIGURE_PATH).stat().st_size > 0
+    out = capsys.readouterr().out
+    assert "weighted line (f<=1" in out and "D=30 shots" in out
+
+
+def test_real_captures_refuses_a_folder_without_ingest_json(tmp_path, capsys):
+    from airr.bench.real_captures import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main([str(tmp_path), "--out", str(tmp_path / "o")])
+    assert str(exit_.value.code).startswith(f"python -m airr.bench.real_captures: DATASET {str(tmp_path)!r} has no ingest.json")
+    assert not (tmp_path / "o").exists()
+
+
+def test_there_is_no_benchmarks_folder(repo_root):
+    assert not (repo_root / "benchmarks").exists(), (
+        "a top-level benchmarks folder is back: a new benchmark belongs in airr/bench/ as a python -m airr.bench.<name> module")
     assert pathlib.Path(importlib.import_module("airr.bench.render_speed").__file__).parent == repo_root / "airr" / "bench"

@@ -31,7 +31,7 @@ def test_agrees_with_the_exact_estimator_within_0_01_up_to_nyquist(angle_deg, wi
         assert diff.max() < 0.01  # the contract
         # what it really is: rounding. The own fit is the exact's in torch; its coarse smoothing runs
         # in float32 and the centroid passes shrink that to ~1e-9 px: in float64 at most 6.9e-10 in
-        # the MTF over the 630 edges of benchmarks/mtf_accuracy.py.
+        # the MTF over the 630 edges of airr.bench.mtf_accuracy.
         assert diff.max() < (1e-4 if dtype == torch.float32 else 1e-8)
 
 
