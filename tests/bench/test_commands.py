@@ -41,7 +41,8 @@ def test_mtf_speed_writes_its_csv_where_asked(tmp_path, capsys):
 
     main(["--repeats", "2", "--out", str(tmp_path / "b")])  # exit status: whether the targets were met (load)
     lines = (tmp_path / "b" / "mtf_speed.csv").read_text().splitlines()
-    assert lines[0].startswith("case,median_wall_ms") and len(lines) - 1 in (3, 5)  # 5 rows: 2 thread counts
+    # the exact row, then per thread count: geometry given, fit before (NumPy), fit after (torch)
+    assert lines[0].startswith("case,median_wall_ms") and len(lines) - 1 in (4, 7)  # 7 rows: 2 thread counts
     assert "wrote" in capsys.readouterr().out
 
 
