@@ -23,9 +23,7 @@ from __future__ import annotations
 
 import math
 import subprocess
-import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Sequence
 
 __all__ = [
@@ -102,7 +100,11 @@ def synth_config(overrides: Sequence[str] = ()) -> Any:
 
 def git_commit() -> str:
     """``git describe --always --dirty`` of the source tree ('unknown' outside a checkout)."""
-    root = Path(__file__).resolve().parents[2]
+    from airr._resources import checkout_root
+
+    root = checkout_root()
+    if root is None:
+        return "unknown"
     try:
         out = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty", "--abbrev=12"],
                              capture_output=True, text=True, timeout=10)
@@ -208,17 +210,19 @@ def reduced_fit(data: Any, cfg: Any, angles_deg: Sequence[float] = (), *, a0: fl
     Raises:
         airr.fit.FitDataError: the data cannot be fitted (the message names why).
     """
-    from omegaconf import OmegaConf
+    import copy
+
+    from omegaconf import DictConfig, OmegaConf
 
     from airr.fit.core import fit
 
     oblique = [float(t) for t in angles_deg if abs(float(t)) > 1e-9]
     data = restrict_angles(data, oblique)
-    cfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True)) if not isinstance(cfg, dict) else OmegaConf.create(cfg)
+    cfg = copy.deepcopy(cfg) if isinstance(cfg, DictConfig) else OmegaConf.create(cfg)
     init = cfg.retroreflector
-    init.a = float(init.a if a0 is None else a0)
-    init.c_mm = float(init.c_mm if c0_mm is None else c0_mm)
-    init.mu = float(init.mu if mu0 is None else mu0)
+    OmegaConf.update(cfg, "retroreflector", {"a": float(init.a if a0 is None else a0),
+                                             "c_mm": float(init.c_mm if c0_mm is None else c0_mm),
+                                             "mu": float(init.mu if mu0 is None else mu0)}, merge=True)
     res = fit(data, cfg)
     est = FitEstimate(
         c_mm=res.c_mm,

@@ -39,8 +39,8 @@ __all__ = ["CONF_DIR", "FitAbort", "main", "run"]
 
 log = logging.getLogger("airr.fit")
 
-#: The config tree (``conf/`` at the root of the source tree).
-CONF_DIR = pathlib.Path(__file__).resolve().parents[2] / "conf"
+#: The config tree: the checkout's ``conf/``, or an installed package's copy (airr._resources).
+from airr._resources import CONF_DIR  # noqa: E402
 APP = "airr-fit"
 
 
@@ -236,7 +236,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             from airr.fit.problem import requested_model
 
             requested_model(cfg)
-        except ValueError as err:  # a model knob out of range (model.kind=..., model.spp=0)
+        except ValueError as err:  # a model knob out of range (model.kind=..., render.spp=0)
             msg = str(err)
             msg = msg[len(APP) + 2 :] if msg.startswith(f"{APP}: ") else msg
             print(f"{APP}: error: config: {msg}", file=sys.stderr)

@@ -195,7 +195,7 @@ def merged_config(cfg: Any = None) -> Any:
 
     try:
         if isinstance(cfg, DictConfig) and not OmegaConf.missing_keys(cfg) and "fit" in cfg:
-            return cfg
+            return cfg if OmegaConf.get_type(cfg) is FitConfig else OmegaConf.merge(OmegaConf.structured(FitConfig), cfg)
         base = default_config()
         if cfg is None:
             return base

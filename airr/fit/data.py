@@ -15,7 +15,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from airr.render.scene import SceneConfig, config_from_mapping
+from airr.scene import SceneConfig, config_from_mapping
 
 __all__ = [
     "FitData",
@@ -128,8 +128,11 @@ def _same(x: float, y: float) -> bool:
 
 
 def bundled_dataset_root() -> pathlib.Path:
-    """``data/synthetic`` at the root of the source tree (the bundled dataset)."""
-    return pathlib.Path(__file__).resolve().parents[2] / "data" / "synthetic"
+    """The bundled dataset ``data/synthetic`` (the checkout's, or the installed package's
+    copy: :mod:`airr._resources`)."""
+    from airr._resources import data_path
+
+    return data_path("synthetic")
 
 
 def load_fit_data(root: str | pathlib.Path | None) -> FitData:

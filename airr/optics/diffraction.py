@@ -1,4 +1,4 @@
-"""The sinc² diffraction lobe of the corner-cube sub-apertures (DESIGN.md section 2, f_CC).
+"""The sinc² diffraction lobe of the corner-cube sub-apertures (docs/design-notes.md, section 2, f_CC).
 
 Convention (stated once, here). With ``(u, v)`` the angular deviation, in radians, of the
 outgoing direction from the exact retro direction, measured in a frame rotated by
@@ -50,7 +50,7 @@ DEFAULT_K_LOBES: float = 10.0
 
 The untruncated sinc² has infinite variance, so it must be cut. The mass beyond ``K π`` is
 ``(2/π) ∫_{Kπ}^∞ sin²t/t² dt ≈ 1/(K π²)`` per axis: about 1 % at ``K = 10`` (the ripple
-that truncation adds to the MTF, DESIGN.md section 4, is of the same order). A larger ``K``
+that truncation adds to the MTF, docs/design-notes.md, section 4, is of the same order). A larger ``K``
 keeps more of the tail but widens the reach on the image plane, ``R tan(K π / a)``, which
 must stay inside the source display: at ``R = 250 mm`` and ``a = 600`` the reach at
 ``K = 10`` is 13 mm. ``K = 10`` balances the two; it is a parameter wherever it matters.
@@ -307,12 +307,11 @@ class Sinc2Sampler:
 
     def _table(self) -> Any:
         """The CDF nodes as a flat, evaluated ``mi.Float`` (cached per Mitsuba variant)."""
-        from airr.render.variant import ensure_variant
-
         import drjit as dr
-        import mitsuba as mi
 
-        variant = ensure_variant()
+        from airr.optics._mitsuba import mitsuba_in_variant
+
+        mi, variant = mitsuba_in_variant("airr.optics.Sinc2Sampler")
         if self._dr_cdf is None or self._dr_variant != variant:
             table = mi.Float(self.cdf_nodes.astype(np.float32))
             dr.eval(table)
@@ -498,13 +497,12 @@ def subaperture_orientation_drjit(sample: Any, lattice_azimuth_deg: float = 0.0)
     Raises:
         ValueError: if ``lattice_azimuth_deg`` is not finite.
     """
-    from airr.render.variant import ensure_variant
-
     import drjit as dr
-    import mitsuba as mi
+
+    from airr.optics._mitsuba import mitsuba_in_variant
 
     betas = subaperture_orientations_rad(lattice_azimuth_deg)
-    ensure_variant()
+    mi, _ = mitsuba_in_variant("airr.optics.subaperture_orientation_drjit()")
     sample = sample if isinstance(sample, mi.Float) else mi.Float(sample)
     k = dr.clip(dr.floor(dr.detach(sample) * 6.0), 0.0, 5.0)
     return float(betas[0]) + k * (math.pi / 3.0)

@@ -1,4 +1,4 @@
-"""The surface term f_R of the retroreflector sheet (DESIGN.md section 2, "Surface f_R").
+"""The surface term f_R of the retroreflector sheet (docs/design-notes.md, section 2, "Surface f_R").
 
 Reflection at the sheet's rough transparent coating: the microfacet model of Walter et al.
 (2007, "Microfacet models for refraction through rough surfaces") with the GGX distribution,
@@ -93,12 +93,9 @@ def _check_eta(api: str, eta: Any) -> Any:
 
 
 def _mi() -> Any:
-    from airr.render.variant import ensure_variant
+    from airr.optics._mitsuba import mitsuba_in_variant
 
-    import mitsuba as mi
-
-    ensure_variant()
-    return mi
+    return mitsuba_in_variant("airr.optics.surface")[0]
 
 
 # ----------------------------------------------------------------------------------------

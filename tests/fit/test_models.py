@@ -14,10 +14,9 @@ from airr.fit.problem import build_problem
 from airr.fit.rendering import render as _render
 from airr.model import ModelSetting
 from airr.render.api import render_midair
-from airr.render.scene import SceneConfig
-from tests.fit.conftest import needs_mtf, read_results, run_fit
+from airr.scene import SceneConfig
+from tests.fit.conftest import read_results, run_fit
 
-pytestmark = needs_mtf
 
 #: A tiny inline dataset (32 px, 0 and 20 deg): builds in a few seconds.
 TINY = ["experiment=smoke", "data.inline.spp=256", "progress=false"]
@@ -56,6 +55,7 @@ def test_the_default_fit_scene_is_the_datasets_with_the_fits_sampling(bundled_de
         assert pm.setting == ModelSetting(kind="rendered", spp=32, resolution=64, k_lobes=10.0)
 
 
+@pytest.mark.slow
 def test_the_default_models_render_bit_for_bit_what_the_scene_renders(bundled_default):
     _, problem = bundled_default
     for angle, dist in [(0.0, 250.0), (30.0, 50.0)]:
@@ -68,8 +68,9 @@ def test_the_default_models_render_bit_for_bit_what_the_scene_renders(bundled_de
         assert torch.equal(ref, ref_before)
 
 
+@pytest.mark.slow
 def test_the_models_knobs_reach_the_fits_renders():
-    problem = _problem([*TINY, "model.k_lobes=4", "model.spp=16", "model.angle_dependent_shift=false"])
+    problem = _problem([*TINY, "model.k_lobes=4", "render.spp=16", "model.angle_dependent_shift=false"])
     assert problem.scene.k_lobes == 4.0 and problem.scene.spp == 16
     pm = problem.models[(20.0, 50.0)]
     assert (pm.setting.k_lobes, pm.setting.spp, pm.setting.angle_dependent_shift) == (4.0, 16, False)
@@ -82,9 +83,10 @@ def test_the_models_knobs_reach_the_fits_renders():
     assert not torch.equal(ours, default)
 
 
-def test_model_resolution_sets_the_fit_grid():
-    # 64 px captures; render.resolution says 64, model.resolution 32: binned 2 x 2
-    problem = _problem([*TINY, "data.inline.resolution=64", "render.resolution=64", "model.resolution=32"])
+@pytest.mark.slow
+def test_render_resolution_sets_the_fit_grid():
+    # 64 px captures; render.resolution 32: binned 2 x 2
+    problem = _problem([*TINY, "data.inline.resolution=64", "render.resolution=32"])
     assert problem.scene.resolution == 32
     assert all(pm.setting.resolution == 32 for pm in problem.models.values())
     assert all(t.image.shape == (32, 32) for t in problem.targets.values())
@@ -92,11 +94,13 @@ def test_model_resolution_sets_the_fit_grid():
         assert _render(problem, 0.0, 50.0, 1200.0, 0.5, 0.8).shape == (32, 32)
 
 
+@pytest.mark.slow
 def test_a_scene_change_reaches_the_fit_scene():
     problem = _problem([*TINY, "scene.source_texture_resolution=1024", "scene.dark_level=0.2"])
     assert problem.scene.source_texture_resolution == 1024 and problem.scene.dark_level == 0.2
 
 
+@pytest.mark.slow
 def test_analytic_images_0_degrees_and_falls_back_to_the_renderer_when_oblique():
     problem = _problem([*TINY, "model=analytic"])
     zero, oblique = problem.models[(0.0, 50.0)], problem.models[(20.0, 50.0)]
@@ -178,13 +182,14 @@ def test_model_analytic_records_and_logs_the_oblique_fallback(analytic_run):
     assert "uses the renderer with the same knobs" in log
 
 
+@pytest.mark.slow
 def test_the_fit_blurs_its_source_edge_and_puts_the_blur_mtf_on_the_targets(bundled_default):
     """render.edge_blur_mm: the fit's scene shows the edge blurred by sigma and every target
     curve is the capture's times exp(-2 pi^2 (sigma cos theta)^2 f^2); 0 turns both off."""
     import numpy as np
 
     from airr.fit.data import FitDataError
-    from airr.render.scene import edge_blur_mtf
+    from airr.scene import edge_blur_mtf
 
     data, problem = bundled_default
     sharp = build_problem(data, _compose(["render.edge_blur_mm=0"]))

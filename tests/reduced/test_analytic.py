@@ -36,8 +36,8 @@ from airr.reduced import (
     shift_transfer,
 )
 from airr.reduced.otf import HEX_CIRCUMRADIUS, HEX_INRADIUS, MEAN_SQUARE_SHIFT
-from airr.render.scene import SceneConfig, edge_source_image, midair_pixel_centres_mm
-from airr.render.source_grid import cell_centres_mm
+from airr.scene import SceneConfig, edge_source_image, midair_pixel_centres_mm
+from airr.scene import cell_centres_mm
 
 F64 = torch.float64
 
@@ -377,6 +377,7 @@ def test_luminance_far_from_the_edge(changes):
     np.testing.assert_allclose(dark / (scene.dark_level * factor), 1.0, rtol=0, atol=1e-3)
 
 
+@pytest.mark.slow
 def test_matches_independent_monte_carlo():
     """A literal simulation (random frame, sinc² by inverse CDF, hexagon by rejection).
 

@@ -1,0 +1,88 @@
+"""The single benchmarks are modules of airr.bench (``python -m airr.bench.<name>``): each
+imports without a path hack, says how it is run, and the cheap ones run in a tiny form."""
+from __future__ import annotations
+
+import importlib
+import pathlib
+
+import pytest
+
+#: Every single benchmark command; all of them live in airr.bench.
+COMMANDS = ["corner_cube", "default_fit", "display_edge", "jpeg_chain", "mtf_accuracy", "mtf_speed", "mtf_stability",
+            "mtf_stray_paths", "real_captures", "reduced_model", "render_speed"]
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_help_names_the_module_command(name, capsys):
+    mod = importlib.import_module(f"airr.bench.{name}")
+    with pytest.raises(SystemExit) as exit_:
+        mod.main(["--help"])
+    assert exit_.value.code == 0
+    assert f"usage: python -m airr.bench.{name}" in capsys.readouterr().out
+
+
+def test_no_benchmark_reaches_for_sys_path(repo_root):
+    offenders = {p.name for p in (repo_root / "airr" / "bench").glob("*.py") if "sys.path.insert" in p.read_text()}
+    assert not offenders, offenders
+
+
+def test_corner_cube_prints_throughputs(tmp_path, capsys):
+    from airr.bench.corner_cube import main
+
+    record = tmp_path / "cc.json"
+    assert main(["--n-rays", "2000", "--repeat", "1", "--record", str(record)]) == 0
+    out = capsys.readouterr().out
+    assert "M rays/s" in out and "M samples/s" in out and record.is_file()
+
+
+@pytest.mark.slow
+def test_mtf_speed_writes_its_csv_where_asked(tmp_path, capsys):
+    from airr.bench.mtf_speed import main
+
+    main(["--repeats", "2", "--out", str(tmp_path / "b")])  # exit status: whether the targets were met (load)
+    lines = (tmp_path / "b" / "mtf_speed.csv").read_text().splitlines()
+    # the exact row, then per thread count: geometry given, fit before (NumPy), fit after (torch)
+    assert lines[0].startswith("case,median_wall_ms") and len(lines) - 1 in (4, 7)  # 7 rows: 2 thread counts
+    assert "wrote" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_reduced_model_prints_its_timing(capsys):
+    from airr.bench.reduced_model import main
+
+    main(["--repeats", "1"])
+    out = capsys.readouterr().out
+    assert "forward:" in out and "forward+backward:" in out and "ms wall" in out
+
+
+def test_mtf_stability_reuses_mtf_accuracy_as_a_module():
+    from airr.bench import mtf_accuracy, mtf_stability
+
+    assert mtf_stability.write_rows is mtf_accuracy.write_rows
+
+
+@pytest.mark.slow
+def test_real_captures_measures_the_bundled_dataset(repo_root, tmp_path, capsys):
+    from airr.bench.real_captures import CSV_PATH, FIGURE_PATH, main
+
+    assert main([str(repo_root / "data" / "real" / "uec-2024-09-06" / "dataset"), "--out", str(tmp_path)]) == 0
+    lines = (tmp_path / CSV_PATH).read_text().splitlines()
+    assert lines[0].startswith("file,floating_distance_mm,observation_angle_deg,n_edges,mean_mtf_f1") and len(lines) > 2
+    assert (tmp_path / FIGURE_PATH).stat().st_size > 0
+    out = capsys.readouterr().out
+    assert "weighted line (f<=1" in out and "D=30 shots" in out
+
+
+def test_real_captures_refuses_a_folder_without_ingest_json(tmp_path, capsys):
+    from airr.bench.real_captures import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main([str(tmp_path), "--out", str(tmp_path / "o")])
+    assert str(exit_.value.code).startswith(f"python -m airr.bench.real_captures: DATASET {str(tmp_path)!r} has no ingest.json")
+    assert not (tmp_path / "o").exists()
+
+
+def test_there_is_no_benchmarks_folder(repo_root):
+    assert not (repo_root / "benchmarks").exists(), (
+        "a top-level benchmarks folder is back: a new benchmark belongs in airr/bench/ as a python -m airr.bench.<name> module")
+    assert pathlib.Path(importlib.import_module("airr.bench.render_speed").__file__).parent == repo_root / "airr" / "bench"
