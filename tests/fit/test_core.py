@@ -9,9 +9,8 @@ import pytest
 
 from airr.fit import AngleResult, FitConfig, FitResult, fit
 from airr.fit.data import FitDataError
-from tests.fit.conftest import ANALYTIC_FIT, analytic_fit_data, needs_mtf, read_results, run_fit
+from tests.fit.conftest import ANALYTIC_FIT, analytic_fit_data, read_results, run_fit
 
-pytestmark = needs_mtf
 
 
 @pytest.fixture(scope="module")
