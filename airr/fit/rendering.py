@@ -43,10 +43,7 @@ def render(
     if setting is None:
         from airr.render.api import render_midair
 
-        scene = problem.scene_for(angle, distance)
-        if seed is not None:
-            scene = scene.replace(seed=int(seed))
-        return render_midair(scene, a, c_mm, mu, spp=spp)
+        return render_midair(problem.scene_for(angle, distance), a, c_mm, mu, spp=spp, seed=seed)
     from airr.model import render as model_render
 
     if spp is not None and setting.kind == "rendered":
