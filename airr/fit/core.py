@@ -337,7 +337,7 @@ def _fit(dataset: Any, cfg: Any, ckpt: Any, progress: FitProgress | None) -> Fit
 
 
 def _stages(problem: Any, data: FitData, cfg: FitConfig, solver: Any, ckpt: Any, progress: FitProgress | None) -> FitResult:
-    from airr.fit.stages import StageResult, fit_angle, fit_joint, fit_reflectance
+    from airr.fit.stages import StageResult, fit_angle, fit_joint, fit_reflectance, restore_state, save_state
 
     init = cfg.retroreflector
     opts = cfg.fit
@@ -350,10 +350,14 @@ def _stages(problem: Any, data: FitData, cfg: FitConfig, solver: Any, ckpt: Any,
         return lambda i, value: progress(label, i, value)
 
     def cached(section: str, angle: float | None, run: Callable[[], StageResult], what: str) -> StageResult:
+        points = [(0.0, d) for d in problem.distances_mm] if angle is None else [(angle, problem.shortest_mm)]
         rec = ckpt.get(section, angle) if ckpt is not None else None
         if rec is not None:
-            return StageResult.from_dict(rec)
+            r = StageResult.from_dict(rec)
+            restore_state(problem, r.state)
+            return r
         r = run()
+        r.state = save_state(problem, points)
         if ckpt is not None:
             ckpt.put(section, r.to_dict(), angle)
         log.info("%s: %s loss=%.3e (%.1f s)", what, ", ".join(f"{k}={v:.5g}" for k, v in r.params.items()), r.loss, r.seconds)

@@ -74,6 +74,7 @@ class StageResult:
         history: loss per iteration or evaluation.
         evaluations: renders-with-loss evaluated; ``seconds``: wall time of the stage.
         method: how it was minimised (``gradient``, ``search``, ``gauss-newton``, ``stage 1``).
+        state: the corrections and render variances it left (:func:`save_state`).
     """
 
     params: dict[str, float]
@@ -83,6 +84,9 @@ class StageResult:
     evaluations: int = 0
     seconds: float = 0.0
     method: str = ""
+    #: the problem's per-capture state the stage left (control-variate corrections, render
+    #: variances; ``"angle|distance"`` -> list), so a resumed run continues from the same state
+    state: dict[str, dict[str, list[float]]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -90,6 +94,36 @@ class StageResult:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "StageResult":
         return cls(**d)
+
+
+def save_state(problem: FitProblem, points: list[tuple[float, float]]) -> dict[str, dict[str, list[float]]]:
+    """The corrections and render variances of ``points`` as JSON-ready lists."""
+    from airr.fit.models import point_key
+
+    out: dict[str, dict[str, list[float]]] = {"corrections": {}, "render_var": {}}
+    for p in points:
+        k = (round(float(p[0]), 6), round(float(p[1]), 6))
+        if k in problem.corrections:
+            out["corrections"][point_key(k)] = problem.corrections[k].tolist()
+        if k in problem.render_var:
+            out["render_var"][point_key(k)] = np.asarray(problem.render_var[k]).tolist()
+    return out
+
+
+def restore_state(problem: FitProblem, state: dict[str, dict[str, list[float]]]) -> None:
+    """Puts :func:`save_state`'s corrections and render variances (and their whiteners) back."""
+    from airr.fit.likelihood import whitener
+
+    for name, values in (state or {}).items():
+        for key, v in values.items():
+            angle, dist = (round(float(x), 6) for x in key.split("|"))
+            if name == "corrections":
+                problem.corrections[(angle, dist)] = torch.tensor(v, dtype=torch.float64)
+            else:
+                var = np.asarray(v, dtype=np.float64)
+                problem.render_var[(angle, dist)] = var
+                cov = problem.target(angle, dist).mtf_cov
+                problem.whiteners[(angle, dist)] = whitener(cov[1:, 1:], var[1:])
 
 
 def check_loss(loss: str) -> str:

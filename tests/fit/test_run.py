@@ -37,8 +37,16 @@ def _same_results(r1: dict, r2: dict) -> None:
     # parallel reductions), which moves the last Gauss-Newton step of mu by ~1e-8; the fit's
     # own tolerance on mu is 1e-7.
     assert r2["c_mm"] == pytest.approx(r1["c_mm"], rel=1e-6)
+    assert r2["c_mm_interval"] == pytest.approx(r1["c_mm_interval"], rel=1e-6)
     for e1, e2 in zip(r1["angles"], r2["angles"]):
-        assert e2 == pytest.approx(e1, rel=1e-6)
+        assert e1.keys() == e2.keys()
+        for key, v1 in e1.items():
+            if isinstance(v1, (int, float)):
+                assert e2[key] == pytest.approx(v1, rel=1e-6), key
+            elif isinstance(v1, list):
+                assert e2[key] == pytest.approx(v1, rel=1e-6), key
+            else:
+                assert e2[key] == v1, key
 
 
 @pytest.fixture(scope="module")
