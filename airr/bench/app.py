@@ -4,7 +4,9 @@ A Hydra app over :func:`run`; the config is ``conf/bench.yaml`` with the schema
 :class:`BenchConfig` (registered as ``bench_schema``), the sweep in the group ``bench``
 (``bench=quick``, the default, a handful of settings in well under two minutes, run in CI by
 ``tests/bench``; ``bench=full``, the documented sweep whose files are committed in
-``data/benchmarks``; ``bench=stability``, only the stability study of the fit itself) and the
+``data/benchmarks``; ``bench=stability``, only the stability study of the fit itself;
+``bench=coverage``, the coverage study as a multirun, one job per truth and seed, and
+``bench=coverage_summary``, its summary; :mod:`airr.bench.coverage`) and the
 model whose per-scene pick is recorded in the group ``model`` (default ``model=auto``). Examples::
 
     python -m airr.bench                                  # quick, into outputs/bench-quick
@@ -13,6 +15,9 @@ model whose per-scene pick is recorded in the group ``model`` (default ``model=a
     python -m airr.bench bench=quick out=/tmp/b bench.spps=[16]
     python -m airr.bench bench=quick bench.resolutions=[64] bench.param_error.enabled=true
     python -m airr.bench bench=full out=data/benchmarks charts_only=true   # redraw from the CSVs
+    python -m airr.bench bench=coverage out=outputs/coverage    # 18 jobs (6 truths x 3 seeds)
+    python -m airr.bench bench=coverage out=outputs/coverage hydra/launcher=slurm   # on a cluster
+    python -m airr.bench bench=coverage_summary out=outputs/coverage   # bias, RMS/CRB, coverage, chart
 
 For every scene and resolution it measures a reference (:func:`airr.model.measure_reference`,
 per MTF method), then every setting (each rendered variant at each spp, the analytic model
@@ -49,6 +54,7 @@ import hydra
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
+from airr.bench.coverage import CoverageConfig
 from airr.bench.fit_stability import FitStabilityConfig
 from airr.bench.param_error import ParamErrorConfig
 from airr.bench.stability import StabilityConfig
@@ -100,6 +106,8 @@ class SweepConfig:
     param_error: ParamErrorConfig = field(default_factory=ParamErrorConfig)
     #: the stability of the fit itself (airr.bench.fit_stability)
     fit_stability: FitStabilityConfig = field(default_factory=FitStabilityConfig)
+    #: the coverage study: one job per truth and seed, and its summary (airr.bench.coverage)
+    coverage: CoverageConfig = field(default_factory=CoverageConfig)
 
 
 @dataclass
@@ -144,9 +152,17 @@ def _check(cfg: BenchConfig) -> None:
             check_config(sw.fit_stability)
         except ValueError as exc:
             raise BenchError(f"{PROG}: bench.fit_stability: {exc}") from None
+    if sw.coverage.enabled or sw.coverage.summary:
+        from airr.bench.coverage import check_coverage
+
+        try:
+            check_coverage(sw.coverage)
+        except ValueError as exc:
+            raise BenchError(f"{PROG}: {exc}") from None
     if not sw.sweep:
-        if not (sw.stability.enabled or sw.fit_stability.enabled):
-            raise BenchError(f"{PROG}: bench.sweep=false with no study enabled (bench.stability, bench.fit_stability): nothing to do")
+        if not (sw.stability.enabled or sw.fit_stability.enabled or sw.coverage.enabled or sw.coverage.summary):
+            raise BenchError(f"{PROG}: bench.sweep=false with no study enabled (bench.stability, bench.fit_stability, "
+                             "bench.coverage): nothing to do")
         return
     if not sw.scenes or not sw.resolutions or (not sw.spps and sw.variants):
         raise BenchError(f"{PROG}: bench.scenes, bench.resolutions and bench.spps must not be empty")
@@ -225,7 +241,22 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
         files["fit_stability_csv"] = write_csv(out / f"{prefix}_fits.csv", fit_rows, FIT_STABILITY_COLUMNS)
         files["fit_stability_png"] = plot_fit_stability(fit_rows, out / f"{prefix}_fits.png",
                                                         title=_fit_stability_title(sw, fit_rows))
-    cmd = out / f"{prefix}_command.txt"
+    if sw.coverage.enabled:
+        from airr.bench.coverage import run_coverage_job
+
+        try:
+            _, files["coverage_row_csv"] = run_coverage_job(sw.coverage, out, progress=lambda s: progress(f"{PROG}: {s}"))
+        except ValueError as exc:
+            raise BenchError(f"{PROG}: {' '.join(str(exc).split())}") from None
+    if sw.coverage.summary:
+        from airr.bench.coverage import write_summary
+
+        try:
+            files.update(write_summary(out, progress=lambda s: progress(f"{PROG}: {s}")))
+        except ValueError as exc:
+            raise BenchError(f"{PROG}: {' '.join(str(exc).split())}") from None
+    cmd = out / (f"{prefix}_t{sw.coverage.truth}_s{sw.coverage.seed}_command.txt" if sw.coverage.enabled
+                 else f"{prefix}_command.txt")
     cmd.write_text("\n".join(lines) + "\n")
     files["command_txt"] = cmd
     progress(f"{PROG}: wrote {len(files)} files to {out} in {time.perf_counter() - t_start:.1f} s")

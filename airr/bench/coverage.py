@@ -1,0 +1,474 @@
+"""The coverage study: does the fit's reported uncertainty hold, and how close is it to the
+information limit?
+
+One **job** (``airr-bench bench=coverage``, a Hydra multirun: one job per truth and seed)
+renders an airr-synth dataset from one truth of ``truths`` with camera/render seed ``seed``,
+fits it with ``airr-fit`` (a subprocess, as typed: ``data.root=<dataset>`` plus
+``fit_overrides``), reads the fit's ``results.json`` and computes the Cramer-Rao bound at the
+truth (:func:`airr.fit.information.cramer_rao`: the dataset's 0-degree captures, its camera
+and its renders' spp as recorded in the manifest). It writes one CSV row
+(:data:`ROW_COLUMNS`) to ``<out>/coverage_rows/t<truth>_s<seed>.csv``: the error against
+the truth, the reported interval and ``c_identified``, and the bound. Fields the fit does not
+report (``c_mm_stderr``, ``c_mm_interval``, ``c_mm_crb``, ``c_identified``, per angle
+``a_stderr``, ``a_interval``, ``mu_stderr``, ``mu_interval``) stay empty and the row's
+``note`` says "not reported by this fit"; nothing is invented.
+
+The **summary** (``airr-bench bench=coverage_summary``, :func:`summarize_coverage`) reads the
+rows and writes, per truth and over all of them, for c_mm (and a, mu at 0 degrees):
+
+* bias: the mean error, with its standard error (sample std / sqrt(n));
+* RMS error and RMS error / CRB (the efficiency: 1 for an efficient unbiased fit; the CRB is
+  the mean of the rows' bounds);
+* coverage of the 90 % intervals: the fraction of fits whose interval holds the truth, with
+  its binomial standard error sqrt(p (1 - p) / n) (n the fits that report an interval);
+* for c: the fraction of ``c_identified: true`` fits with the truth outside their interval
+  (the fit claims to know c and is wrong);
+
+and a chart (error / CRB against c a / (pi R) at the shortest distance, R = d_rr + L, each
+fit's interval drawn in the same units) as PNG.
+
+Why the defaults (``conf/bench/coverage.yaml``): 6 truths with c a / (pi R) = 0.1 .. 1.2 at
+L = 50 mm (a = 1400 at 0 degrees, c from 0.1 to 1.2 mm), 3 seeds each, captures of 64² px
+over 12.8 mm (0.2 mm pixels: Nyquist 2.5 lp/mm, above the fit's 1 lp/mm band), 3 distances
+(50, 150, 250 mm: the slope in L that separates c from a) at 0 degrees and one oblique angle
+(30 degrees, at the shortest distance: the fit's stages 2 and 3 run), 64 spp renders (the
+captures' Monte Carlo noise stays below the camera's shot noise on most pixels and is in
+the bound), a 2048² source texture.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+__all__ = [
+    "NOT_REPORTED",
+    "ROW_COLUMNS",
+    "SUMMARY_COLUMNS",
+    "CoverageConfig",
+    "CoverageTruth",
+    "check_coverage",
+    "plot_coverage",
+    "read_rows",
+    "row_from_results",
+    "run_coverage_job",
+    "summarize_coverage",
+    "write_summary",
+]
+
+_API = "airr.bench.coverage"
+#: The note of a field the fit's results.json does not hold.
+NOT_REPORTED = "not reported by this fit"
+#: The level of the fit's intervals.
+INTERVAL_LEVEL = 0.90
+
+ROW_COLUMNS = (
+    "truth", "seed", "c_true_mm", "a_true", "mu_true", "c_over_blur", "shortest_mm", "distances_mm",
+    "oblique_deg", "resolution", "synth_spp",
+    "c_hat_mm", "c_err_mm", "c_rel_err", "c_stderr_mm", "c_lo_mm", "c_hi_mm", "c_covered", "c_identified",
+    "c_crb_mm", "c_crb_fit_mm", "c_err_over_crb",
+    "a_hat", "a_err", "a_stderr", "a_lo", "a_hi", "a_covered", "a_crb", "a_err_over_crb",
+    "mu_hat", "mu_err", "mu_stderr", "mu_lo", "mu_hi", "mu_covered", "mu_crb", "mu_err_over_crb",
+    "a_oblique_true", "a_oblique_hat", "a_oblique_err", "a_oblique_lo", "a_oblique_hi", "a_oblique_covered",
+    "noise_origin", "synth_seconds", "fit_seconds", "crb_seconds", "fit_command", "note",
+)
+
+SUMMARY_COLUMNS = (
+    "group", "c_over_blur", "parameter", "n", "bias", "bias_stderr", "rms_error", "crb", "rms_over_crb",
+    "n_interval", "coverage", "coverage_stderr", "n_identified", "identified_outside", "note",
+)
+
+
+@dataclass
+class CoverageTruth:
+    """One truth: the corner size and, per angle, a and mu (0 degrees and the oblique one)."""
+
+    c_mm: float = 0.5
+    a: float = 1400.0
+    mu: float = 0.85
+    a_oblique: float = 1160.0
+    mu_oblique: float = 0.77
+
+
+def _default_truths() -> list[CoverageTruth]:
+    # c a / (pi R) at L = 50 mm, R = 450 mm, a = 1400: 0.1, 0.2, 0.35, 0.5, 0.8, 1.2
+    return [CoverageTruth(c_mm=round(r * math.pi * 450.0 / 1400.0, 4)) for r in (0.1, 0.2, 0.35, 0.5, 0.8, 1.2)]
+
+
+@dataclass
+class CoverageConfig:
+    """``bench.coverage`` (``conf/bench/coverage.yaml``, ``coverage_summary.yaml``)."""
+
+    enabled: bool = False  #: run one job (the multirun sweeps ``truth`` and ``seed``)
+    summary: bool = False  #: read the rows in ``<out>/coverage_rows`` and write the summary
+    truths: list[CoverageTruth] = field(default_factory=_default_truths)
+    truth: int = 0  #: index into ``truths`` of this job
+    seed: int = 0  #: airr-synth seed of this job (camera and renders); the fit's render.seed is 1 + seed
+    distances_mm: list[float] = field(default_factory=lambda: [50.0, 150.0, 250.0])
+    oblique_deg: float = 30.0  #: the one oblique angle (at the shortest distance); 0: none
+    synth_spp: int = 64
+    synth_overrides: list[str] = field(
+        default_factory=lambda: ["scene.resolution=64", "texture_resolution=2048"]
+    )  #: more airr-synth overrides (conf/synth.yaml)
+    fit_overrides: list[str] = field(default_factory=lambda: ["plots=false", "progress=false"])
+    keep_datasets: bool = False  #: keep each job's dataset and fit folder under ``<out>/coverage_jobs``
+    fit_timeout_s: float = 3600.0
+
+
+def check_coverage(cfg: CoverageConfig) -> None:
+    """Raises ValueError naming a bad field (one line)."""
+    if not cfg.truths:
+        raise ValueError(f"{_API}: truths is empty; allowed: a non-empty list of {{c_mm, a, mu, a_oblique, mu_oblique}}")
+    for i, t in enumerate(cfg.truths):
+        for name in ("c_mm", "a", "mu", "a_oblique", "mu_oblique"):
+            v = getattr(t, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0) or (name.startswith("mu") and v > 1):
+                allowed = "> 0 and <= 1" if name.startswith("mu") else "> 0"
+                raise ValueError(f"{_API}: truths[{i}].{name}={v!r} out of range; allowed: {allowed}")
+    if cfg.enabled and not 0 <= cfg.truth < len(cfg.truths):
+        raise ValueError(f"{_API}: truth={cfg.truth!r} out of range; allowed: 0..{len(cfg.truths) - 1} (an index into truths)")
+    if cfg.seed < 0:
+        raise ValueError(f"{_API}: seed={cfg.seed!r} out of range; allowed: an integer >= 0")
+    if len(cfg.distances_mm) < 2 or any(not d > 0 for d in cfg.distances_mm):
+        raise ValueError(f"{_API}: distances_mm={list(cfg.distances_mm)!r}; allowed: two or more distances > 0 (mm)")
+    if not 0 <= abs(cfg.oblique_deg) <= 40:
+        raise ValueError(f"{_API}: oblique_deg={cfg.oblique_deg!r} out of range; allowed: -40..40 (0: none)")
+    if cfg.synth_spp < 1:
+        raise ValueError(f"{_API}: synth_spp={cfg.synth_spp!r} out of range; allowed: an integer >= 1")
+
+
+# --- one job ----------------------------------------------------------------------------------
+
+
+def _num(x: Any) -> float | None:
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)):
+        return None
+    return float(x)
+
+
+def _interval(x: Any) -> tuple[float, float] | None:
+    if isinstance(x, (list, tuple)) and len(x) == 2 and all(_num(v) is not None for v in x):
+        return float(x[0]), float(x[1])
+    return None
+
+
+def _angle_entry(results: dict, angle: float) -> dict:
+    for row in results.get("angles") or []:
+        if isinstance(row, dict) and abs(float(row.get("observation_angle_deg", 1e9)) - angle) <= 1e-6:
+            return row
+    return {}
+
+
+def row_from_results(results: dict, truth: CoverageTruth, bound: Any | None, oblique_deg: float) -> dict[str, Any]:
+    """The fit's part of a row: estimates, errors, reported intervals, coverage and the bound.
+
+    Fields absent from ``results`` are None (an empty CSV cell); ``note`` lists them.
+
+    Args:
+        results: the fit's results.json as a dict.
+        truth: the truth the dataset was rendered from.
+        bound: :class:`airr.fit.CramerRaoBound` at the truth, or None.
+        oblique_deg: the oblique angle (0: none).
+    """
+    missing: list[str] = []
+    row: dict[str, Any] = {}
+
+    def need(name: str, value: Any) -> Any:
+        if value is None:
+            missing.append(name)
+        return value
+
+    def fill(prefix: str, true: float, hat: Any, stderr: Any, interval: Any, crb: float | None, names: tuple[str, str]):
+        hat_v = _num(hat)
+        row[f"{prefix}_hat{'_mm' if prefix == 'c' else ''}"] = hat_v
+        err = None if hat_v is None else hat_v - true
+        row[f"{prefix}_err{'_mm' if prefix == 'c' else ''}"] = err
+        row[f"{prefix}_stderr{'_mm' if prefix == 'c' else ''}"] = need(names[0], _num(stderr))
+        iv = need(names[1], _interval(interval))
+        unit = "_mm" if prefix == "c" else ""
+        row[f"{prefix}_lo{unit}"] = None if iv is None else iv[0]
+        row[f"{prefix}_hi{unit}"] = None if iv is None else iv[1]
+        row[f"{prefix}_covered"] = None if iv is None else bool(iv[0] <= true <= iv[1])
+        if crb is not None:
+            row[f"{prefix}_crb{unit}"] = crb
+            row[f"{prefix}_err_over_crb"] = None if err is None or not crb > 0 else err / crb
+
+    zero = _angle_entry(results, 0.0)
+    sig = bound.sigma if bound is not None else {}
+    fill("c", truth.c_mm, results.get("c_mm"), results.get("c_mm_stderr"), results.get("c_mm_interval"),
+         sig.get("c_mm"), ("c_mm_stderr", "c_mm_interval"))
+    row["c_rel_err"] = None if row["c_err_mm"] is None else row["c_err_mm"] / truth.c_mm
+    ident = results.get("c_identified")
+    row["c_identified"] = need("c_identified", ident if isinstance(ident, bool) else None)
+    row["c_crb_fit_mm"] = need("c_mm_crb", _num(results.get("c_mm_crb")))
+    fill("a", truth.a, zero.get("a"), zero.get("a_stderr"), zero.get("a_interval"), sig.get("a"),
+         ("angles[0].a_stderr", "angles[0].a_interval"))
+    fill("mu", truth.mu, zero.get("mu"), zero.get("mu_stderr"), zero.get("mu_interval"), sig.get("mu"),
+         ("angles[0].mu_stderr", "angles[0].mu_interval"))
+    if oblique_deg:
+        ob = _angle_entry(results, float(oblique_deg))
+        a_hat = _num(ob.get("a"))
+        row["a_oblique_true"] = truth.a_oblique
+        row["a_oblique_hat"] = a_hat
+        row["a_oblique_err"] = None if a_hat is None else a_hat - truth.a_oblique
+        iv = need(f"angles[{oblique_deg:g}].a_interval", _interval(ob.get("a_interval")))
+        row["a_oblique_lo"], row["a_oblique_hi"] = (None, None) if iv is None else iv
+        row["a_oblique_covered"] = None if iv is None else bool(iv[0] <= truth.a_oblique <= iv[1])
+    row["note"] = f"{', '.join(missing)}: {NOT_REPORTED}" if missing else ""
+    return row
+
+
+def _fit(ds: Path, run_dir: Path, overrides: Sequence[str], seed: int, timeout: float) -> tuple[dict, float, str]:
+    """airr-fit on ``ds`` in a subprocess (this source tree first on the path); results.json."""
+    repo = Path(__file__).resolve().parents[2]
+    args = [f"data.root={ds}", f"hydra.run.dir={run_dir}", f"render.seed={1 + seed}", "resume=false", *overrides]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(repo) + os.pathsep + env.get("PYTHONPATH", "")
+    env.pop("HYDRA_FULL_ERROR", None)
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "airr.fit", *args], cwd=repo, env=env, capture_output=True,
+                          text=True, timeout=timeout)
+    seconds = time.perf_counter() - t0
+    command = " ".join(["python -m airr.fit", *args])
+    if proc.returncode != 0:
+        tail = " ".join((proc.stderr.strip().splitlines() or ["(no stderr)"])[-1].split())
+        raise RuntimeError(f"{_API}: airr-fit exited with status {proc.returncode}: {tail}")
+    return json.loads((run_dir / "results.json").read_text()), seconds, command
+
+
+def run_coverage_job(cfg: CoverageConfig, out: Path, progress: Callable[[str], None] = print) -> tuple[dict, Path]:
+    """One job: synthesise, fit, bound; writes and returns its row.
+
+    Returns:
+        (row, path): the row (:data:`ROW_COLUMNS`) and ``<out>/coverage_rows/t<truth>_s<seed>.csv``.
+
+    Raises:
+        ValueError: bad config (one line); RuntimeError: the fit failed.
+    """
+    from airr.bench.charts import write_csv
+    from airr.bench.fitting import synth_config
+    from airr.data.synth import AngleTruth, GroundTruth, synthesize
+    from airr.fit.information import cramer_rao
+
+    check_coverage(cfg)
+    t = cfg.truths[cfg.truth]
+    angles = [AngleTruth(0.0, t.a, t.mu)]
+    if cfg.oblique_deg:
+        angles.append(AngleTruth(float(cfg.oblique_deg), t.a_oblique, t.mu_oblique))
+    truth = GroundTruth(c_mm=float(t.c_mm), angles=tuple(angles))
+    ang_list = [0.0] + ([float(cfg.oblique_deg)] if cfg.oblique_deg else [])
+    scfg = synth_config([f"seed={cfg.seed}", f"spp={cfg.synth_spp}", *cfg.synth_overrides])
+    shortest = min(float(d) for d in cfg.distances_mm)
+    r_min = scfg.scene.retroreflector_distance_mm + shortest
+    tag = f"t{cfg.truth}_s{cfg.seed}"
+    jobs = out / "coverage_jobs"
+    jobs.mkdir(parents=True, exist_ok=True)
+    if cfg.keep_datasets:  # <out>/coverage_jobs/t<truth>_s<seed>/{dataset,fit}, replaced on a rerun
+        import shutil
+
+        base = jobs / tag
+        shutil.rmtree(base, ignore_errors=True)
+        base.mkdir()
+    else:
+        base = Path(tempfile.mkdtemp(prefix=f".{tag}-", dir=jobs))
+    try:
+        t0 = time.perf_counter()
+        ds_path = base / "dataset"
+        ds = synthesize(truth, scfg.scene, list(cfg.distances_mm), ang_list, ds_path, spp=scfg.spp,
+                        texture_resolution=scfg.texture_resolution, noise=scfg.noise, seed=scfg.seed, layout="stages")
+        synth_s = time.perf_counter() - t0
+        progress(f"coverage {tag}: dataset in {synth_s:.1f} s (c={t.c_mm:g} mm, c a/(pi R)={t.c_mm * t.a / (math.pi * r_min):.3g})")
+        results, fit_s, command = _fit(ds_path, base / "fit", list(cfg.fit_overrides), cfg.seed, cfg.fit_timeout_s)
+        progress(f"coverage {tag}: fit in {fit_s:.1f} s: c_mm={results.get('c_mm')}")
+        t0 = time.perf_counter()
+        bound = cramer_rao(ds, t.a, t.c_mm, t.mu)
+        crb_s = time.perf_counter() - t0
+        progress(f"coverage {tag}: bound in {crb_s:.1f} s: sigma_c={bound.sigma['c_mm']:.4g} mm")
+    finally:
+        if not cfg.keep_datasets:
+            import shutil
+
+            shutil.rmtree(base, ignore_errors=True)
+    row = {
+        "truth": cfg.truth, "seed": cfg.seed, "c_true_mm": t.c_mm, "a_true": t.a, "mu_true": t.mu,
+        "c_over_blur": t.c_mm * t.a / (math.pi * r_min), "shortest_mm": shortest,
+        "distances_mm": " ".join(f"{float(d):g}" for d in cfg.distances_mm), "oblique_deg": float(cfg.oblique_deg),
+        "resolution": scfg.scene.resolution, "synth_spp": scfg.spp,
+        **row_from_results(results, t, bound, float(cfg.oblique_deg)),
+        "noise_origin": bound.noise_origin, "synth_seconds": synth_s, "fit_seconds": fit_s, "crb_seconds": crb_s,
+        "fit_command": command,
+    }
+    final = out / "coverage_rows" / f"{tag}.csv"
+    tmp = write_csv(final.with_name(f".{tag}.partial.csv"), [_cells(row)], ROW_COLUMNS)
+    os.replace(tmp, final)  # a summary never reads half a row
+    return row, final
+
+
+def _cells(row: dict[str, Any]) -> dict[str, Any]:
+    """None (not reported) as an empty cell."""
+    return {k: (math.nan if v is None else v) for k, v in row.items()}
+
+
+# --- summary ----------------------------------------------------------------------------------
+
+
+def read_rows(folder: Path) -> list[dict[str, Any]]:
+    """Every row of ``folder/*.csv`` (as written by the jobs), typed: numbers, booleans, None."""
+    rows = []
+    for p in sorted(Path(folder).glob("*.csv")):
+        with open(p, newline="") as fh:
+            for r in csv.DictReader(fh):
+                rows.append({k: _parse(v) for k, v in r.items()})
+    return rows
+
+
+def _parse(v: str | None) -> Any:
+    if v is None or v == "":
+        return None
+    if v in ("True", "true"):
+        return True
+    if v in ("False", "false"):
+        return False
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+def _stats(rows: Sequence[dict], p: str, group: str, ratio: float | None) -> dict[str, Any]:
+    unit = "_mm" if p == "c" else ""
+    errs = [r[f"{p}_err{unit}"] for r in rows if r.get(f"{p}_err{unit}") is not None]
+    crbs = [r[f"{p}_crb{unit}"] for r in rows if r.get(f"{p}_crb{unit}") is not None]
+    cov = [bool(r[f"{p}_covered"]) for r in rows if r.get(f"{p}_covered") is not None]
+    n = len(errs)
+    out: dict[str, Any] = {"group": group, "c_over_blur": ratio, "parameter": p if p != "c" else "c_mm", "n": n}
+    notes = []
+    if n:
+        bias = sum(errs) / n
+        out["bias"] = bias
+        out["bias_stderr"] = (math.sqrt(sum((e - bias) ** 2 for e in errs) / (n - 1)) / math.sqrt(n)) if n > 1 else None
+        out["rms_error"] = math.sqrt(sum(e * e for e in errs) / n)
+        if n == 1:
+            notes.append("one fit: no standard error")
+    if crbs:
+        out["crb"] = sum(crbs) / len(crbs)
+        if n and out["crb"] > 0:
+            out["rms_over_crb"] = out["rms_error"] / out["crb"]
+    out["n_interval"] = len(cov)
+    if cov:
+        pc = sum(cov) / len(cov)
+        out["coverage"] = pc
+        out["coverage_stderr"] = math.sqrt(pc * (1 - pc) / len(cov))
+    else:
+        notes.append(f"intervals: {NOT_REPORTED}")
+    if p == "c":
+        ident = [r for r in rows if r.get("c_identified") is True]
+        reported = [r for r in rows if r.get("c_identified") is not None]
+        out["n_identified"] = len(ident)
+        with_iv = [r for r in ident if r.get("c_covered") is not None]
+        if with_iv:
+            out["identified_outside"] = sum(1 for r in with_iv if not r["c_covered"]) / len(with_iv)
+        if not reported:
+            notes.append(f"c_identified: {NOT_REPORTED}")
+    out["note"] = "; ".join(notes)
+    return out
+
+
+def summarize_coverage(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Summary rows (:data:`SUMMARY_COLUMNS`): per truth (``group`` = ``truth <i>``) and over all
+    rows (``group`` = ``all``), for c_mm, a and mu at 0 degrees (the module docstring says
+    what each column is). Missing fields give empty cells and a note, never a number."""
+    out = []
+    truths = sorted({int(r["truth"]) for r in rows})
+    for t in truths:
+        sub = [r for r in rows if int(r["truth"]) == t]
+        ratio = sub[0].get("c_over_blur")
+        for p in ("c", "a", "mu"):
+            out.append(_stats(sub, p, f"truth {t}", ratio))
+    for p in ("c", "a", "mu"):
+        out.append(_stats(rows, p, "all", None))
+    return out
+
+
+def plot_coverage(rows: Sequence[dict[str, Any]], path: Path, title: str = "") -> Path:
+    """Error / CRB of c_mm against c a / (pi R) (one point per fit, its interval as a bar in the
+    same units, hollow where ``c_identified`` is false or not reported); +-1.645 marks the 90 %
+    band of an efficient unbiased fit."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    seeds = sorted({r["seed"] for r in rows})
+    for r in rows:
+        crb, err = r.get("c_crb_mm"), r.get("c_err_mm")
+        if crb is None or err is None or not crb > 0:
+            continue
+        x = r["c_over_blur"] * (1 + 0.03 * (seeds.index(r["seed"]) - (len(seeds) - 1) / 2))
+        y = err / crb
+        ident = r.get("c_identified") is True
+        if r.get("c_lo_mm") is not None and r.get("c_hi_mm") is not None:
+            lo = (r["c_lo_mm"] - r["c_true_mm"]) / crb
+            hi = (r["c_hi_mm"] - r["c_true_mm"]) / crb
+            ax.plot([x, x], [lo, hi], color="tab:blue" if r.get("c_covered") else "tab:red", lw=1.2, alpha=0.7)
+        ax.plot([x], [y], "o", ms=6, mfc="tab:blue" if ident else "none", mec="k")
+    ax.axhline(0, color="k", lw=0.8)
+    for s in (-1.645, 1.645):
+        ax.axhline(s, color="gray", ls="--", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_xlabel("c a / (pi R) at the shortest distance (ray-shift blur / diffraction blur)")
+    ax.set_ylabel("(c_hat - c) / CRB sigma_c")
+    ax.set_title(title or "Coverage study: c error in units of the Cramer-Rao bound\n"
+                 "bars: the fit's 90 % interval (blue: holds the truth, red: misses); filled: c_identified")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_summary(out: Path, progress: Callable[[str], None] = print) -> dict[str, Path]:
+    """Reads ``out/coverage_rows/*.csv``; writes ``coverage_rows.csv`` (all rows),
+    ``coverage_summary.csv`` and ``coverage.png`` in ``out``.
+
+    Raises:
+        ValueError: no rows.
+    """
+    from airr.bench.charts import write_csv
+
+    rows = read_rows(out / "coverage_rows")
+    if not rows:
+        raise ValueError(f"{_API}: no rows in {str(out / 'coverage_rows')!r}; run airr-bench bench=coverage out={out} first")
+    summary = summarize_coverage(rows)
+    files = {
+        "coverage_rows_csv": write_csv(out / "coverage_rows.csv", map(_cells, rows), ROW_COLUMNS),
+        "coverage_summary_csv": write_csv(out / "coverage_summary.csv", map(_cells, summary), SUMMARY_COLUMNS),
+        "coverage_png": plot_coverage(rows, out / "coverage.png"),
+    }
+    for s in summary:
+        if s["group"] == "all" or s["parameter"] == "c_mm":
+            progress(_summary_line(s))
+    return files
+
+
+def _fmt(x: Any, spec: str = ".3g") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def _summary_line(s: dict[str, Any]) -> str:
+    ratio = "" if s.get("c_over_blur") is None else f" (c a/(pi R) {s['c_over_blur']:.3g})"
+    line = (f"coverage {s['group']}{ratio} {s['parameter']}: n {s['n']}, bias {_fmt(s.get('bias'))} +- "
+            f"{_fmt(s.get('bias_stderr'))}, RMS/CRB {_fmt(s.get('rms_over_crb'))}, 90 % coverage "
+            f"{_fmt(s.get('coverage'))} +- {_fmt(s.get('coverage_stderr'))}")
+    if s["parameter"] == "c_mm":
+        line += f", identified-but-outside {_fmt(s.get('identified_outside'))}"
+    return line + (f" [{s['note']}]" if s.get("note") else "")
