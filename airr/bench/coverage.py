@@ -33,7 +33,11 @@ over 12.8 mm (0.2 mm pixels: Nyquist 2.5 lp/mm, above the fit's 1 lp/mm band), 3
 (50, 150, 250 mm: the slope in L that separates c from a) at 0 degrees and one oblique angle
 (30 degrees, at the shortest distance: the fit's stages 2 and 3 run), 64 spp renders (the
 captures' Monte Carlo noise stays below the camera's shot noise on most pixels and is in
-the bound), a 2048² source texture.
+the bound), a 2048² source texture, and airr-fit with ``model=analytic`` (the reduced model at
+0 degrees, the renderer at the oblique angle): one job took 93 s on the loaded 2-core machine
+(385 s with the default rendered fit), so the 18 jobs fit in about half an hour there.
+The bound leaves out the fit's own render noise and the reduced model's error against the
+renderer: an RMS/CRB above 1 measures those, the estimator's inefficiency and its bias together.
 """
 from __future__ import annotations
 
@@ -118,7 +122,7 @@ class CoverageConfig:
     synth_overrides: list[str] = field(
         default_factory=lambda: ["scene.resolution=64", "texture_resolution=2048"]
     )  #: more airr-synth overrides (conf/synth.yaml)
-    fit_overrides: list[str] = field(default_factory=lambda: ["plots=false", "progress=false"])
+    fit_overrides: list[str] = field(default_factory=lambda: ["plots=false", "progress=false", "model=analytic"])
     keep_datasets: bool = False  #: keep each job's dataset and fit folder under ``<out>/coverage_jobs``
     fit_timeout_s: float = 3600.0
 

@@ -9,8 +9,10 @@
 #   python -m airr.bench bench=coverage out=outputs/coverage hydra/launcher=slurm hydra.launcher.partition=NAME
 #   python -m airr.bench bench=coverage_summary out=outputs/coverage
 #
-# One job at these settings took ~N s on the shared 2-core machine (README, "Coverage study").
-# A shrunken run: bench.coverage.truth=0 bench.coverage.seed=0 (command-line values replace
+# One job (truth 3, seed 0) measured on the shared 2-core machine at load ~10: 93 s with the
+# fit_overrides below (dataset 8 s, airr-fit 73 s, bound 11 s), so 18 jobs ~28 min there;
+# 385 s with airr-fit's default rendered model at 0 deg (drop model=analytic; fit 337 s).
+# One job only: bench.coverage.truth=0 bench.coverage.seed=0 (command-line values replace
 # the sweep below).
 bench:
   mode: coverage
@@ -33,7 +35,9 @@ bench:
     oblique_deg: 30                # one oblique angle at the shortest distance (stages 2, 3)
     synth_spp: 64                  # the captures' renders (their Monte Carlo noise is in the bound)
     synth_overrides: [scene.resolution=64, texture_resolution=2048]   # 64^2 px of 0.2 mm
-    fit_overrides: [plots=false, progress=false]   # airr-fit as typed otherwise
+    # airr-fit as typed otherwise; model=analytic: the reduced model at 0 deg (the renderer at
+    # 30 deg), 4x faster than the default rendered fit, and the model the bound uses
+    fit_overrides: [plots=false, progress=false, model=analytic]
     keep_datasets: false
 
 hydra:

@@ -125,15 +125,16 @@ def _bench(*args, cwd, timeout=600):
                           text=True, timeout=timeout)
 
 
-#: A shrunken study: 1 truth, 1 seed, 16 px captures, 2 distances at 0 deg only, a tiny fit.
+#: A shrunken study: 1 truth, 1 seed, 32 px captures (the fit measures its camera noise 2 mm from the edge), 2 distances at 0 deg only, a tiny fit.
 SHRUNKEN = [
     "bench.coverage.truth=0", "bench.coverage.seed=0",
     "bench.coverage.truths=[{c_mm:0.5,a:1400,mu:0.85,a_oblique:1160,mu_oblique:0.77}]",
     "bench.coverage.distances_mm=[50,250]", "bench.coverage.oblique_deg=0", "bench.coverage.synth_spp=4",
-    "bench.coverage.synth_overrides=[scene.resolution=16,scene.image_size_mm=3.2,texture_resolution=256,noise.bits=12]",
-    "bench.coverage.fit_overrides=[plots=false,progress=false,render.resolution=16,render.spp=4,"
-    "render.reference_spp=8,render.source_spp=4,render.correction_rounds=1,stages.joint.iterations=2,"
-    "stages.reflectance.max_iterations=2,stages.reflectance.margin_mm=0.5,mtf.noise_realizations=2]",
+    'bench.coverage.synth_overrides=["scene.resolution=32","scene.image_size_mm=6.4","texture_resolution=256",'
+    '"noise.bits=12"]',
+    'bench.coverage.fit_overrides=["plots=false","progress=false","render.resolution=32","render.spp=4",'
+    '"render.reference_spp=8","render.source_spp=4","render.correction_rounds=1","stages.joint.iterations=2",'
+    '"stages.reflectance.max_iterations=2","stages.reflectance.margin_mm=0.5","mtf.noise_realizations=2"]',
 ]
 
 
@@ -145,10 +146,10 @@ def test_shrunken_study_runs_and_summarises(tmp_path, repo_root):
     rows = read_rows(out / "coverage_rows")
     assert len(rows) == 1  # the command-line values replace the config's sweep
     r = rows[0]
-    assert r["truth"] == 0 and r["seed"] == 0 and r["resolution"] == 16
-    assert r["c_hat_mm"] is not None and r["c_err_mm"] == pytest.approx(r["c_hat_mm"] - 0.5)
+    assert r["truth"] == 0 and r["seed"] == 0 and r["resolution"] == 32
+    assert r["c_hat_mm"] is not None and r["c_err_mm"] == pytest.approx(r["c_hat_mm"] - 0.5, rel=1e-4)  # CSV: 6 digits
     assert r["c_crb_mm"] > 0 and r["noise_origin"] == "manifest"
-    assert r["c_over_blur"] == pytest.approx(0.5 * 1400 / (math.pi * 450.0))
+    assert r["c_over_blur"] == pytest.approx(0.5 * 1400 / (math.pi * 450.0), rel=1e-4)
     assert r["fit_command"].startswith("python -m airr.fit data.root=")
     proc = _bench("bench=coverage_summary", f"out={out}", cwd=repo_root)
     assert proc.returncode == 0, proc.stderr[-3000:]

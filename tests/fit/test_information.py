@@ -271,3 +271,22 @@ def test_bound_matches_the_spread_of_weighted_least_squares_fits():
     bias = res["estimates"].mean(axis=0) - np.array([TRUTH[n] for n in ("a", "c_mm", "mu")])
     for i, n in enumerate(("a", "c_mm", "mu")):
         assert abs(bias[i]) < 4 * res["bound"].sigma[n] / math.sqrt(40), (n, bias[i])
+
+
+@pytest.mark.slow
+def test_monte_carlo_variance_matches_the_renderer():
+    # 24 renders at 16 spp with different seeds: their per-pixel sample variance against
+    # (w^2 E[S^2] - I^2) / spp. Over the ~1000 pixels the sample variance (23 degrees of
+    # freedom, independent pixels) averages to ~2 % relative standard error; measured 0.98
+    # overall and 0.99 on the edge's pixels. The 10 % window is ~5 standard errors.
+    import airr
+
+    sc = _scene(50.0)
+    imgs = np.stack([airr.render_midair(sc, 1400.0, 0.5, 0.85, spp=16, seed=100 + k).numpy() for k in range(24)])
+    var = imgs.var(axis=0, ddof=1)
+    m = capture_model(sc, **TRUTH, monte_carlo=True, oversample=OS)
+    pred = m.mc_variance.numpy() / 16
+    assert var.sum() / pred.sum() == pytest.approx(1.0, abs=0.1)
+    edge = pred > 0.2 * pred.max()
+    assert edge.sum() > 100
+    assert var[edge].mean() / pred[edge].mean() == pytest.approx(1.0, abs=0.1)
