@@ -38,7 +38,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from airr._cli import main_with_precheck, run_reporting_errors
 from airr.data.synth import NoiseConfig
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 __all__ = ["CONF_DIR", "Candidate", "PlanConfig", "PlanError", "PlanResult", "check_plan", "main", "plan_captures"]
 

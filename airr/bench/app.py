@@ -55,6 +55,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
 from airr.bench.coverage import CoverageConfig
+from airr.fit.config import ModelConfig
 from airr.bench.fit_stability import FitStabilityConfig
 from airr.bench.param_error import ParamErrorConfig
 from airr.bench.stability import StabilityConfig
@@ -117,7 +118,9 @@ class BenchConfig:
     out: str = "outputs/bench-quick"  #: output folder (relative: to the start directory)
     prefix: str = ""  #: file name prefix ("" : the sweep's mode)
     bench: SweepConfig = field(default_factory=SweepConfig)
-    model: ModelSetting = field(default_factory=lambda: ModelSetting(kind="auto"))
+    #: conf/model's schema is the fit's (ModelSetting less spp and resolution): the bench
+    #: composes the same group files; :func:`_model_setting` makes the ModelSetting
+    model: ModelConfig = field(default_factory=lambda: ModelConfig(kind="auto"))
     auto_resolution: int = 64  #: resolution at which the model's pick is resolved per scene
     charts_only: bool = False  #: redraw the PNGs from the CSVs already in ``out`` (no measuring)
 
@@ -127,6 +130,13 @@ ConfigStore.instance().store(name="bench_schema", node=BenchConfig)
 
 class BenchError(ValueError):
     """Bad input to :func:`run`; the message names it."""
+
+
+def _model_setting(cfg: BenchConfig) -> ModelSetting:
+    """The ``model`` config as a :class:`ModelSetting` (spp and resolution at its defaults)."""
+    import dataclasses
+
+    return ModelSetting(**dataclasses.asdict(cfg.model))
 
 
 def _scene(case: SceneCase, resolution: int):
@@ -188,7 +198,7 @@ def _check(cfg: BenchConfig) -> None:
                 _scene(case, r).validate()
         for v in sw.variants:
             v.validate()
-        cfg.model.validate()
+        _model_setting(cfg).validate()
     except ValueError as exc:
         raise BenchError(f"{PROG}: {exc}") from None
 
@@ -303,16 +313,16 @@ def _sweep(cfg: BenchConfig, out: Path, prefix: str, progress) -> dict[str, Path
     auto_rows = []
     for case in sw.scenes:
         scene = _scene(case, cfg.auto_resolution)
-        picked, choice = resolve_setting(cfg.model, scene, case.a, case.c_mm, case.mu)
+        picked, choice = resolve_setting(_model_setting(cfg), scene, case.a, case.c_mm, case.mu)
         auto_rows.append({
             "scene": case.name, "observation_angle_deg": case.observation_angle_deg,
             "floating_distance_mm": case.floating_distance_mm, "resolution": cfg.auto_resolution,
-            "model": cfg.model.name(), "picked": picked.name(),
+            "model": _model_setting(cfg).name(), "picked": picked.name(),
             "mtf_error": choice.mtf_error if choice else float("nan"),
             "tolerance": choice.effective_tolerance if choice else float("nan"),
             "reason": choice.reason if choice else "the model config names a setting; nothing to pick",
         })
-        progress(f"{PROG}: {cfg.model.name()} on {case.name}: {auto_rows[-1]['reason']}")
+        progress(f"{PROG}: {_model_setting(cfg).name()} on {case.name}: {auto_rows[-1]['reason']}")
     files["auto_csv"] = write_csv(out / f"{prefix}_auto.csv", auto_rows, list(auto_rows[0]))
     return files
 

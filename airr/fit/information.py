@@ -51,7 +51,7 @@ import torch
 import torch.autograd.forward_ad as fwAD
 import yaml
 
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 __all__ = [
     "NAMES",

@@ -156,8 +156,11 @@ def test_every_config_composes(bench, model):
         cfg = OmegaConf.to_object(compose(config_name="bench", overrides=[f"bench={bench}", f"model={model}"]))
     assert isinstance(cfg, BenchConfig)
     assert cfg.bench.mode == bench
-    assert isinstance(cfg.model, ModelSetting) and cfg.model.kind == model
-    cfg.model.validate()
+    from airr.bench.app import _model_setting
+
+    setting = _model_setting(cfg)  # conf/model holds the fit's schema (no spp, resolution)
+    assert isinstance(setting, ModelSetting) and setting.kind == model
+    setting.validate()
     for case in cfg.bench.scenes:
         airr.SceneConfig(floating_distance_mm=case.floating_distance_mm,
                          observation_angle_deg=case.observation_angle_deg,

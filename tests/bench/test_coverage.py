@@ -161,6 +161,7 @@ def test_configs_compose(repo_root):
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
+    import airr.fit.config  # noqa: F401 (registers model/model_schema, which conf/model uses)
     from airr.bench.app import CONF_DIR, BenchConfig, _check
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):

@@ -21,7 +21,7 @@ from airr.fit.information import (
     measure_noise,
 )
 from airr.reduced import render_midair_analytic
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 from tests.helpers import relative_error
 
