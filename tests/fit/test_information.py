@@ -188,6 +188,7 @@ def test_cramer_rao_reads_the_manifest_noise(tmp_path):
     assert plan.sigma["c_mm"] == pytest.approx(b.sigma["c_mm"], rel=1e-9)
 
 
+@pytest.mark.slow
 def test_cramer_rao_measures_noise_without_manifest_fields(tmp_path):
     # Noisy captures with a known variance model; no generator block: measured from the
     # flat regions. 6 images of 128 px flat halves give ~20k pixel pairs: the slope is
