@@ -62,13 +62,16 @@ def wls_fit_spread(scene, distances, exposures, noise, truth: dict, n_fits: int,
     truth, with the Jacobian held at the truth (a chord method: it converges to
     J0^T W r(theta) = 0, the WLS minimum up to terms of second order in the noise; the
     caller checks that a Jacobian refreshed at the solution moves it by a negligible amount).
-    Starts at the truth; 3 steps.
+    Starts at the truth; 3 steps. ``exposures`` multiply the camera's photons per capture (the
+    gain follows, as airr-synth's headroom rule sets it).
 
     Returns:
         {"estimates": (n_fits, 3) array, "std": {name: sample std}, "bound": the
         CramerRaoBound of the same plan, "refresh_shift": max over params of the
         first fit's |step with a refreshed Jacobian| / bound sigma}.
     """
+    import dataclasses
+
     import torch
 
     from airr.data.synth import expose
@@ -107,7 +110,8 @@ def wls_fit_spread(scene, distances, exposures, noise, truth: dict, n_fits: int,
     for k in range(n_fits):
         ys = []
         for m, g, e in zip(models, gains, exposures):
-            codes = expose(m.image.numpy(), noise, g, bright, rng).astype(np.float64)
+            cam = dataclasses.replace(noise, photons_at_bright=noise.photons_at_bright * e)
+            codes = expose(m.image.numpy(), cam, g, bright, rng).astype(np.float64)
             scale = (full - noise.black_level) * bright / (g * noise.photons_at_bright * e)
             ys.append(scale * (codes - noise.black_level) / (full - noise.black_level))
         y = torch.from_numpy(np.concatenate([v.reshape(-1) for v in ys]))

@@ -2,7 +2,10 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
+
+import numpy as np
 
 import pytest
 
@@ -121,6 +124,11 @@ def test_added_distance_and_exposure_lower_sigma_c_as_the_spread_of_fits_does(re
     assert base["bound"].sigma["c_mm"] == pytest.approx(res.bound.sigma["c_mm"], rel=1e-9)
     more = wls_fit_spread(cfg.scene, [250.0], [4.0], noise, truth, n_fits=30, seed=12)
     added = wls_fit_spread(cfg.scene, [250.0, 50.0], [1.0, 1.0], noise, truth, n_fits=30, seed=13)
+    names = ("a", "c_mm", "mu")
+    for run_ in (base, more, added):  # unbiased at the truth: a broken exposure would shift mu
+        bias = run_["estimates"].mean(axis=0) - np.array([truth[n] for n in names])
+        for i, n in enumerate(names):
+            assert abs(bias[i]) < 4 * run_["bound"].sigma[n] / math.sqrt(30), (n, bias[i])
     for run_, cand in ((more, by["exposure"]), (added, by["distance"])):
         predicted = cand.sigma["c_mm"] / res.bound.sigma["c_mm"]
         observed = run_["std"]["c_mm"] / base["std"]["c_mm"]
