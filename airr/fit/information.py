@@ -153,11 +153,13 @@ class CaptureNoise:
         return var
 
     def with_exposure(self, factor: float) -> "CaptureNoise":
-        """The same camera with ``factor`` times the photons: shot and read variance / factor
-        and / factor², quantisation kept (the gain follows the exposure)."""
+        """The same camera with ``factor`` times the photons (or ``factor`` frames averaged):
+        the shot variance / factor and, since this model does not separate read noise
+        (/ factor²) from quantisation (kept), the floor / factor, between the two. For the
+        exact split build the model with :meth:`from_camera` and ``exposure=factor``."""
         return CaptureNoise(
             shot_variance_per_level=self.shot_variance_per_level / factor,
-            floor_variance=self.floor_variance / factor,  # conservative: read / f^2, quantisation kept
+            floor_variance=self.floor_variance / factor,
             spp=self.spp,
             origin=self.origin,
         )
