@@ -1,31 +1,35 @@
-"""Accuracy of the MTF estimators against analytic truth (issue 4).
+"""Accuracy of the MTF estimators against analytic truth.
 
-Run: ``python benchmarks/mtf_accuracy.py`` (about a minute on 2 cores). Writes
-``data/benchmarks/mtf_accuracy.csv`` (one row per edge and estimator) and
-``data/benchmarks/mtf_accuracy.png``, and prints the figures against the targets.
+Run from the repository root: ``python -m airr.bench.mtf_accuracy`` (about a minute on 2 cores).
+Writes ``data/benchmarks/mtf_accuracy.csv`` (one row per edge and estimator) and
+``data/benchmarks/mtf_accuracy.png`` (``--out``: another folder; relative to the current one),
+and prints the figures against the targets.
 
 Edges: 128 x 128, Gaussian blur sigma 0.5 to 4 px, angles 2 to 30 degrees (26.57 = atan 1/2
 left out), vertical and horizontal, exact pixel integrals (:func:`airr.mtf.edge_image`).
-Truth: exp(-2 pi^2 sigma^2 f^2) sinc(f cos phi) sinc(f sin phi) (DESIGN.md section 5).
+Truth: exp(-2 pi^2 sigma^2 f^2) sinc(f cos phi) sinc(f sin phi) (docs/design-notes.md, section 5).
 Noise-free levels 0.1 / 0.9; noisy: levels 0.15 / 0.75 with additive noise of std 0.01.
 For scale, the noise-free edges are also measured with ``window="hann"`` (the classic
 edge-centred Hann window of public implementations); it is not held to the targets.
+
+Surrogate against exact (columns ``vs_exact_before`` / ``vs_exact_after`` of the surrogate
+rows: max |MTF_surrogate - MTF_exact| up to Nyquist on the exact's grid): "before" is the
+surrogate on the exact fit's geometry (its default path until it had its own fit), "after"
+the surrogate with its own torch fit (the default now).
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import pathlib
-import sys
 import time
 
 import numpy as np
 import torch
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf
 
-from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf  # noqa: E402
+PROG = "python -m airr.bench.mtf_accuracy"
 
 ANGLES = [2.0, 3.5, 5.0, 6.5, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0, 22.0, 24.0, 28.0, 30.0]
 SIGMAS = [0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0]
@@ -44,6 +48,16 @@ def write_rows(rows: list[dict], path: pathlib.Path, digits: int = 6) -> None:
         wr.writeheader()
         for r in rows:
             wr.writerow({k: (f"{v:.{digits}g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def versus_exact(img: np.ndarray) -> tuple[float, float]:
+    """max |surrogate - exact| up to Nyquist: (on the exact's geometry, with the surrogate's own fit)."""
+    r = slanted_edge_mtf(img)
+    nyq = r.frequencies <= 0.5 + 1e-12
+    f = torch.as_tensor(r.frequencies[nyq])
+    before = surrogate_mtf(torch.as_tensor(img), frequencies=f, geometry=r).mtf.numpy()
+    after = surrogate_mtf(torch.as_tensor(img), frequencies=f).mtf.numpy()
+    return float(np.abs(before - r.mtf[nyq]).max()), float(np.abs(after - r.mtf[nyq]).max())
 
 
 def measure(img: np.ndarray, angle: float, sigma: float, estimator: str) -> tuple[float, float]:
@@ -66,8 +80,9 @@ def measure(img: np.ndarray, angle: float, sigma: float, estimator: str) -> tupl
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(ROOT / "data" / "benchmarks"))
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="data/benchmarks",
+                    help="folder for mtf_accuracy.csv and .png (default: data/benchmarks)")
     ap.add_argument("--noisy-seeds", type=int, default=2, help="noise realisations per noisy edge")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
@@ -79,17 +94,23 @@ def main(argv: list[str] | None = None) -> int:
         for sigma in SIGMAS:
             for orient in ORIENTATIONS:
                 clean = edge_image((128, 128), angle, width_px=sigma, orientation=orient, low=0.1, high=0.9)
+                vs = versus_exact(clean)
                 for est in ("exact", "surrogate", "exact-hann"):
                     err, e50 = measure(clean, angle, sigma, est)
                     rows.append(dict(case="noise-free", estimator=est, angle_deg=angle, sigma_px=sigma,
-                                     orientation=orient, seed=-1, max_err=err, mtf50_err=e50))
+                                     orientation=orient, seed=-1, max_err=err, mtf50_err=e50,
+                                     vs_exact_before=vs[0] if est == "surrogate" else "",
+                                     vs_exact_after=vs[1] if est == "surrogate" else ""))
                 for seed in range(args.noisy_seeds):
                     noisy = edge_image((128, 128), angle, width_px=sigma, orientation=orient, low=0.15, high=0.75,
                                        noise_std=0.01, rng=rng)
+                    vs = versus_exact(noisy)
                     for est in ("exact", "surrogate"):
                         err, e50 = measure(noisy, angle, sigma, est)
                         rows.append(dict(case="noise 0.01", estimator=est, angle_deg=angle, sigma_px=sigma,
-                                         orientation=orient, seed=seed, max_err=err, mtf50_err=e50))
+                                         orientation=orient, seed=seed, max_err=err, mtf50_err=e50,
+                                         vs_exact_before=vs[0] if est == "surrogate" else "",
+                                         vs_exact_after=vs[1] if est == "surrogate" else ""))
     write_rows(rows, out / "mtf_accuracy.csv")
 
     print(f"mtf_accuracy: {len(rows)} measurements in {time.time() - t0:.0f} s")
@@ -111,6 +132,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {est:9s} noise 0.01 ({len(noisy)} edges): |MTF50 err| median {figs['noisy_mtf50_median_pct']:.3f} % "
               f"(target {TARGETS['noisy_mtf50_median_pct']} %), 95th pct {np.percentile(n50, 95):.3f} %, max {n50.max():.3f} %")
         ok &= all(figs[k] <= TARGETS[k] for k in TARGETS)
+    for case in ("noise-free", "noise 0.01"):
+        sur = [r for r in rows if r["case"] == case and r["estimator"] == "surrogate"]
+        b = np.array([r["vs_exact_before"] for r in sur])
+        a = np.array([r["vs_exact_after"] for r in sur])
+        print(f"  surrogate vs exact, {case} ({len(sur)} edges), max|MTF_sur - MTF_exact| to Nyquist: "
+              f"before (exact's geometry) max {b.max():.2e} mean {b.mean():.2e}; "
+              f"after (own torch fit) max {a.max():.2e} mean {a.mean():.2e}")
     hann = [r for r in rows if r["estimator"] == "exact-hann"]
     print(f"  for scale, the same estimator with the classic edge-centred Hann window (window='hann'): "
           f"max|MTF-truth| median {np.median([r['max_err'] for r in hann]):.4f}, "
