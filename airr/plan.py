@@ -37,13 +37,15 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
 from airr._cli import main_with_precheck, run_reporting_errors
+from airr._resources import share_root
 from airr.data.synth import NoiseConfig
 from airr.scene import SceneConfig
 
 __all__ = ["CONF_DIR", "Candidate", "PlanConfig", "PlanError", "PlanResult", "check_plan", "main", "plan_captures"]
 
 PROG = "airr-plan"
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+#: ``conf/`` of the source tree, or the installed package's copy (:func:`airr._resources.share_root`).
+CONF_DIR = share_root() / "conf"
 
 
 class PlanError(ValueError):

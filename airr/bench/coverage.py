@@ -231,15 +231,16 @@ def row_from_results(results: dict, truth: CoverageTruth, bound: Any | None, obl
 
 
 def _fit(ds: Path, run_dir: Path, overrides: Sequence[str], seed: int, timeout: float) -> tuple[dict, float, str]:
-    """airr-fit on ``ds`` in a subprocess (this source tree first on the path); results.json."""
+    """airr-fit on ``ds`` in a subprocess (this package first on the path; absolute paths, so
+    the working directory does not matter); results.json."""
     repo = Path(__file__).resolve().parents[2]
     args = [f"data.root={ds}", f"hydra.run.dir={run_dir}", f"render.seed={1 + seed}", "resume=false", *overrides]
     env = dict(os.environ)
     env["PYTHONPATH"] = str(repo) + os.pathsep + env.get("PYTHONPATH", "")
     env.pop("HYDRA_FULL_ERROR", None)
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "airr.fit", *args], cwd=repo, env=env, capture_output=True,
-                          text=True, timeout=timeout)
+    proc = subprocess.run([sys.executable, "-m", "airr.fit", *args], env=env, capture_output=True, text=True,
+                          timeout=timeout)
     seconds = time.perf_counter() - t0
     command = " ".join(["python -m airr.fit", *args])
     if proc.returncode != 0:
