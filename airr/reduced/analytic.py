@@ -3,8 +3,10 @@
 At 0 degrees the mid-air image is the source pattern S (image-plane coordinates, see
 :mod:`airr.render.scene`) convolved with one PSF (diffraction x ray shift, conventions in
 :mod:`airr.reduced.otf`), averaged over square pixels of pitch p = image_size_mm / resolution
-and scaled by the luminance factor R_bs T_bs mu A0 (1 - F0)²
-(:func:`airr.reduced.otf.luminance_factor`). The result covers the render's ROI: a square
+and scaled pixel by pixel by the renderer's retro weight R_bs T_bs mu A (1 - F)² along that
+pixel's camera rays (:func:`airr.reduced.gain.retro_gain_map`; within 0.2 % of the
+normal-incidence factor :func:`airr.reduced.otf.luminance_factor`, and the difference
+between the two was the largest systematic one between renderer and reduced model). The result covers the render's ROI: a square
 of ``image_size_mm`` centred on the image-plane origin, ``resolution``² pixels, row 0 at the
 top (+y), column 0 at the left (-x): the same layout as ``airr.render_midair``.
 
@@ -61,7 +63,8 @@ from airr.reduced._common import (
     fast_fft_length,
     pick_dtype_device,
 )
-from airr.reduced.otf import MAX_SHIFT, _lattice_betas, _psf_transfer, luminance_factor
+from airr.reduced.gain import retro_gain_map
+from airr.reduced.otf import MAX_SHIFT, _lattice_betas, _psf_transfer
 from airr.reduced.source import _default_source_cached, _edge_key, box_average_bilinear
 from airr.render.parameters import RetroreflectorParameters
 from airr.render.scene import SceneConfig
@@ -196,7 +199,7 @@ def render_midair_analytic(
     roi = g[n_pad : n_pad + n_roi, n_pad : n_pad + n_roi]
     pixels = roi.reshape(res, oversample, res, oversample).mean(dim=(1, 3))
     mu_t = as_tensor(mu, dtype, device).reshape(())
-    return pixels * luminance_factor(scene, mu_t)
+    return pixels * retro_gain_map(scene, mu_t, dtype=dtype, device=device)
 
 
 class AnalyticRenderer(RetroreflectorParameters):
