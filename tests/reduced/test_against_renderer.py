@@ -1,18 +1,87 @@
-"""The reduced model is the renderer's independent check at 0 degrees (issue 6), and is
-shown failing where it must (oblique observation)."""
+"""The reduced model is the renderer's independent check at 0 degrees: image by image, within
+the renders' own Monte Carlo noise; and it is shown failing where it must (oblique views).
+
+Cost (2-core CPU, measured): the three parity cases render 100 M samples each (12 seeds of
+2048 spp at 64², of 512 at 128²), about 25-35 s a case; the oblique test about 5 s.
+"""
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 import pytest
+import torch
 
 import airr
 from airr.mtf import mtf_difference, slanted_edge_mtf
 from airr.reduced import render_midair_analytic
-from airr.render import luminance_ratio
+from airr.reduced.gain import retro_gain_map
+from airr.reduced.otf import luminance_factor
+from airr.reduced.parity import parity_statistics
 
 A, C_MM, MU = 600.0, 0.3, 0.8
-#: 256 spp on 128 x 128 px: the renderer's MTF noise below 1 lp/mm is then ~0.005.
-SPP = 256
+N_SEEDS = 12
+#: The fit's scene (airr.fit.stages.build_problem on the bundled data: 64 px of 0.2 mm,
+#: d_rr = 400 mm, the 4096-texel source) and airr-synth's (conf/synth.yaml: 128 px).
+FIT = dict(
+    floating_distance_mm=50.0, retroreflector_distance_mm=400.0, image_size_mm=12.8, resolution=64,
+    source_texture_resolution=4096,
+)
+SYNTH = dict(FIT, resolution=128)
+#: (id, scene fields, a, c_mm, mu, spp). c a / (pi R) = 0.18 is the weak-shift regime where a
+#: small image mismatch moves a fitted c far; 0.2 mm is the fit's default source blur.
+CASES = [
+    ("fit-a1400-c0.5", FIT, 1400.0, 0.5, 0.85, 2048),
+    ("fit-weak-a1400-c0.18-blur0.2", dict(FIT, edge_blur_mm=0.2), 1400.0, 0.18, 0.85, 2048),
+    ("synth-a1400-c0.5", SYNTH, 1400.0, 0.5, 0.85, 512),
+]
+#: Bounds. chi2/dof: its expectation nu / (nu - 2) (se from 12 seeds: t statistics) within 4
+#: standard deviations; edge bins and bright plateau within 4 standard errors (about 20
+#: bins: a 4-sigma outlier by chance has odds ~1e-3). MTF: 0.003 for f <= 1 lp/mm (measured:
+#: 0.0007-0.0017 at 16 x 2048 spp, 64 px; the normal-incidence gain adds 0.0005).
+MAX_Z = 4.0
+MTF_TOL = 0.003
+
+
+@functools.lru_cache(maxsize=None)
+def _case(case_id: str):
+    _, fields, a, c, mu, spp = next(x for x in CASES if x[0] == case_id)
+    scene = airr.SceneConfig(**fields)
+    renders = np.stack(
+        [airr.render_midair(scene, a, c, mu, spp=spp, seed=1000 + k).numpy().astype(np.float64) for k in range(N_SEEDS)]
+    )
+    model = render_midair_analytic(scene, torch.tensor(a, dtype=torch.float64), c, mu).numpy()
+    return scene, renders, model, mu
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case_id", [c[0] for c in CASES])
+def test_reduced_model_matches_averaged_renders_within_their_noise(case_id):
+    scene, renders, model, _ = _case(case_id)
+    r = parity_statistics(renders, model, scene)
+    msg = f"{case_id}: {r.summary()}"
+    assert abs(r.chi2_z) < MAX_Z, msg
+    assert r.edge_z < MAX_Z, msg  # no systematic edge-column residual
+    assert r.edge_residual < 1e-3, msg
+    assert abs(r.gain_difference) < MAX_Z * r.gain_se, msg
+    assert r.mtf_max_difference < MTF_TOL, msg
+
+
+@pytest.mark.slow
+def test_the_parity_check_sees_the_normal_incidence_gain():
+    """The check is not blind: the model with R_bs T_bs mu (2/3) (1 - F0)² in place of the
+    per-pixel gain (the renderer's area table along tilted camera rays) is 0.064 % too bright
+    (measured), which the same renders reject by far."""
+    scene, renders, model, mu = _case(CASES[0][0])
+    old = model / retro_gain_map(scene, mu, dtype=torch.float64).numpy() * luminance_factor(scene, mu)
+    r = parity_statistics(renders, old, scene)
+    assert r.chi2_z > 10.0 and abs(r.gain_difference) > 10.0 * r.gain_se, r.summary()
+
+
+def test_parity_statistics_refuses_too_few_seeds():
+    scene = airr.SceneConfig(resolution=16)
+    with pytest.raises(ValueError, match=r"airr.reduced.parity_statistics\(\): renders of shape \(3, 16, 16\)"):
+        parity_statistics(np.ones((3, 16, 16)), np.ones((16, 16)), scene)
 
 
 def _mtf_gap(rendered: np.ndarray, analytic: np.ndarray, pitch: float, f_max: float = 1.0) -> float:
@@ -20,24 +89,10 @@ def _mtf_gap(rendered: np.ndarray, analytic: np.ndarray, pitch: float, f_max: fl
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("floating_distance_mm", [50.0, 250.0])
-def test_reduced_model_matches_the_renderer_at_normal_incidence(floating_distance_mm):
-    """Same ROI, same estimator: MTF up to 1 lp/mm within 0.02 (measured: 0.007-0.014)."""
-    scene = airr.SceneConfig(floating_distance_mm=floating_distance_mm, spp=SPP)
-    rendered = airr.render_midair(scene, A, C_MM, MU).numpy()
-    analytic = render_midair_analytic(scene, A, C_MM, MU).detach().numpy()
-    assert _mtf_gap(rendered, analytic, scene.pixel_pitch_mm) < 0.02
-    # and the luminance ratio (Eq. 8, the default bright region) within 1%
-    src = airr.render_source(scene).numpy()
-    mask = airr.render.bright_mask(src, scene.pixel_pitch_mm)
-    assert luminance_ratio(analytic, src, mask) == pytest.approx(luminance_ratio(rendered, src, mask), rel=0.01)
-
-
-@pytest.mark.slow
 def test_reduced_model_fails_at_oblique_observation():
     """At 30 degrees foreshortening and the angle-dependent shift and area change the image:
     the 0-degree model is off by far more than the tolerance (and refuses the scene itself)."""
-    scene = airr.SceneConfig(floating_distance_mm=50.0, spp=SPP, observation_angle_deg=30.0)
+    scene = airr.SceneConfig(floating_distance_mm=50.0, spp=256, observation_angle_deg=30.0)
     with pytest.raises(ValueError, match="valid only at observation_angle_deg=0"):
         render_midair_analytic(scene, A, C_MM, MU)
     rendered = airr.render_midair(scene, A, C_MM, MU).numpy()

@@ -35,6 +35,7 @@ from airr.reduced import (
     shift_distribution_normal_incidence,
     shift_transfer,
 )
+from airr.reduced.gain import retro_gain_map
 from airr.reduced.otf import HEX_CIRCUMRADIUS, HEX_INRADIUS, MEAN_SQUARE_SHIFT
 from airr.render.scene import SceneConfig, edge_source_image, midair_pixel_centres_mm
 from airr.render.source_grid import cell_centres_mm
@@ -54,6 +55,11 @@ def _small_scene(**changes) -> SceneConfig:
     )
     base.update(changes)
     return SceneConfig(**base)
+
+
+def _gain(scene: SceneConfig, mu: float) -> np.ndarray:
+    """The per-pixel retro weight the reduced model applies (tests/reduced/test_gain.py)."""
+    return retro_gain_map(scene, mu, dtype=F64).numpy()
 
 
 def _t(x: float) -> torch.Tensor:
@@ -130,7 +136,7 @@ def _monte_carlo_image(scene, a, c_mm, mu, n_per_pixel, seed=0):
         phi = rng.uniform(0.0, 2.0 * np.pi, size)
         x = x + (c_mm * s * np.cos(phi)).reshape(x.shape)
         y = y + (c_mm * s * np.sin(phi)).reshape(y.shape)
-    val = _bilinear(src, scene.display_size_mm, x, y) * luminance_factor(scene, mu)
+    val = _bilinear(src, scene.display_size_mm, x, y) * _gain(scene, mu)[..., None]
     return val.mean(-1), val.std(-1) / math.sqrt(n_per_pixel)
 
 
@@ -323,7 +329,7 @@ def test_no_blur_is_the_box_filtered_bilinear_source():
         np.outer(_box_filtered_1d(u[k], 3.25, -half, p, 16), _box_filtered_1d(v[k], 3.25, -half, p, 16))
         for k in range(2)
     )
-    factor = luminance_factor(scene, 0.7)
+    factor = _gain(scene, 0.7)
     img = render_midair_analytic(scene, 600.0, 0.2, 0.7, source=torch.tensor(source, dtype=F64))
     assert img.shape == (16, 16) and img.dtype == F64
     np.testing.assert_allclose(img.numpy(), ref * factor, atol=1e-9, rtol=0)
@@ -333,19 +339,19 @@ def test_no_blur_is_the_box_filtered_bilinear_source():
     np.testing.assert_allclose(tiny.numpy(), img.numpy(), atol=1e-8, rtol=0)
     narrow = render_midair_analytic(scene.replace(diffraction=True), _t(1e6), 0.2, 0.7,
                                     source=torch.tensor(source, dtype=F64))
-    np.testing.assert_allclose(narrow.numpy(), img.numpy(), atol=1e-5 * factor, rtol=0)
+    np.testing.assert_allclose(narrow.numpy(), img.numpy(), atol=1e-5 * factor.max(), rtol=0)
     # and a general (full-rank) source against 2-D midpoint sampling (64² per pixel, whose
     # error at the texture's kinks, ~ (p/64)² |slope jump| / (8 p) per kink, reaches ~1e-4)
     full = rng.random((37, 53))
     img = render_midair_analytic(scene, 600.0, 0.2, 0.7, source=torch.tensor(full, dtype=F64))
     np.testing.assert_allclose(img.numpy(), _box_filtered_source(scene, full, 64) * factor,
-                               atol=3e-4 * factor, rtol=0)
+                               atol=3e-4 * factor.max(), rtol=0)
 
 
 def test_default_source_is_the_renderers_edge_texture():
     scene = _small_scene(diffraction=False, ray_shift=False, edge_angle_deg=-12.0)
     src = edge_source_image(scene)
-    ref = _box_filtered_source(scene, src, 64) * luminance_factor(scene, 0.9)
+    ref = _box_filtered_source(scene, src, 64) * _gain(scene, 0.9)
     img = render_midair_analytic(scene, 600.0, 0.2, 0.9)
     assert img.dtype == torch.float32
     np.testing.assert_allclose(img.double().numpy(), ref, atol=1e-4, rtol=0)
@@ -359,7 +365,8 @@ def test_default_source_is_the_renderers_edge_texture():
     [{}, {"effective_area": False}, {"eta": 1.6, "bs_reflectance": 0.3, "bs_transmittance": 0.6}],
 )
 def test_luminance_far_from_the_edge(changes):
-    """Bright and dark sides beyond the PSF's reach: level * R_bs T_bs mu A0 (1 - F0)²."""
+    """Bright and dark sides beyond the PSF's reach: level * R_bs T_bs mu A0 (1 - F0)², with
+    the area fraction and Fresnel term of each pixel's camera ray (within 0.2 % of A0, F0)."""
     scene = SceneConfig(**changes)
     a, c_mm, mu = 5000.0, 0.2, 0.8
     # oversample=1: far from the edge the sampling error is < 1e-5 (module docstring)
@@ -371,10 +378,12 @@ def test_luminance_far_from_the_edge(changes):
     th = math.radians(scene.edge_angle_deg)
     dist = xc[None, :] * math.cos(th) - yc[:, None] * math.sin(th)
     margin = psf_reach_mm(scene, a, c_mm) + scene.pixel_pitch_mm + scene.display_size_mm / 2048
-    bright, dark = img[dist > margin], img[dist < -margin]
+    gain = _gain(scene, mu)
+    np.testing.assert_allclose(gain / factor, 1.0, rtol=0, atol=2e-3)
+    bright, dark = (img / gain)[dist > margin], (img / gain)[dist < -margin]
     assert bright.size > 500 and dark.size > 500
-    np.testing.assert_allclose(bright / (scene.bright_level * factor), 1.0, rtol=0, atol=1e-3)
-    np.testing.assert_allclose(dark / (scene.dark_level * factor), 1.0, rtol=0, atol=1e-3)
+    np.testing.assert_allclose(bright / scene.bright_level, 1.0, rtol=0, atol=1e-3)
+    np.testing.assert_allclose(dark / scene.dark_level, 1.0, rtol=0, atol=1e-3)
 
 
 def test_matches_independent_monte_carlo():
