@@ -42,6 +42,7 @@ scene:               # airr.render.scene.SceneConfig: the shared scene (written 
   bs_transmittance: 0.5
   alpha: 0.1
   eta: 1.49
+  surface_reflection: true   # add the sheet's surface-reflection ghost to the mid-air images (real captures hold it)
 
 hydra:
   run:

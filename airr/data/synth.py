@@ -326,6 +326,12 @@ def _readme(
     )
     dists = sorted({d for d, _ in pairs})
     noise = settings["noise"]
+    if scene.stray_paths:
+        ghost = "in the stray-path renders"
+    elif scene.surface_reflection:
+        ghost = "added to every mid-air image (`surface_reflection: true`; `airr.render.stray.surface_ghost`)"
+    else:
+        ghost = "not added (`surface_reflection: false`)"
     return f"""# Synthetic AIRR dataset
 
 Rendered by `airr-synth` from the ground truth in `ground_truth.yaml` (the schema of the fit's
@@ -372,7 +378,8 @@ c_mm = {truth.c_mm:g} (corner size, mm).
   {scene.edge_angle_deg:g} deg, dark/bright levels {scene.dark_level:g}/{scene.bright_level:g};
 - the scene (`manifest.yaml`, `scene:`): retroreflector_distance_mm = {scene.retroreflector_distance_mm:g},
   camera_distance_mm = {scene.camera_distance_mm:g}, display_size_mm = {scene.display_size_mm:g},
-  full model (diffraction {scene.diffraction}, ray_shift {scene.ray_shift}, effective_area {scene.effective_area}).
+  full model (diffraction {scene.diffraction}, ray_shift {scene.ray_shift}, effective_area {scene.effective_area});
+  the sheet's surface-reflection ghost {ghost}.
 
 ## Fidelity and camera
 
@@ -430,6 +437,7 @@ def synthesize(
         DatasetError: the written dataset does not load (a bug; ``out`` is left untouched).
     """
     import airr  # the renderer (imported here: it sets up Mitsuba)
+    from airr.render.stray import GHOST_SEED_OFFSET, surface_ghost
 
     if not isinstance(truth, GroundTruth):
         raise SynthError(f"{_API}: truth must be a GroundTruth (see load_truth), got {type(truth).__name__}")
@@ -475,6 +483,10 @@ def synthesize(
         t = per_angle[a]
         sc = base.replace(floating_distance_mm=d, observation_angle_deg=a)
         img = airr.render_midair(sc, t.a, truth.c_mm, t.mu, spp=int(spp), seed=int(seed) * 1000 + index).numpy()
+        if sc.surface_reflection and not sc.stray_paths:
+            # the sheet's surface-reflection ghost is light in a real capture too (1.6 % of
+            # Eq. 8's ratio at 0 deg, L = 50 mm); the fit's Eq. 8 models it the same way
+            img = img + surface_ghost(sc, spp=int(spp), seed=int(seed) * 1000 + index + GHOST_SEED_OFFSET)
         entry = {"file": _midair_name(d, a), "kind": "midair", "floating_distance_mm": d, "observation_angle_deg": a}
         clean.append((entry["file"], entry, img))
         say(f"rendered {entry['file']} ({index + 1}/{len(angs) + len(pairs)})")

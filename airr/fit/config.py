@@ -72,6 +72,7 @@ class SceneOverrides:
     eta: Optional[float] = None  #: refractive index of the coating / prism
     lattice_azimuth_deg: Optional[float] = None  #: azimuth of the corner-cube lattice
     shift_table: Optional[str] = None  #: ray-shift table file (None here: the dataset's, i.e. bundled)
+    surface_reflection: Optional[bool] = None  #: the captures hold the surface ghost (Eq. 8 adds it)
 
     def changes(self) -> dict[str, Any]:
         """The fields that are set (not None): the changes to apply to the dataset's scene."""

@@ -982,10 +982,24 @@ def fit_angle(
 
 
 def rendered_ratio(problem: FitProblem, angle: float, a: Any, c_mm: Any, mu: Any, source_view: torch.Tensor) -> torch.Tensor:
-    """Luminance ratio of the fit's render over the capture's bright-side mask (Eq. 8)."""
+    """Luminance ratio of the fit's render over the capture's bright-side mask (Eq. 8).
+
+    With ``scene.surface_reflection`` (the default; captures hold the sheet's surface
+    ghost) and no stray paths in the render, the ghost's own ratio is added: a constant of
+    (a, c_mm, mu), 1.6 % of the ratio at 0 deg and L = 50 mm (airr.render.stray).
+    """
     target = problem.target(angle, problem.shortest_mm)
     img = _render(problem, angle, problem.shortest_mm, a, c_mm, mu)
-    return luminance_ratio(img.to(torch.float64), source_view, torch.from_numpy(target.mask))
+    mask = torch.from_numpy(target.mask)
+    ratio = luminance_ratio(img.to(torch.float64), source_view, mask)
+    scene = problem.scene_for(angle, problem.shortest_mm)
+    setting = problem.setting_for(angle, problem.shortest_mm)
+    stray = scene.stray_paths if setting is None else bool(getattr(setting, "stray_paths", scene.stray_paths))
+    if scene.surface_reflection and not stray:
+        from airr.render.stray import surface_ghost_ratio
+
+        ratio = ratio + surface_ghost_ratio(scene, source_view, target.mask)
+    return ratio
 
 
 def source_view(problem: FitProblem, angle: float, spp: int) -> torch.Tensor:

@@ -6,9 +6,10 @@ At 0 degrees the mid-air image is the source pattern S (image-plane coordinates,
 and scaled pixel by pixel by the renderer's retro weight R_bs T_bs mu A (1 - F)² along that
 pixel's camera rays (:func:`airr.reduced.gain.retro_gain_map`; within 0.2 % of the
 normal-incidence factor :func:`airr.reduced.otf.luminance_factor`, and the difference
-between the two was the largest systematic one between renderer and reduced model). The result covers the render's ROI: a square
-of ``image_size_mm`` centred on the image-plane origin, ``resolution``² pixels, row 0 at the
-top (+y), column 0 at the left (-x): the same layout as ``airr.render_midair``.
+between the two was the largest systematic one between renderer and reduced model). The
+result covers the render's ROI: a square of ``image_size_mm`` centred on the image-plane
+origin, ``resolution``² pixels, row 0 at the top (+y), column 0 at the left (-x): the same
+layout as ``airr.render_midair``.
 
 How it is computed (all of it a torch expression, so differentiable in a, c_mm, mu and the
 source texels):

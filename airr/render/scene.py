@@ -76,6 +76,9 @@ class SceneConfig:
     effective_area: bool = True  #: weight the retro term by the effective-area fraction
     angle_dependent_shift: bool = True  #: tables at the internal angle (off: normal incidence)
     stray_paths: bool = False  #: also trace surface reflection and the other BS branch
+    #: the captures hold the sheet's surface-reflection ghost: airr-synth adds it to the
+    #: mid-air images and the fit's Eq. 8 adds its ratio (airr.render.stray.surface_ghost_ratio)
+    surface_reflection: bool = True
     shift_table: str | None = None  #: ray-shift table file (None: the bundled one)
 
     def validate(self) -> "SceneConfig":

@@ -34,10 +34,80 @@ from airr.render.api import render_midair, render_source
 from airr.render.luminance import DEFAULT_MARGIN_MM, bright_mask, luminance_ratio
 from airr.render.scene import SceneConfig
 
-__all__ = ["GHOST_SEED_OFFSET", "StrayEffect", "stray_path_effect", "surface_reflection_effect"]
+__all__ = [
+    "GHOST_SEED_OFFSET",
+    "SURFACE_GHOST_SPP",
+    "StrayEffect",
+    "stray_path_effect",
+    "surface_ghost",
+    "surface_ghost_ratio",
+    "surface_reflection_effect",
+]
 
 #: The ghost renders use seed + this offset, so that they share no samples with I's.
 GHOST_SEED_OFFSET = 100_000
+#: Samples per pixel of the ghost render behind :func:`surface_ghost_ratio`: its ratio's
+#: standard error is then about 3e-4 of the image's ratio at 64² px (the ghost is a smooth
+#: veil; measured spread of 4 seeds at 1024 spp: 5e-6 on 2.1e-3, L = 50 mm).
+SURFACE_GHOST_SPP = 64
+
+
+def surface_ghost(scene: SceneConfig, *, spp: int, seed: int) -> np.ndarray:
+    """G, the sheet's surface-reflection ghost alone (the stray-path render at mu = 0).
+
+    f_R does not depend on (a, c_mm, mu), and at mu = 0 the sheet samples only its surface,
+    so this is the ghost that adds to the image-forming render I at any parameters.
+
+    Args:
+        scene: the scene (its ``stray_paths`` is ignored: G is always the stray render).
+        spp: samples per pixel (>= 1).
+        seed: Monte Carlo seed (>= 0); pass seed + :data:`GHOST_SEED_OFFSET` to keep it apart
+            from an image-forming render's samples.
+
+    Returns:
+        (resolution, resolution) float64 image, the layout and units of ``render_midair``.
+    """
+    return render_midair(scene.replace(stray_paths=True), 600.0, 0.2, 0.0, spp=spp, seed=seed).numpy().astype(
+        np.float64
+    )
+
+
+_GHOST_RATIOS: dict[tuple, float] = {}
+
+
+def surface_ghost_ratio(
+    scene: SceneConfig,
+    source_view: np.ndarray,
+    mask: np.ndarray,
+    *,
+    spp: int = SURFACE_GHOST_SPP,
+    seed: int = GHOST_SEED_OFFSET,
+) -> float:
+    """The surface ghost's share of Eq. 8: mean(G[mask]) / mean(source_view[mask]).
+
+    The luminance ratio is linear in the image, so a capture's ratio is the image-forming
+    ratio plus this. Measured (64² px, d_rr = 400 mm, the bundled truth, bright region 2 mm
+    from the edge): 1.61 % of the ratio at 0 deg and L = 50 mm, 0.93 % at 250 mm, 0.16 % at
+    10 deg, 0.02 % at 20 deg, 0.05 % at 40 deg. It is a broad veil (its bright side only
+    1.2x its dark side at 0 deg), so it does not cancel in a bright-side ratio.
+    Cached per (scene, view, mask, spp, seed): the fit asks for it at every step of stage 3.
+
+    Args:
+        scene: the scene of the capture (angle, distance, grid).
+        source_view: (H, W) direct view of the source on the same grid (Eq. 8's denominator).
+        mask: (H, W) bool bright region (:func:`airr.render.bright_mask`).
+        spp, seed: of the ghost render.
+
+    Returns:
+        The ghost's luminance ratio (float, >= 0).
+    """
+    src = np.asarray(source_view.detach().cpu().numpy() if hasattr(source_view, "detach") else source_view, np.float64)
+    m = np.asarray(mask.detach().cpu().numpy() if hasattr(mask, "detach") else mask, bool)
+    key = (scene.replace(stray_paths=False).key(), hash(src.tobytes()), hash(m.tobytes()), int(spp), int(seed))
+    if key not in _GHOST_RATIOS:
+        ghost = surface_ghost(scene, spp=int(spp), seed=int(seed))
+        _GHOST_RATIOS[key] = float(luminance_ratio(ghost, src, m))
+    return _GHOST_RATIOS[key]
 
 
 @dataclass

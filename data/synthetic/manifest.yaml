@@ -21,6 +21,7 @@ scene:
   effective_area: true
   angle_dependent_shift: true
   stray_paths: false
+  surface_reflection: false  # rendered before airr-synth added the surface ghost (python -m airr.synth overwrite=true adds it)
 images:
 - file: source_a00.png
   kind: source

@@ -21,6 +21,7 @@ from airr.data.synth import (
     synthesize,
 )
 from airr.render.scene import SceneConfig
+from airr.render.stray import surface_ghost
 
 TRUTH = GroundTruth.from_mapping(
     {
@@ -67,7 +68,8 @@ def test_tiny_dataset_loads_and_round_trips(tiny_dataset):
 
 def test_decoded_images_keep_luminance_units_and_mu(tiny_dataset):
     """Decoding undoes the exposure: the source's bright side reads bright_level, and the
-    luminance ratio over a noise-free mu=1 render of the same view gives the truth's mu.
+    luminance ratio less the surface ghost's, over a noise-free mu=1 render of the same view,
+    gives the truth's mu.
 
     Tolerances: the bright-side means average 256 pixels with ~0.7% (source) or ~1.7%
     (mid-air) shot noise each, plus Monte Carlo noise at 8 spp; 1.5% on mu is ~5 sigma.
@@ -79,10 +81,25 @@ def test_decoded_images_keep_luminance_units_and_mu(tiny_dataset):
         t = TRUTH.at(cap.observation_angle_deg)
         ratio = _bright_mean(cap.image) / _bright_mean(ds.source_for(cap).image)
         scene = ds.scene_for(cap)
-        unit = _bright_mean(airr.render_midair(scene, t.a, TRUTH.c_mm, 1.0, spp=32, seed=99)) / _bright_mean(
-            airr.render_source(scene, spp=8, seed=99)
-        )
-        assert ratio / unit == pytest.approx(t.mu, rel=0.015), cap
+        view = _bright_mean(airr.render_source(scene, spp=8, seed=99))
+        unit = _bright_mean(airr.render_midair(scene, t.a, TRUTH.c_mm, 1.0, spp=32, seed=99)) / view
+        ghost = _bright_mean(surface_ghost(scene, spp=32, seed=98)) / view
+        assert (ratio - ghost) / unit == pytest.approx(t.mu, rel=0.015), cap
+
+
+def test_mid_air_captures_hold_the_surface_ghost(tmp_path):
+    """surface_reflection (default true) adds the sheet's surface-reflection ghost to every
+    mid-air image: at 0 deg, L = 50 mm it is 1.6 % of the luminance ratio (measured), the
+    difference between the two datasets here (noise off, the same seeds; tolerance: the
+    ghost's Monte Carlo noise at 8 spp over 256 pixels, ~0.1 % of the ratio, x3)."""
+    quiet = {"shot_noise": False, "read_noise_e": 0.0}
+    scene_off = TINY.replace(surface_reflection=False)
+    on = synthesize(TRUTH, TINY, [50], [0], tmp_path / "on", noise=quiet, **FAST)
+    off = synthesize(TRUTH, scene_off, [50], [0], tmp_path / "off", noise=quiet, **FAST)
+    assert on.scene.surface_reflection and not off.scene.surface_reflection  # in the manifest
+    assert "surface-reflection ghost added" in (on.root / "README.md").read_text()
+    r_on, r_off = (_bright_mean(d.midair()[0].image) / _bright_mean(d.sources()[0].image) for d in (on, off))
+    assert r_on / r_off - 1.0 == pytest.approx(0.016, abs=0.003)
 
 
 def test_noise_model_shot_and_quantisation(tmp_path):

@@ -1,8 +1,10 @@
 """The reduced model is the renderer's independent check at 0 degrees: image by image, within
 the renders' own Monte Carlo noise; and it is shown failing where it must (oblique views).
 
-Cost (2-core CPU, measured): the three parity cases render 100 M samples each (12 seeds of
-2048 spp at 64², of 512 at 128²), about 25-35 s a case; the oblique test about 5 s.
+Cost: the three parity cases render 63 M samples each (12 seeds of 1280 spp at 64², of 320
+at 128²); the renderer does about 4 M samples/s on 2 idle cores, so about 16 s a case and
+under a minute for the file (measured on the shared 2-core machine at load 14: 4.3 min for
+100 M samples a case).
 """
 from __future__ import annotations
 
@@ -20,7 +22,6 @@ from airr.reduced.otf import luminance_factor
 from airr.reduced.parity import parity_statistics
 
 A, C_MM, MU = 600.0, 0.3, 0.8
-N_SEEDS = 12
 #: The fit's scene (airr.fit.stages.build_problem on the bundled data: 64 px of 0.2 mm,
 #: d_rr = 400 mm, the 4096-texel source) and airr-synth's (conf/synth.yaml: 128 px).
 FIT = dict(
@@ -28,15 +29,20 @@ FIT = dict(
     source_texture_resolution=4096,
 )
 SYNTH = dict(FIT, resolution=128)
-#: (id, scene fields, a, c_mm, mu, spp). c a / (pi R) = 0.18 is the weak-shift regime where a
+#: (id, scene fields, a, c_mm, mu, seeds, spp, bin): airr-synth's 128² renders are compared
+#: binned 2 x 2 to the fit's grid, as the fit bins its captures (airr.fit.stages.bin_image). c a / (pi R) = 0.18 is the weak-shift regime where a
 #: small image mismatch moves a fitted c far; 0.2 mm is the fit's default source blur.
 CASES = [
-    ("fit-a1400-c0.5", FIT, 1400.0, 0.5, 0.85, 2048),
-    ("fit-weak-a1400-c0.18-blur0.2", dict(FIT, edge_blur_mm=0.2), 1400.0, 0.18, 0.85, 2048),
-    ("synth-a1400-c0.5", SYNTH, 1400.0, 0.5, 0.85, 512),
+    ("fit-a1400-c0.5", FIT, 1400.0, 0.5, 0.85, 12, 1280, 1),
+    ("fit-weak-a1400-c0.18-blur0.2", dict(FIT, edge_blur_mm=0.2), 1400.0, 0.18, 0.85, 12, 1280, 1),
+    ("synth-a1400-c0.5", SYNTH, 1400.0, 0.5, 0.85, 12, 320, 2),
 ]
-#: Bounds. chi2/dof: its expectation nu / (nu - 2) (se from 12 seeds: t statistics) within 4
-#: standard deviations; edge bins and bright plateau within 4 standard errors (about 20
+#: Bounds. chi2/dof: its expectation nu / (nu - 2) (se from the seeds: t statistics) within 4
+#: standard deviations. That expectation assumes normal per-seed pixel means; with few
+#: samples per pixel the sinc² tails make them skewed and the chi2 high without any model
+#: error (measured at 128², unbinned: z +4.9 at 12 x 320 spp, +4.3 at 8 x 640, +1.0 at
+#: 12 x 512, +1.2 at 16 x 2048: not growing with the samples, so not a systematic), hence
+#: >= 1280 samples a seed per compared pixel; edge bins and bright plateau within 4 standard errors (about 20
 #: bins: a 4-sigma outlier by chance has odds ~1e-3). MTF: 0.003 for f <= 1 lp/mm (measured:
 #: 0.0007-0.0017 at 16 x 2048 spp, 64 px; the normal-incidence gain adds 0.0005).
 MAX_Z = 4.0
@@ -45,13 +51,16 @@ MTF_TOL = 0.003
 
 @functools.lru_cache(maxsize=None)
 def _case(case_id: str):
-    _, fields, a, c, mu, spp = next(x for x in CASES if x[0] == case_id)
+    _, fields, a, c, mu, n_seeds, spp, b = next(x for x in CASES if x[0] == case_id)
     scene = airr.SceneConfig(**fields)
     renders = np.stack(
-        [airr.render_midair(scene, a, c, mu, spp=spp, seed=1000 + k).numpy().astype(np.float64) for k in range(N_SEEDS)]
+        [airr.render_midair(scene, a, c, mu, spp=spp, seed=1000 + k).numpy().astype(np.float64) for k in range(n_seeds)]
     )
     model = render_midair_analytic(scene, torch.tensor(a, dtype=torch.float64), c, mu).numpy()
-    return scene, renders, model, mu
+    n = scene.resolution // b
+    renders = renders.reshape(n_seeds, n, b, n, b).mean(axis=(2, 4))
+    model = model.reshape(n, b, n, b).mean(axis=(1, 3))
+    return scene.replace(resolution=n), renders, model, mu
 
 
 @pytest.mark.slow
@@ -62,7 +71,8 @@ def test_reduced_model_matches_averaged_renders_within_their_noise(case_id):
     msg = f"{case_id}: {r.summary()}"
     assert abs(r.chi2_z) < MAX_Z, msg
     assert r.edge_z < MAX_Z, msg  # no systematic edge-column residual
-    assert r.edge_residual < 1e-3, msg
+    # and no gross one where the bins are noisy (0.1 mm bins at 128 px: 1.1e-3 measured at 6 k spp)
+    assert r.edge_residual < 3e-3, msg
     assert abs(r.gain_difference) < MAX_Z * r.gain_se, msg
     assert r.mtf_max_difference < MTF_TOL, msg
 

@@ -48,3 +48,27 @@ def test_bad_arguments():
         stray_path_effect(SCENE, A, C_MM, MU, seeds=range(3))
     with pytest.raises(ValueError, match=r"term_spp=0 must be an integer >= 1"):
         surface_reflection_effect(SCENE, A, C_MM, MU, term_spp=0)
+
+
+@pytest.mark.slow
+def test_surface_ghost_is_part_of_eq8_at_0_degrees_only():
+    """The ghost's share of the luminance ratio (bright region 2 mm from the edge), measured
+    at 64² px with 4 x 1024 spp: 1.61 % at 0 deg, 0.022 % at 20 deg, 0.055 % at 40 deg
+    (L = 50 mm, d_rr = 400 mm). Here 32² px at 256 spp: the ratio's noise is ~0.5 % of the
+    ghost's, so the bounds are the physics' (0 deg: a veil that does not cancel; oblique: the
+    specular ray misses the display), not the noise's."""
+    from airr.render.luminance import bright_mask, luminance_ratio
+    from airr.render.stray import surface_ghost_ratio
+
+    shares = {}
+    for angle, (a, mu) in {0.0: (1400.0, 0.85), 20.0: (1280.0, 0.81), 40.0: (1000.0, 0.70)}.items():
+        scene = airr.SceneConfig(floating_distance_mm=50.0, retroreflector_distance_mm=400.0, resolution=32,
+                                 observation_angle_deg=angle)
+        src = airr.render_source(scene, spp=16).numpy()
+        mask = bright_mask(src, scene.pixel_pitch_mm)
+        image = luminance_ratio(airr.render_midair(scene, a, 0.5, mu, spp=64).numpy(), src, mask)
+        ghost = surface_ghost_ratio(scene, src, mask, spp=256)
+        assert surface_ghost_ratio(scene, src, mask, spp=256) == ghost  # cached
+        shares[angle] = ghost / (image + ghost)
+    assert 0.013 < shares[0.0] < 0.019, shares
+    assert shares[20.0] < 0.001 and shares[40.0] < 0.001, shares
