@@ -5,7 +5,8 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from airr.fit.app import CONF_DIR, _load_data
-from airr.fit.stages import build_problem, fit_reflectance
+from airr.fit.stages import build_problem, fit_reflectance, source_view
+from airr.render.stray import surface_ghost_ratio
 from tests.fit.conftest import needs_mtf
 
 pytestmark = needs_mtf
@@ -24,14 +25,24 @@ def _compose(overrides):
 def test_stage3_models_the_ghost_the_captures_hold():
     """The captures hold the ghost (surface_reflection, the default) and so does the fit's
     Eq. 8: mu comes back at the truth. A fit that leaves it out (scene.surface_reflection=
-    false) on the same captures reads the ghost's 1.6 % of the ratio as mu: +0.013."""
+    false) on the same captures reads the ghost's ratio g as mu: + g / (d ratio / d mu), 0.033
+    here (d_rr = 150 mm, the smoke scene's: a shorter sheet distance concentrates the veil;
+    0.013 at the bundled d_rr = 400 mm)."""
     cfg = _compose(SMOKE)
     data = _load_data(cfg)
     assert data.scene.surface_reflection
-    mu = fit_reflectance(build_problem(data, cfg), cfg, 0.0, 1200.0, 0.5, 0.5).params["mu"]
+    problem = build_problem(data, cfg)
+    fit = fit_reflectance(problem, cfg, 0.0, 1200.0, 0.5, 0.5)
+    mu = fit.params["mu"]
     assert mu == pytest.approx(0.8, abs=0.004)
+    ghost = surface_ghost_ratio(
+        problem.scene_for(0.0, problem.shortest_mm), source_view(problem, 0.0, int(cfg.render.source_spp)),
+        problem.target(0.0, problem.shortest_mm).mask,
+    )  # the value stage 3 added (cached)
+    slope = (fit.components["ratio_rendered"] - ghost) / mu
     cfg_off = _compose(SMOKE + ["scene.surface_reflection=false"])
     problem_off = build_problem(data, cfg_off)
     assert not problem_off.scene.surface_reflection
     mu_off = fit_reflectance(problem_off, cfg_off, 0.0, 1200.0, 0.5, 0.5).params["mu"]
-    assert 0.009 < mu_off - mu < 0.018, (mu, mu_off)
+    assert ghost / slope > 0.01
+    assert mu_off - mu == pytest.approx(ghost / slope, abs=0.002), (mu, mu_off, ghost, slope)
