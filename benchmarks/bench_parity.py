@@ -7,7 +7,7 @@ Run from the repository root:
 
 For each case (the fit's scene: 64 px over 12.8 mm, d_rr = 400 mm, L = 50 mm; airr-synth's:
 the same at 128 px and L = 50 / 250 mm) it prints the statistics of
-:func:`airr.reduced.parity.parity_statistics` for the reduced model as it is ("per-pixel
+:func:`airr.render.parity.parity_statistics` for the reduced model as it is ("per-pixel
 gain") and with the normal-incidence factor R_bs T_bs mu (2/3) (1 - F0)² in place of the
 per-pixel gain ("A0 = 2/3", the model before the gain map), on the same renders. Nothing is
 asserted (tests/reduced/test_against_renderer.py does that).
@@ -23,9 +23,9 @@ import torch
 from airr.reduced import render_midair_analytic
 from airr.reduced.gain import retro_gain_map
 from airr.reduced.otf import luminance_factor
-from airr.reduced.parity import parity_statistics
+from airr.render.parity import parity_statistics
 from airr.render.api import render_midair
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 FIT = dict(retroreflector_distance_mm=400.0, image_size_mm=12.8, resolution=64, source_texture_resolution=4096)
 SYNTH = dict(FIT, resolution=128)

@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 from airr.reduced._common import check_scene, check_unit_interval
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 #: Sub-pixel positions per pixel side at which the weight is averaged.
 GAIN_SUBSAMPLES = 4

@@ -20,8 +20,8 @@ from airr.data.synth import (
     load_truth,
     synthesize,
 )
-from airr.render.scene import SceneConfig
 from airr.render.stray import surface_ghost
+from airr.scene import SceneConfig
 
 TRUTH = GroundTruth.from_mapping(
     {

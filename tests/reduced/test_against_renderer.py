@@ -19,7 +19,7 @@ from airr.mtf import mtf_difference, slanted_edge_mtf
 from airr.reduced import render_midair_analytic
 from airr.reduced.gain import retro_gain_map
 from airr.reduced.otf import luminance_factor
-from airr.reduced.parity import parity_statistics
+from airr.render.parity import parity_statistics
 
 A, C_MM, MU = 600.0, 0.3, 0.8
 #: The fit's scene (airr.fit.stages.build_problem on the bundled data: 64 px of 0.2 mm,
@@ -90,7 +90,7 @@ def test_the_parity_check_sees_the_normal_incidence_gain():
 
 def test_parity_statistics_refuses_too_few_seeds():
     scene = airr.SceneConfig(resolution=16)
-    with pytest.raises(ValueError, match=r"airr.reduced.parity_statistics\(\): renders of shape \(3, 16, 16\)"):
+    with pytest.raises(ValueError, match=r"airr.render.parity.parity_statistics\(\): renders of shape \(3, 16, 16\)"):
         parity_statistics(np.ones((3, 16, 16)), np.ones((16, 16)), scene)
 
 

@@ -10,7 +10,7 @@ import torch
 from airr.optics.ray_shift_table import RayShiftTable
 from airr.reduced.gain import fresnel_unpolarized, retro_gain_map
 from airr.reduced.otf import luminance_factor
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 F64 = torch.float64
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from airr.render.scene import SceneConfig
+from airr.scene import SceneConfig
 
 __all__ = ["ParityResult", "renderer_parity", "parity_statistics"]
 
@@ -96,7 +96,7 @@ def parity_statistics(
     """
     from airr.mtf import mtf_difference, slanted_edge_mtf
 
-    api = "airr.reduced.parity_statistics()"
+    api = "airr.render.parity.parity_statistics()"
     r = np.asarray(renders, dtype=np.float64)
     m = np.asarray(model, dtype=np.float64)
     if r.ndim != 3 or r.shape[0] < 5 or r.shape[1:] != m.shape:
@@ -182,7 +182,7 @@ def renderer_parity(
     from airr.reduced.analytic import render_midair_analytic
     from airr.render.api import render_midair
 
-    api = "airr.reduced.renderer_parity()"
+    api = "airr.render.parity.renderer_parity()"
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 5:
         raise ValueError(f"{api}: n_seeds={n_seeds!r} out of range; allowed: an integer >= 5.")
     if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
