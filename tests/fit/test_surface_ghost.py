@@ -7,9 +7,6 @@ from hydra import compose, initialize_config_dir
 from airr.fit.app import CONF_DIR, _load_data
 from airr.fit.stages import build_problem, fit_reflectance, source_view
 from airr.render.stray import surface_ghost_ratio
-from tests.fit.conftest import needs_mtf
-
-pytestmark = needs_mtf
 
 #: The smoke experiment's inline dataset (32 px; c 0.5 mm, a 1200 and mu 0.8 at 0 deg) at
 #: enough samples that the ratio's noise (~0.1 %) is far below the ghost's share (1.6 %).
