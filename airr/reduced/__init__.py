@@ -3,7 +3,7 @@
 The cheap, differentiable model of docs/design-notes.md, section 4 and the renderer's independent check
 at 0 degrees: the mid-air image is the source convolved with one PSF (sinc² diffraction in
 six lattice frames, ray shift over the normal-incidence hexagon), box-filtered over pixels
-and scaled by the luminance factor. Conventions are written once, in
+and scaled pixel by pixel by the renderer's retro weight (:mod:`airr.reduced.gain`). Conventions are written once, in
 :mod:`airr.reduced.otf`; the image pipeline and its sampling in :mod:`airr.reduced.analytic`.
 """
 from __future__ import annotations
@@ -14,6 +14,7 @@ from airr.reduced.analytic import (
     psf_reach_mm,
     render_midair_analytic,
 )
+from airr.reduced.gain import retro_gain_map
 from airr.reduced.otf import (
     MAX_SHIFT,
     MEAN_SHIFT,
@@ -48,6 +49,7 @@ __all__ = [
     "pixel_transfer",
     "psf_reach_mm",
     "render_midair_analytic",
+    "retro_gain_map",
     "shift_distribution_normal_incidence",
     "shift_transfer",
 ]
