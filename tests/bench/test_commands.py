@@ -9,7 +9,7 @@ import pytest
 
 #: Every single benchmark command; all of them live in airr.bench.
 COMMANDS = ["corner_cube", "default_fit", "display_edge", "jpeg_chain", "mtf_accuracy", "mtf_speed", "mtf_stability",
-            "mtf_stray_paths", "real_captures", "reduced_model", "render_speed"]
+            "mtf_stray_paths", "parity", "parity_fit", "real_captures", "reduced_model", "render_speed"]
 
 
 @pytest.mark.parametrize("name", COMMANDS)

@@ -1,0 +1,45 @@
+"""Stage 3 (Eq. 8) and the captures agree on the sheet's surface-reflection ghost."""
+from __future__ import annotations
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from airr.fit.app import CONF_DIR, _load_data
+from airr.fit.stages import build_problem, fit_reflectance, source_view
+from airr.render.stray import surface_ghost_ratio
+
+#: The smoke experiment's inline dataset (32 px; c 0.5 mm, a 1200 and mu 0.8 at 0 deg) at
+#: enough samples that the ratio's noise (~0.1 %) is far below the ghost's share (1.6 %).
+SMOKE = ["experiment=smoke", "data.inline.spp=256", "render.spp=64", "render.source_spp=64", "progress=false"]
+
+
+def _compose(overrides):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="fit", overrides=list(overrides))
+
+
+@pytest.mark.slow
+def test_stage3_models_the_ghost_the_captures_hold():
+    """The captures hold the ghost (surface_reflection, the default) and so does the fit's
+    Eq. 8: mu comes back at the truth. A fit that leaves it out (scene.surface_reflection=
+    false) on the same captures reads the ghost's ratio g as mu: + g / (d ratio / d mu), 0.033
+    here (d_rr = 150 mm, the smoke scene's: a shorter sheet distance concentrates the veil;
+    0.013 at the bundled d_rr = 400 mm)."""
+    cfg = _compose(SMOKE)
+    data = _load_data(cfg)
+    assert data.scene.surface_reflection
+    problem = build_problem(data, cfg)
+    fit = fit_reflectance(problem, cfg, 0.0, 1200.0, 0.5, 0.5)
+    mu = fit.params["mu"]
+    assert mu == pytest.approx(0.8, abs=0.004)
+    ghost = surface_ghost_ratio(
+        problem.scene_for(0.0, problem.shortest_mm), source_view(problem, 0.0, int(cfg.render.source_spp)),
+        problem.target(0.0, problem.shortest_mm).mask,
+    )  # the value stage 3 added (cached)
+    slope = (fit.components["ratio_rendered"] - ghost) / mu
+    cfg_off = _compose(SMOKE + ["scene.surface_reflection=false"])
+    problem_off = build_problem(data, cfg_off)
+    assert not problem_off.scene.surface_reflection
+    mu_off = fit_reflectance(problem_off, cfg_off, 0.0, 1200.0, 0.5, 0.5).params["mu"]
+    assert ghost / slope > 0.01
+    assert mu_off - mu == pytest.approx(ghost / slope, abs=0.002), (mu, mu_off, ghost, slope)
