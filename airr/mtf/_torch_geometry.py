@@ -197,41 +197,37 @@ def _take(a: torch.Tensor, i: torch.Tensor) -> torch.Tensor:
     return torch.gather(a, -1, i)
 
 
-_TRANSFER_CACHE: dict[tuple, torch.Tensor] = {}
+_SMOOTHING_CACHE: dict[tuple, tuple[torch.Tensor, torch.Tensor]] = {}
 
 
-def _fft_size(n: int) -> int:
-    """The least ``m >= n`` with no prime factor above 7 (fast FFT lengths: a factor 19 cost 10x)."""
-    m = n
-    while True:
-        k = m
-        for p in (2, 3, 5, 7):
-            while k % p == 0:
-                k //= p
-        if k == 1:
-            return m
-        m += 1
+def _smoothing_matrices(h: int, w: int, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(h, h)`` and ``(w, w - 2)`` float32 matrices of the coarse smoothing and row derivative.
 
-
-def _smoothed_derivative_transfer(ny: int, nx: int, device: torch.device) -> torch.Tensor:
-    """``(ny, nx // 2 + 1)`` transfer of the coarse smoothing and the central row difference.
-
-    kornia's 13-tap Gaussian kernel (sigma 1.5 px: the kernel OpenCV builds for the exact fit),
-    centred (circularly) on sample 0, along both axes, times ``i sin(2 pi k / nx)``, the
-    transfer of ``(s[j + 1] - s[j - 1]) / 2``.
+    kornia's 13-tap Gaussian kernel (sigma 1.5 px: the kernel OpenCV builds for the exact fit)
+    with the replicate border folded in: ``(Sy @ x)[i] = sum_k g[k] x[clamp(i + k - 6)]`` down
+    the columns; ``Sx`` does the same along the rows and then the central difference
+    ``(s[j + 1] - s[j - 1]) / 2`` of columns ``1 .. w - 2``. Built in float64, cached per shape.
     """
-    key = (ny, nx, str(device))
-    hit = _TRANSFER_CACHE.get(key)
+    key = (h, w, str(device))
+    hit = _SMOOTHING_CACHE.get(key)
     if hit is None:
         g = kornia.filters.get_gaussian_kernel1d(_COARSE_KSIZE, torch.tensor([[_COARSE_SIGMA_PX]], dtype=_F64))[0]
         r = _COARSE_KSIZE // 2
-        gy = torch.roll(F.pad(g, (0, ny - g.numel())), -r)
-        gx = torch.roll(F.pad(g, (0, nx - g.numel())), -r)
-        tx = torch.fft.rfft(gx) * (1j * torch.sin(2.0 * math.pi * torch.arange(nx // 2 + 1, dtype=_F64) / nx))
-        hit = (torch.fft.fft(gy)[:, None] * tx[None, :]).to(device=device, dtype=torch.complex64)
-        if len(_TRANSFER_CACHE) >= 8:
-            _TRANSFER_CACHE.pop(next(iter(_TRANSFER_CACHE)))
-        _TRANSFER_CACHE[key] = hit
+
+        def blur(n: int) -> torch.Tensor:  # (n, n): output i from inputs clamp(i + k - r)
+            m = torch.zeros(n, n, dtype=_F64)
+            rows = torch.arange(n)
+            for k in range(_COARSE_KSIZE):
+                m.index_put_((rows, (rows + k - r).clamp(0, n - 1)), g[k].expand(n), accumulate=True)
+            return m
+
+        sy = blur(h)
+        bx = blur(w)
+        sx = 0.5 * (bx[2:] - bx[:-2]).T  # (w, w - 2): input column -> derivative at columns 1 .. w - 2
+        hit = (sy.to(device=device, dtype=torch.float32), sx.contiguous().to(device=device, dtype=torch.float32))
+        if len(_SMOOTHING_CACHE) >= 8:
+            _SMOOTHING_CACHE.pop(next(iter(_SMOOTHING_CACHE)))
+        _SMOOTHING_CACHE[key] = hit
     return hit
 
 
@@ -239,47 +235,49 @@ def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor) -> torch.Tenso
     """``(B, h, w - 2)`` row derivative (columns 1 .. w - 2) of ``sign`` times the image smoothed as the exact fit does.
 
     The exact fit blurs with OpenCV's Gaussian (sigma 1.5 px, 13 taps, replicate border) and
-    takes the central difference. Here the same kernel (kornia's) and the difference are one
-    product in the Fourier domain of the replicate-padded image: exact linear convolution,
-    because the padding (at least 6 px a side) covers the kernel's reach and the difference's.
-    A convolution of one channel (kornia's ``gaussian_blur2d``) gives the same values but took
-    5-15x longer on this project's 2-core CPU for a 16 x 128 x 128 batch (measured). The
-    coarse edge only centres the centroid passes, which contract its error about 20-fold
-    each, so float32 suffices.
+    takes the central difference. Here the same kernel (kornia's) with the border and the
+    difference folded into two banded matrices (:func:`_smoothing_matrices`): ``Sy @ x @ Sx``,
+    two float32 products per item. A convolution of one channel (kornia's ``gaussian_blur2d``)
+    gives the same values but took 5-15x longer on this project's 2-core CPU for a
+    16 x 128 x 128 batch, and a product in the Fourier domain of the padded batch (rfft2,
+    irfft2) took about twice as long as the matrices (measured). The coarse edge only centres
+    the centroid passes, which contract its error about 20-fold each, so float32 suffices.
     """
     b, h, w = img.shape
-    r = _COARSE_KSIZE // 2
-    ny, nx = _fft_size(h + 2 * r), _fft_size(w + 2 * r)
+    sy, sx = _smoothing_matrices(h, w, img.device)
     x = img.to(torch.float32).mul_(sign.to(torch.float32)[:, None, None])
-    x = F.pad(x[:, None], (r, nx - w - r, r, ny - h - r), mode="replicate")[:, 0]
-    spec = torch.fft.rfft2(x)
-    sd = torch.fft.irfft2(spec.mul_(_smoothed_derivative_transfer(ny, nx, img.device)), s=(ny, nx))
-    return sd[:, r: r + h, r + 1: r + w - 1]
+    return torch.matmul(sy, (x.view(b * h, w) @ sx).view(b, h, w - 2))
 
 
 def _robust_polyfit(v: torch.Tensor, x: torch.Tensor, w: torch.Tensor, floor_px: float, passes: int) -> torch.Tensor:
     """Batched :func:`airr.mtf.geometry._robust_polyfit`: ``(B, p)`` coefficients.
 
-    ``v`` is the ``(h, p)`` Vandermonde matrix, ``x`` and ``w`` ``(B, h)``.
+    ``v`` is the ``(h, p)`` Vandermonde matrix, ``x`` and ``w`` ``(B, h)`` (``w >= 0``). Every
+    tensor here is small, so the cost is the number of torch calls: the normal equations are
+    two plain products (a batched ``(B, p, h) @ (h, p)`` cost 5x), one batched solve per pass
+    and a singular system is checked once, after the last pass.
     """
     p = v.shape[1]
+    vv = (v[:, :, None] * v[:, None, :]).view(v.shape[0], p * p)  # (h, p^2): the normal matrix per unit weight
+    vt = v.T
     pos = w > 0
-    keep = pos
-    coef = torch.zeros(x.shape[0], p, dtype=_F64, device=x.device)
+    wk = w  # the first pass keeps every positive weight: w * pos is w
+    bad = None
     for it in range(passes + 1):
-        keep = torch.where((keep.sum(1) < p + 1)[:, None], pos, keep)
-        vw = v[None] * (w * keep)[:, :, None]  # (B, h, p)
-        a = vw.transpose(1, 2) @ v
-        rhs = (vw.transpose(1, 2) @ x[:, :, None])[..., 0]
-        coef, info = torch.linalg.solve_ex(a, rhs)
-        if bool((info != 0).any()):
-            raise ValueError("no edge found: the per-row edge locations carry no weight (is the ROI uniform?)")
+        coef, info = torch.linalg.solve_ex((wk @ vv).view(-1, p, p), (wk * x) @ v)
+        bad = info if bad is None else bad.bitwise_or_(info)
         if it == passes:
             break
-        res = (x - coef @ v.T).abs()
+        res = (x - coef @ vt).abs_()
+        keep = pos if it == 0 else keep
         srt = torch.sort(torch.where(keep, res, torch.inf), dim=1).values
-        mad = 1.4826 * _take(srt, (keep.sum(1) // 2)[:, None])[:, 0]  # the upper median, as np.partition
-        keep = pos & (res <= torch.clamp(4.0 * mad, min=floor_px)[:, None])
+        mad = srt.gather(1, keep.sum(1, keepdim=True) // 2)  # the upper median, as np.partition
+        keep = (res <= mad.mul_(4.0 * 1.4826).clamp_(min=floor_px)).logical_and_(pos)
+        few = keep.sum(1, keepdim=True) < p + 1  # too few left: keep every positive weight
+        keep = torch.where(few, pos, keep)
+        wk = w * keep
+    if bool(bad.any()):
+        raise ValueError("no edge found: the per-row edge locations carry no weight (is the ROI uniform?)")
     return coef
 
 
@@ -307,6 +305,36 @@ def _row_lines(coef: torch.Tensor, polarity: torch.Tensor, t: torch.Tensor,
     return a, -a * _polyval(coef, t)
 
 
+_ARANGE_CACHE: dict[tuple, torch.Tensor] = {}
+
+
+def _columns(w: int, device: torch.device) -> torch.Tensor:
+    """``(w,)`` float64 column numbers ``0 .. w - 1`` (cached per length and device)."""
+    key = ("cols", w, str(device))
+    hit = _ARANGE_CACHE.get(key)
+    if hit is None:
+        if len(_ARANGE_CACHE) >= 32:
+            _ARANGE_CACHE.pop(next(iter(_ARANGE_CACHE)))
+        hit = _ARANGE_CACHE[key] = torch.arange(w, dtype=_F64, device=device)
+    return hit
+
+
+def _moments(n: int, device: torch.device) -> torch.Tensor:
+    """``(n, 2)`` float64 columns ``1`` and ``k = 0 .. n - 1`` (cached)."""
+    key = ("moments", n, str(device))
+    hit = _ARANGE_CACHE.get(key)
+    if hit is None:
+        if len(_ARANGE_CACHE) >= 32:
+            _ARANGE_CACHE.pop(next(iter(_ARANGE_CACHE)))
+        hit = _ARANGE_CACHE[key] = torch.stack([torch.ones(n, dtype=_F64), torch.arange(n, dtype=_F64)], 1).to(device)
+    return hit
+
+
+def _item_offsets(bsz: int, n: int, device: torch.device) -> torch.Tensor:
+    """``(B, 1)`` float64 ``b * n``: each item's first flat bin."""
+    return (_columns(bsz, device) * n)[:, None]
+
+
 @dataclass
 class _Bins:
     """Per-item bins of the pixels' normal distances (local bin numbers, padded to ``n``)."""
@@ -314,7 +342,8 @@ class _Bins:
     origin: torch.Tensor  # (B,) lower boundary of bin 0, px
     n_b: torch.Tensor  # (B,) bins of each item
     n: int  # the padded length (the widest item's)
-    y: torch.Tensor  # (B, h*w) distance from the origin in bins
+    y_flat: torch.Tensor  # (B, h*w) distance from the origin in bins, plus base
+    base: torch.Tensor  # (B, 1) float64 b * n, each item's first flat bin
     flat: torch.Tensor  # (B*h*w,) int32: b * n + bin
     counts: torch.Tensor  # (B, n) float64
     sums: torch.Tensor  # (B, n) sum of the values in each bin
@@ -330,16 +359,25 @@ def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor,
     dev = a.device
     ends = torch.minimum(b, a * (w - 1) + b)  # d is least at the first or the last column
     origin = torch.floor(ends.amin(1) / bin_px) * bin_px
-    basis = torch.stack([torch.arange(w, dtype=_F64, device=dev), torch.ones(w, dtype=_F64, device=dev)])
-    y = (torch.stack([a / bin_px, (b - origin[:, None]) / bin_px], dim=2) @ basis).reshape(bsz, -1)
-    n_b = y.amax(1).to(torch.int64) + 1
-    n = int(n_b.max())
-    # b * n + bin in one conversion (integers below 2^53 add exactly; y's fraction keeps 1e-12),
-    # to int32: converting float64 to int64 took 4x longer on this CPU (no vector instruction)
-    flat = (y + (torch.arange(bsz, device=dev, dtype=_F64) * n)[:, None]).to(torch.int32).reshape(-1)
+    slope = (a / bin_px)[:, :, None]
+    offset = ((b - origin[:, None]) / bin_px)[:, :, None]
+    cols = _columns(w, dev)
+    # y = offset + slope j: one fused pass (a (B, h, 2) @ (2, w) product cost 3x that); y is
+    # linear along each row, so its largest value is at the first or the last column
+    # the padded length from the row ends (y is linear along each row), plus one spare bin so
+    # that a pixel whose full-pass value rounds differently (an ulp) cannot reach the next item
+    ends = torch.addcmul(offset, slope, cols[[0, -1]])
+    n = int(ends.amax()) + 2
+    base = _item_offsets(bsz, n, dev)  # (B, 1)
+    # y + b * n in one fused pass (a (B, h, 2) @ (2, w) product for y cost 3x that); integers
+    # below 2^53 add exactly and the fraction keeps ~1e-12 bins. To int32: converting float64
+    # to int64 took 4x longer on this CPU (no vector instruction).
+    y_flat = torch.addcmul(offset + base[:, :, None], slope, cols).view(bsz, -1)
+    flat = y_flat.to(torch.int32).view(-1)
+    n_b = (y_flat.amax(1) - base[:, 0]).to(torch.int64) + 1
     counts = torch.bincount(flat, minlength=bsz * n).view(bsz, n).to(_F64)
     sums = torch.zeros(bsz * n, dtype=_F64, device=dev).index_add_(0, flat, values.reshape(-1)).view(bsz, n)
-    return _Bins(origin, n_b, n, y, flat, counts, sums)
+    return _Bins(origin, n_b, n, y_flat, base, flat, counts, sums)
 
 
 def _fill(counts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -389,16 +427,20 @@ def _row_centroids(img: torch.Tensor, polarity: torch.Tensor, centre: torch.Tens
     m = (band - 1) // 2
     width = min(2 * m + 1, n)
     start = torch.clamp(torch.round(centre).to(torch.int64) - 1 - m, min=0, max=max(n - 2 * m - 1, 0))
-    ext = torch.gather(img, 2, start[:, :, None] + torch.arange(width + 2, device=img.device))
+    bsz, h = start.shape
+    # each row's band, by indexing the row's sliding windows (a view): 40 % cheaper than a gather
+    windows = img.unfold(2, width + 2, 1)
+    ext = windows[torch.arange(bsz, device=img.device)[:, None], torch.arange(h, device=img.device)[None, :], start]
     diff = ext[:, :, 2:] - ext[:, :, :-2]
     first = start.to(_F64) + 1.0  # the column of the band's first derivative sample
     step = (math.pi / half)[:, None, None]
-    k = torch.arange(width, device=img.device, dtype=_F64)
-    u = torch.clamp(((first - centre)[:, :, None] * step) + k * step, -math.pi, math.pi)
-    wgt = torch.addcmul(diff, torch.cos(u), diff)  # (1 + cos(pi u)) * diff
+    k = _columns(width, img.device)
+    u = torch.addcmul(((first - centre) * step[:, :, 0])[:, :, None], step, k).clamp_(-math.pi, math.pi)
+    wgt = diff.addcmul_(u.cos_(), diff)  # (1 + cos(pi u)) * diff, in place
     scale = (0.25 * polarity)[:, None]
-    m0 = wgt.sum(2) * scale
-    m1 = first * m0 + (wgt @ k) * scale
+    sums = (wgt.view(-1, width) @ _moments(width, img.device)).view(bsz, h, 2)  # sum w and sum k w in one pass
+    m0 = sums[:, :, 0] * scale
+    m1 = first * m0 + sums[:, :, 1] * scale
     c = torch.where(m0 > 0, m1 / torch.where(m0 > 0, m0, 1.0), centre)
     return c, torch.clamp(m0, min=0.0)
 
@@ -412,6 +454,25 @@ def _median(vals: torch.Tensor, ok: torch.Tensor) -> torch.Tensor:
     return 0.5 * (lo + hi)
 
 
+_LSF_KERNEL_CACHE: dict[tuple, tuple[torch.Tensor, float]] = {}
+
+
+def _lsf_kernel(oversampling: int, device: torch.device) -> tuple[torch.Tensor, float]:
+    """kornia's Gaussian kernel of sigma ``oversampling`` samples (``ceil(4 sigma)`` taps a side)
+    and the norm of its central difference (cached: building it cost more than using it)."""
+    key = (oversampling, str(device))
+    hit = _LSF_KERNEL_CACHE.get(key)
+    if hit is None:
+        s = float(oversampling)
+        r = int(math.ceil(4 * s))
+        g = kornia.filters.get_gaussian_kernel1d(2 * r + 1, torch.tensor([[s]], dtype=_F64, device=device))[0]
+        kern = 0.5 * (F.pad(g, (0, 2)) - F.pad(g, (2, 0)))  # g convolved with the central difference
+        if len(_LSF_KERNEL_CACHE) >= 8:
+            _LSF_KERNEL_CACHE.pop(next(iter(_LSF_KERNEL_CACHE)))
+        hit = _LSF_KERNEL_CACHE[key] = (g, float(torch.linalg.vector_norm(kern)))
+    return hit
+
+
 def _window_extent(lsf: torch.Tensor, pos: torch.Tensor, valid: torch.Tensor, counts: torch.Tensor,
                    cvalid: torch.Tensor, noise: torch.Tensor, oversampling: int):
     """Batched :func:`airr.mtf.geometry._window_extent`: ``(left, right)`` extent, pixels.
@@ -421,15 +482,13 @@ def _window_extent(lsf: torch.Tensor, pos: torch.Tensor, valid: torch.Tensor, co
     sliding windows. (kornia's ``gaussian_blur2d`` on the ``(B, 1, 1, N)`` LSF gives the same
     values; its convolution of one channel with a 1-tap pass made it 3x slower, measured.)
     """
-    s = float(oversampling)
-    r = int(math.ceil(4 * s))
-    g = kornia.filters.get_gaussian_kernel1d(2 * r + 1, torch.tensor([[s]], dtype=_F64, device=lsf.device))[0]
+    g, kern_norm = _lsf_kernel(oversampling, lsf.device)
+    r = (g.numel() - 1) // 2
     ls = F.pad(torch.where(valid, lsf, 0.0), (r, r)).unfold(1, 2 * r + 1, 1) @ g
-    kern = 0.5 * (F.pad(g, (0, 2)) - F.pad(g, (2, 0)))  # g convolved with the central difference
     n_med = torch.clamp(_median(counts, cvalid & (counts > 0)), min=1.0)
     ls_v = torch.where(valid, ls, -torch.inf)
     ls_max, pk = ls_v.max(1)
-    thr = torch.maximum(3.0 * float(torch.linalg.vector_norm(kern)) * noise / torch.sqrt(n_med), 1e-9 * ls_max)
+    thr = torch.maximum(3.0 * kern_norm * noise / torch.sqrt(n_med), 1e-9 * ls_max)
     ar = torch.arange(ls.shape[1], device=ls.device)[None, :]
     below = (ls < thr[:, None]) & valid
     size = valid.sum(1)
@@ -512,7 +571,7 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
     centres = fb.origin[:, None] + (ar.to(_F64) + 0.5) * bin_px
     left, right, wl = _fill(cnt)
     safe = torch.clamp(cnt, min=1.0)
-    frac = torch.frac(fb.y)  # each pixel's offset from its bin's lower boundary, in bins
+    frac = torch.frac(fb.y_flat)  # each pixel's offset from its bin's lower boundary, in bins
     fsum = torch.zeros(bsz * nn, dtype=_F64, device=dev).index_add_(0, fb.flat, frac.reshape(-1)).view(bsz, nn)
     mean_pos = torch.where(cnt > 0, fb.origin[:, None] + (ar.to(_F64) + fsum / safe) * bin_px, centres)
     inner = (ar[1:-1] < (n_b - 1)[:, None])  # bins 1 .. n_b - 2 of each item
@@ -524,7 +583,7 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
     esf = torch.cat([e[:, :1], e[:, 1:-1] + shift * (e[:, 2:] - e[:, :-2]), e[:, -1:]], dim=1)
 
     # Noise: robust spread of every fourth pixel about the interpolated ESF.
-    pos = fb.y[:, ::4] - 0.5
+    pos = fb.y_flat[:, ::4] - (fb.base + 0.5)
     i32 = torch.minimum(pos.to(torch.int32), (n_b - 2).to(torch.int32)[:, None])  # truncation: floor clipped at 0
     ii = i32.long()
     e0 = _take(esf, ii)
