@@ -20,6 +20,7 @@ near-horizontal edge is transposed so that the edge crosses every row).
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import kornia
@@ -245,8 +246,9 @@ def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor) -> torch.Tenso
     """
     b, h, w = img.shape
     sy, sx = _smoothing_matrices(h, w, img.device)
-    x = img.to(torch.float32).mul_(sign.to(torch.float32)[:, None, None])
-    return torch.matmul(sy, (x.view(b * h, w) @ sx).view(b, h, w - 2))
+    x = torch.mul(img, sign[:, None, None], out=_scratch("x32", (b, h, w), torch.float32, img.device))
+    xs = torch.mm(x.view(b * h, w), sx, out=_scratch("xs", (b * h, w - 2), torch.float32, img.device))
+    return torch.matmul(sy, xs.view(b, h, w - 2))
 
 
 def _robust_polyfit(v: torch.Tensor, x: torch.Tensor, w: torch.Tensor, floor_px: float, passes: int) -> torch.Tensor:
@@ -306,6 +308,24 @@ def _row_lines(coef: torch.Tensor, polarity: torch.Tensor, t: torch.Tensor,
 
 
 _ARANGE_CACHE: dict[tuple, torch.Tensor] = {}
+_SCRATCH: dict[tuple, torch.Tensor] = {}
+
+
+def _scratch(tag: str, shape: tuple[int, ...], dtype: torch.dtype, device: torch.device) -> torch.Tensor:
+    """A reused buffer for a large temporary that never leaves the fit (per thread and shape).
+
+    A fresh 2 MB float64 temporary per call cost page faults: glibc returns freed large blocks
+    to the system, and touching the next one faulted about 1500 pages per 16 x 128 x 128 fit
+    (2.4 ms of system time and more in cache misses, measured). Only tensors that die inside
+    one fit may live here.
+    """
+    key = (tag, tuple(shape), dtype, str(device), threading.get_ident())
+    hit = _SCRATCH.get(key)
+    if hit is None:
+        if len(_SCRATCH) >= 16:
+            _SCRATCH.pop(next(iter(_SCRATCH)))
+        hit = _SCRATCH[key] = torch.empty(shape, dtype=dtype, device=device)
+    return hit
 
 
 def _columns(w: int, device: torch.device) -> torch.Tensor:
@@ -372,11 +392,13 @@ def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor,
     # y + b * n in one fused pass (a (B, h, 2) @ (2, w) product for y cost 3x that); integers
     # below 2^53 add exactly and the fraction keeps ~1e-12 bins. To int32: converting float64
     # to int64 took 4x longer on this CPU (no vector instruction).
-    y_flat = torch.addcmul(offset + base[:, :, None], slope, cols).view(bsz, -1)
+    y_flat = torch.addcmul(offset + base[:, :, None], slope, cols,
+                           out=_scratch("y", (bsz, h, w), _F64, dev)).view(bsz, -1)  # (dies with the fit)
     flat = y_flat.to(torch.int32).view(-1)
     n_b = (y_flat.amax(1) - base[:, 0]).to(torch.int64) + 1
     counts = torch.bincount(flat, minlength=bsz * n).view(bsz, n).to(_F64)
-    sums = torch.zeros(bsz * n, dtype=_F64, device=dev).index_add_(0, flat, values.reshape(-1)).view(bsz, n)
+    # (a weighted bincount sums in the same order as index_add_ and took 2/3 of its time)
+    sums = torch.bincount(flat, weights=values.reshape(-1), minlength=bsz * n).view(bsz, n)
     return _Bins(origin, n_b, n, y_flat, base, flat, counts, sums)
 
 
@@ -571,8 +593,8 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
     centres = fb.origin[:, None] + (ar.to(_F64) + 0.5) * bin_px
     left, right, wl = _fill(cnt)
     safe = torch.clamp(cnt, min=1.0)
-    frac = torch.frac(fb.y_flat)  # each pixel's offset from its bin's lower boundary, in bins
-    fsum = torch.zeros(bsz * nn, dtype=_F64, device=dev).index_add_(0, fb.flat, frac.reshape(-1)).view(bsz, nn)
+    frac = torch.frac(fb.y_flat, out=_scratch("frac", fb.y_flat.shape, _F64, dev))  # each pixel's offset from its bin's lower boundary, in bins
+    fsum = torch.bincount(fb.flat, weights=frac.view(-1), minlength=bsz * nn).view(bsz, nn)
     mean_pos = torch.where(cnt > 0, fb.origin[:, None] + (ar.to(_F64) + fsum / safe) * bin_px, centres)
     inner = (ar[1:-1] < (n_b - 1)[:, None])  # bins 1 .. n_b - 2 of each item
     shift = torch.where(inner, (centres[:, 1:-1] - mean_pos[:, 1:-1]) / (mean_pos[:, 2:] - mean_pos[:, :-2]), 0.0)
@@ -651,12 +673,14 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
     Raises:
         ValueError: when an item's per-row edge locations carry no weight (no edge).
     """
-    x = image.detach().to(_F64)
+    x = _scratch("image", tuple(image.shape), _F64, image.device).copy_(image.detach())  # (dies with the fit)
     bsz, h, w = x.shape
     dev = x.device
     # orientation: the gradient energies along the columns and the rows (forward differences)
-    energy_x = torch.linalg.vector_norm(x[:, :, 1:] - x[:, :, :-1], dim=(1, 2))
-    transposed = torch.linalg.vector_norm(x[:, 1:, :] - x[:, :-1, :], dim=(1, 2)) > energy_x
+    dx = torch.sub(x[:, :, 1:], x[:, :, :-1], out=_scratch("dx", (bsz, h, w - 1), _F64, dev))
+    energy_x = torch.linalg.vector_norm(dx, dim=(1, 2))
+    dy = torch.sub(x[:, 1:, :], x[:, :-1, :], out=_scratch("dy", (bsz, h - 1, w), _F64, dev))
+    transposed = torch.linalg.vector_norm(dy, dim=(1, 2)) > energy_x
     n_t = int(transposed.sum())
     groups = []
     if n_t < bsz:

@@ -171,3 +171,37 @@ def test_a_constant_item_in_a_batch_is_named():
     batch = torch.stack([torch.as_tensor(edge_image((32, 32), 7.0)), torch.full((32, 32), 0.5, dtype=torch.float64)])
     with pytest.raises(ValueError, match=r"surrogate_mtf\(\): image 1 of the batch is constant \(every pixel = 0.5\)"):
         surrogate_mtf(batch)
+
+
+def test_coarse_smoothing_matrices_equal_opencv_blur_and_central_difference():
+    # the exact fit's coarse edge: cv2.GaussianBlur (13 taps, sigma 1.5, replicate border), then
+    # (s[j + 1] - s[j - 1]) / 2; the torch fit folds both into two banded float32 matrices
+    import cv2
+
+    from airr.mtf._torch_geometry import _smooth_row_derivative
+
+    rng = np.random.default_rng(7)
+    img = rng.uniform(0.0, 1.0, size=(2, 23, 31))
+    sign = torch.tensor([1.0, -1.0], dtype=torch.float64)
+    got = _smooth_row_derivative(torch.as_tensor(img), sign).double().numpy()
+    for i, s in enumerate((1.0, -1.0)):
+        blur = cv2.GaussianBlur(img[i], (13, 13), 1.5, borderType=cv2.BORDER_REPLICATE)
+        want = s * 0.5 * (blur[:, 2:] - blur[:, :-2])
+        assert got[i].shape == want.shape
+        assert np.abs(got[i] - want).max() < 1e-6  # float32 products of values <= 1 (measured 2e-8)
+
+
+def test_reused_buffers_do_not_leak_into_earlier_results():
+    # the fit keeps a few large temporaries between calls; no returned tensor may alias them
+    a = torch.as_tensor(np.stack([edge_image((48, 48), 7.0, width_px=1.0), edge_image((48, 48), -11.0, width_px=2.0)]))
+    b = torch.as_tensor(np.stack([edge_image((48, 48), 19.0, width_px=3.0, orientation="horizontal"),
+                                  edge_image((48, 48), 4.0, width_px=0.7)]))
+    first = surrogate_mtf(a)
+    plan = {k: v.clone() for k, v in vars(first._plan).items() if isinstance(v, torch.Tensor)}
+    mtf = first.mtf.detach().clone()
+    surrogate_mtf(b)  # same shapes: the same buffers
+    for k, v in plan.items():
+        assert torch.equal(getattr(first._plan, k), v), k
+    again = surrogate_mtf(a)
+    assert torch.equal(again.mtf.detach(), mtf)
+    assert first.geometry == again.geometry
