@@ -309,6 +309,7 @@ def _row_lines(coef: torch.Tensor, polarity: torch.Tensor, t: torch.Tensor,
 
 _ARANGE_CACHE: dict[tuple, torch.Tensor] = {}
 _SCRATCH: dict[tuple, torch.Tensor] = {}
+_SCRATCH_MAX_BYTES = 64 * 2**20  # all buffers together; a larger temporary is allocated afresh
 
 
 def _scratch(tag: str, shape: tuple[int, ...], dtype: torch.dtype, device: torch.device) -> torch.Tensor:
@@ -317,13 +318,17 @@ def _scratch(tag: str, shape: tuple[int, ...], dtype: torch.dtype, device: torch
     A fresh 2 MB float64 temporary per call cost page faults: glibc returns freed large blocks
     to the system, and touching the next one faulted about 1500 pages per 16 x 128 x 128 fit
     (2.4 ms of system time and more in cache misses, measured). Only tensors that die inside
-    one fit may live here.
+    one fit may live here. CPU only, at most 64 MB in all (oldest evicted first), and a buffer
+    over 8 MB is not kept.
     """
+    nbytes = math.prod(shape) * torch.empty((), dtype=dtype).element_size()
+    if torch.device(device).type != "cpu" or nbytes > _SCRATCH_MAX_BYTES // 8:
+        return torch.empty(shape, dtype=dtype, device=device)  # (CUDA's caching allocator reuses blocks itself)
     key = (tag, tuple(shape), dtype, str(device), threading.get_ident())
     hit = _SCRATCH.get(key)
     if hit is None:
-        if len(_SCRATCH) >= 16:
-            _SCRATCH.pop(next(iter(_SCRATCH)))
+        while _SCRATCH and sum(t.nbytes for t in _SCRATCH.values()) + nbytes > _SCRATCH_MAX_BYTES:
+            _SCRATCH.pop(next(iter(_SCRATCH)))  # the oldest first
         hit = _SCRATCH[key] = torch.empty(shape, dtype=dtype, device=device)
     return hit
 
@@ -453,11 +458,12 @@ def _row_centroids(img: torch.Tensor, polarity: torch.Tensor, centre: torch.Tens
     # each row's band, by indexing the row's sliding windows (a view): 40 % cheaper than a gather
     windows = img.unfold(2, width + 2, 1)
     ext = windows[torch.arange(bsz, device=img.device)[:, None], torch.arange(h, device=img.device)[None, :], start]
-    diff = ext[:, :, 2:] - ext[:, :, :-2]
+    diff = torch.sub(ext[:, :, 2:], ext[:, :, :-2], out=_scratch("diff", (bsz, h, width), _F64, img.device))
     first = start.to(_F64) + 1.0  # the column of the band's first derivative sample
     step = (math.pi / half)[:, None, None]
     k = _columns(width, img.device)
-    u = torch.addcmul(((first - centre) * step[:, :, 0])[:, :, None], step, k).clamp_(-math.pi, math.pi)
+    u = torch.addcmul(((first - centre) * step[:, :, 0])[:, :, None], step, k,
+                      out=_scratch("u", (bsz, h, width), _F64, img.device)).clamp_(-math.pi, math.pi)
     wgt = diff.addcmul_(u.cos_(), diff)  # (1 + cos(pi u)) * diff, in place
     scale = (0.25 * polarity)[:, None]
     sums = (wgt.view(-1, width) @ _moments(width, img.device)).view(bsz, h, 2)  # sum w and sum k w in one pass

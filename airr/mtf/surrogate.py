@@ -303,7 +303,8 @@ def surrogate_mtf(
         plan = _plan_for(geoms, dev)
     elif plan is None:
         flat = x.detach().reshape(b, -1)
-        const = flat.amax(1) == flat.amin(1)
+        lo, hi = torch.aminmax(flat, dim=1)  # (one pass)
+        const = hi == lo
         if bool(const.any()):
             i = int(torch.nonzero(const)[0, 0])
             which = f"image {i} of the batch" if batched else "image"
