@@ -329,7 +329,8 @@ def _scratch(tag: str, shape: tuple[int, ...], dtype: torch.dtype, device: torch
     if hit is None:
         while _SCRATCH and sum(t.nbytes for t in _SCRATCH.values()) + nbytes > _SCRATCH_MAX_BYTES:
             _SCRATCH.pop(next(iter(_SCRATCH)))  # the oldest first
-        hit = _SCRATCH[key] = torch.empty(shape, dtype=dtype, device=device)
+        with torch.inference_mode(False):  # a normal tensor: usable inside and outside inference mode
+            hit = _SCRATCH[key] = torch.empty(shape, dtype=dtype, device=device)
     return hit
 
 

@@ -145,7 +145,8 @@ def _plan_for(geoms: tuple[EdgeGeometry, ...], device: torch.device) -> Spectral
     if plan is None:
         if len(_PLAN_CACHE) >= 16:
             _PLAN_CACHE.pop(next(iter(_PLAN_CACHE)))
-        plan = _PLAN_CACHE[key] = _numpy_plan(geoms, device)
+        with torch.inference_mode(False):  # cached: normal tensors, usable by autograd later
+            plan = _PLAN_CACHE[key] = _numpy_plan(geoms, device)
     return plan
 
 
@@ -161,11 +162,12 @@ def _dft_basis(f_px: torch.Tensor, n: int, bin_px: float) -> tuple[torch.Tensor,
     key = (n, bin_px, f_px.device, f_px.dtype, tuple(f_px.detach().cpu().tolist()))
     hit = _BASIS_CACHE.get(key)
     if hit is None:
-        pos = torch.arange(n, device=f_px.device, dtype=f_px.dtype) * bin_px
-        phase = (2.0 * math.pi) * pos[:, None] * f_px.detach()[None, :]
-        if len(_BASIS_CACHE) >= 8:
-            _BASIS_CACHE.pop(next(iter(_BASIS_CACHE)))
-        hit = _BASIS_CACHE[key] = (torch.cos(phase), torch.sin(phase))
+        with torch.inference_mode(False):  # cached: normal tensors, usable by autograd later
+            pos = torch.arange(n, device=f_px.device, dtype=f_px.dtype) * bin_px
+            phase = (2.0 * math.pi) * pos[:, None] * f_px.detach().clone()[None, :]
+            if len(_BASIS_CACHE) >= 8:
+                _BASIS_CACHE.pop(next(iter(_BASIS_CACHE)))
+            hit = _BASIS_CACHE[key] = (torch.cos(phase), torch.sin(phase))
     return hit
 
 

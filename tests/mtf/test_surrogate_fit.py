@@ -205,3 +205,16 @@ def test_reused_buffers_do_not_leak_into_earlier_results():
     again = surrogate_mtf(a)
     assert torch.equal(again.mtf.detach(), mtf)
     assert first.geometry == again.geometry
+
+
+def test_the_fit_runs_in_and_out_of_inference_mode_in_either_order():
+    # the reused buffers must be normal tensors whichever mode created them
+    a = torch.as_tensor(np.stack([edge_image((40, 40), 8.0, width_px=1.0)] * 2))
+    with torch.inference_mode():
+        first = surrogate_mtf(a).mtf.clone()
+    x = a.clone().requires_grad_(True)
+    out = surrogate_mtf(x)
+    out.mtf.sum().backward()
+    assert torch.equal(out.mtf.detach(), first) and torch.isfinite(x.grad).all()
+    with torch.inference_mode():
+        assert torch.equal(surrogate_mtf(a).mtf, first)
