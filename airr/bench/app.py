@@ -4,7 +4,9 @@ A Hydra app over :func:`run`; the config is ``conf/bench.yaml`` with the schema
 :class:`BenchConfig` (registered as ``bench_schema``), the sweep in the group ``bench``
 (``bench=quick``, the default, a handful of settings in well under two minutes, run in CI by
 ``tests/bench``; ``bench=full``, the documented sweep whose files are committed in
-``data/benchmarks``; ``bench=stability``, only the stability study of the fit itself) and the
+``data/benchmarks``; ``bench=stability``, only the stability study of the fit itself;
+``bench=coverage``, the coverage study as a multirun, one job per truth and seed, and
+``bench=coverage_summary``, its summary; :mod:`airr.bench.coverage`) and the
 model whose per-scene pick is recorded in the group ``model`` (default ``model=auto``). Examples::
 
     python -m airr.bench                                  # quick, into outputs/bench-quick
@@ -13,6 +15,9 @@ model whose per-scene pick is recorded in the group ``model`` (default ``model=a
     python -m airr.bench bench=quick out=/tmp/b bench.spps=[16]
     python -m airr.bench bench=quick bench.resolutions=[64] bench.param_error.enabled=true
     python -m airr.bench bench=full out=data/benchmarks charts_only=true   # redraw from the CSVs
+    python -m airr.bench bench=coverage out=outputs/coverage    # 18 jobs (6 truths x 3 seeds)
+    python -m airr.bench bench=coverage out=outputs/coverage hydra/launcher=slurm   # on a cluster
+    python -m airr.bench bench=coverage_summary out=outputs/coverage   # bias, RMS/CRB, coverage, chart
 
 For every scene and resolution it measures a reference (:func:`airr.model.measure_reference`,
 per MTF method), then every setting (each rendered variant at each spp, the analytic model
@@ -49,6 +54,8 @@ import hydra
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
+from airr.bench.coverage import CoverageConfig
+from airr.fit.config import ModelConfig  # also registers conf/model's schema, model/model_schema
 from airr.bench.fit_stability import FitStabilityConfig
 from airr.bench.param_error import ParamErrorConfig
 from airr.bench.stability import StabilityConfig
@@ -100,6 +107,8 @@ class SweepConfig:
     param_error: ParamErrorConfig = field(default_factory=ParamErrorConfig)
     #: the stability of the fit itself (airr.bench.fit_stability)
     fit_stability: FitStabilityConfig = field(default_factory=FitStabilityConfig)
+    #: the coverage study: one job per truth and seed, and its summary (airr.bench.coverage)
+    coverage: CoverageConfig = field(default_factory=CoverageConfig)
 
 
 @dataclass
@@ -109,12 +118,21 @@ class BenchConfig:
     out: str = "outputs/bench-quick"  #: output folder (relative: to the start directory)
     prefix: str = ""  #: file name prefix ("" : the sweep's mode)
     bench: SweepConfig = field(default_factory=SweepConfig)
-    model: ModelSetting = field(default_factory=lambda: ModelSetting(kind="auto"))
+    #: conf/model's schema (the fit's: ModelSetting less spp and resolution, which the sweep sets)
+    model: ModelConfig = field(default_factory=lambda: ModelConfig(kind="auto"))
     auto_resolution: int = 64  #: resolution at which the model's pick is resolved per scene
     charts_only: bool = False  #: redraw the PNGs from the CSVs already in ``out`` (no measuring)
 
 
 ConfigStore.instance().store(name="bench_schema", node=BenchConfig)
+
+
+def model_setting(cfg: BenchConfig) -> ModelSetting:
+    """The :class:`~airr.model.ModelSetting` of ``cfg.model`` (conf/model; spp and resolution
+    are ModelSetting's defaults: the pick is resolved at ``auto_resolution``)."""
+    import dataclasses
+
+    return ModelSetting(**dataclasses.asdict(cfg.model))
 
 
 class BenchError(ValueError):
@@ -144,9 +162,17 @@ def _check(cfg: BenchConfig) -> None:
             check_config(sw.fit_stability)
         except ValueError as exc:
             raise BenchError(f"{PROG}: bench.fit_stability: {exc}") from None
+    if sw.coverage.enabled or sw.coverage.summary:
+        from airr.bench.coverage import check_coverage
+
+        try:
+            check_coverage(sw.coverage)
+        except ValueError as exc:
+            raise BenchError(f"{PROG}: {exc}") from None
     if not sw.sweep:
-        if not (sw.stability.enabled or sw.fit_stability.enabled):
-            raise BenchError(f"{PROG}: bench.sweep=false with no study enabled (bench.stability, bench.fit_stability): nothing to do")
+        if not (sw.stability.enabled or sw.fit_stability.enabled or sw.coverage.enabled or sw.coverage.summary):
+            raise BenchError(f"{PROG}: bench.sweep=false with no study enabled (bench.stability, bench.fit_stability, "
+                             "bench.coverage): nothing to do")
         return
     if not sw.scenes or not sw.resolutions or (not sw.spps and sw.variants):
         raise BenchError(f"{PROG}: bench.scenes, bench.resolutions and bench.spps must not be empty")
@@ -172,7 +198,7 @@ def _check(cfg: BenchConfig) -> None:
                 _scene(case, r).validate()
         for v in sw.variants:
             v.validate()
-        cfg.model.validate()
+        model_setting(cfg).validate()
     except ValueError as exc:
         raise BenchError(f"{PROG}: {exc}") from None
 
@@ -225,7 +251,22 @@ def run(cfg: BenchConfig | DictConfig, *, cwd: str | os.PathLike | None = None, 
         files["fit_stability_csv"] = write_csv(out / f"{prefix}_fits.csv", fit_rows, FIT_STABILITY_COLUMNS)
         files["fit_stability_png"] = plot_fit_stability(fit_rows, out / f"{prefix}_fits.png",
                                                         title=_fit_stability_title(sw, fit_rows))
-    cmd = out / f"{prefix}_command.txt"
+    if sw.coverage.enabled:
+        from airr.bench.coverage import run_coverage_job
+
+        try:
+            _, files["coverage_row_csv"] = run_coverage_job(sw.coverage, out, progress=lambda s: progress(f"{PROG}: {s}"))
+        except ValueError as exc:
+            raise BenchError(f"{PROG}: {' '.join(str(exc).split())}") from None
+    if sw.coverage.summary:
+        from airr.bench.coverage import write_summary
+
+        try:
+            files.update(write_summary(out, progress=lambda s: progress(f"{PROG}: {s}")))
+        except ValueError as exc:
+            raise BenchError(f"{PROG}: {' '.join(str(exc).split())}") from None
+    cmd = out / (f"{prefix}_t{sw.coverage.truth}_s{sw.coverage.seed}_command.txt" if sw.coverage.enabled
+                 else f"{prefix}_command.txt")
     cmd.write_text("\n".join(lines) + "\n")
     files["command_txt"] = cmd
     progress(f"{PROG}: wrote {len(files)} files to {out} in {time.perf_counter() - t_start:.1f} s")
@@ -272,16 +313,16 @@ def _sweep(cfg: BenchConfig, out: Path, prefix: str, progress) -> dict[str, Path
     auto_rows = []
     for case in sw.scenes:
         scene = _scene(case, cfg.auto_resolution)
-        picked, choice = resolve_setting(cfg.model, scene, case.a, case.c_mm, case.mu)
+        picked, choice = resolve_setting(model_setting(cfg), scene, case.a, case.c_mm, case.mu)
         auto_rows.append({
             "scene": case.name, "observation_angle_deg": case.observation_angle_deg,
             "floating_distance_mm": case.floating_distance_mm, "resolution": cfg.auto_resolution,
-            "model": cfg.model.name(), "picked": picked.name(),
+            "model": model_setting(cfg).name(), "picked": picked.name(),
             "mtf_error": choice.mtf_error if choice else float("nan"),
             "tolerance": choice.effective_tolerance if choice else float("nan"),
             "reason": choice.reason if choice else "the model config names a setting; nothing to pick",
         })
-        progress(f"{PROG}: {cfg.model.name()} on {case.name}: {auto_rows[-1]['reason']}")
+        progress(f"{PROG}: {model_setting(cfg).name()} on {case.name}: {auto_rows[-1]['reason']}")
     files["auto_csv"] = write_csv(out / f"{prefix}_auto.csv", auto_rows, list(auto_rows[0]))
     return files
 
