@@ -104,6 +104,9 @@ class SheetProperties:
     eta: float = 1.49  #: refractive index of the coating / prism (sheet over air)
     lattice_azimuth_deg: float = 0.0  #: azimuth of the corner-cube lattice (e1) in the sheet
     shift_table: str | None = None  #: ray-shift table file (None: the bundled one)
+    #: the captures hold the coating's surface-reflection ghost: airr-synth adds it to the
+    #: mid-air images and the fit's Eq. 8 adds its ratio (airr.render.stray.surface_ghost_ratio)
+    surface_reflection: bool = True
 
 
 @dataclass

@@ -371,10 +371,29 @@ def fit_angle(
 
 
 def rendered_ratio(problem: FitProblem, angle: float, a: Any, c_mm: Any, mu: Any, source_view: torch.Tensor) -> torch.Tensor:
-    """Luminance ratio of the fit's render over the capture's bright-side mask (Eq. 8)."""
+    """Luminance ratio of the fit's render over the capture's bright-side mask (Eq. 8).
+
+    With ``scene.surface_reflection`` (the default; captures hold the sheet's surface
+    ghost) and no stray paths in the render, the ghost's own ratio is added: a constant of
+    (a, c_mm, mu), 1.6 % of the ratio at 0 deg and L = 50 mm (airr.render.stray).
+    """
     target = problem.target(angle, problem.shortest_mm)
     img = render(problem, angle, problem.shortest_mm, a, c_mm, mu)
-    return luminance_ratio(img.to(torch.float64), source_view, torch.from_numpy(target.mask))
+    ratio = luminance_ratio(img.to(torch.float64), source_view, torch.from_numpy(target.mask))
+    return ratio + _surface_ghost(problem, angle, source_view)
+
+
+def _surface_ghost(problem: FitProblem, angle: float, source_view: torch.Tensor) -> Any:
+    """The surface ghost's ratio that :func:`rendered_ratio` adds (0 when the render traces it)."""
+    target = problem.target(angle, problem.shortest_mm)
+    scene = problem.scene_for(angle, problem.shortest_mm)
+    setting = problem.setting_for(angle, problem.shortest_mm)
+    stray = scene.stray_paths if setting is None else bool(getattr(setting, "stray_paths", scene.stray_paths))
+    if scene.surface_reflection and not stray:
+        from airr.render.stray import surface_ghost_ratio
+
+        return surface_ghost_ratio(scene, source_view, target.mask)
+    return 0.0
 
 
 def source_view(problem: FitProblem, angle: float, spp: int) -> torch.Tensor:
@@ -436,7 +455,7 @@ def fit_reflectance(
     with torch.no_grad():
         img = render(problem, angle, problem.shortest_mm, a, c_mm, mu)
         mask = torch.from_numpy(target.mask)
-        r = luminance_ratio(img.to(torch.float64), src, mask)
+        r = luminance_ratio(img.to(torch.float64), src, mask) + _surface_ghost(problem, angle, src)
     loss = float(reflectance_loss(r, target.ratio))
     r_se = ratio_stderr(img.double().numpy(), src.numpy(), target.mask, float(r))
     return StageResult(
