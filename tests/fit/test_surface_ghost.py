@@ -3,9 +3,11 @@ from __future__ import annotations
 
 import pytest
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from airr.fit.app import CONF_DIR, _load_data
-from airr.fit.stages import build_problem, fit_reflectance, source_view
+from airr.fit.problem import build_problem
+from airr.fit.stages import fit_reflectance, source_view
 from airr.render.stray import surface_ghost_ratio
 
 #: The smoke experiment's inline dataset (32 px; c 0.5 mm, a 1200 and mu 0.8 at 0 deg) at
@@ -25,11 +27,11 @@ def test_stage3_models_the_ghost_the_captures_hold():
     false) on the same captures reads the ghost's ratio g as mu: + g / (d ratio / d mu), 0.033
     here (d_rr = 150 mm, the smoke scene's: a shorter sheet distance concentrates the veil;
     0.013 at the bundled d_rr = 400 mm)."""
-    cfg = _compose(SMOKE)
-    data = _load_data(cfg)
+    cfg = OmegaConf.to_object(_compose(SMOKE))
+    data = _load_data(_compose(SMOKE))
     assert data.scene.surface_reflection
     problem = build_problem(data, cfg)
-    fit = fit_reflectance(problem, cfg, 0.0, 1200.0, 0.5, 0.5)
+    fit = fit_reflectance(problem, cfg.stages.reflectance, 0.0, 1200.0, 0.5, 0.5, source_spp=cfg.render.source_spp)
     mu = fit.params["mu"]
     assert mu == pytest.approx(0.8, abs=0.004)
     ghost = surface_ghost_ratio(
@@ -37,9 +39,10 @@ def test_stage3_models_the_ghost_the_captures_hold():
         problem.target(0.0, problem.shortest_mm).mask,
     )  # the value stage 3 added (cached)
     slope = (fit.components["ratio_rendered"] - ghost) / mu
-    cfg_off = _compose(SMOKE + ["scene.surface_reflection=false"])
+    cfg_off = OmegaConf.to_object(_compose(SMOKE + ["scene.surface_reflection=false"]))
     problem_off = build_problem(data, cfg_off)
     assert not problem_off.scene.surface_reflection
-    mu_off = fit_reflectance(problem_off, cfg_off, 0.0, 1200.0, 0.5, 0.5).params["mu"]
+    mu_off = fit_reflectance(problem_off, cfg_off.stages.reflectance, 0.0, 1200.0, 0.5, 0.5,
+                             source_spp=cfg_off.render.source_spp).params["mu"]
     assert ghost / slope > 0.01
     assert mu_off - mu == pytest.approx(ghost / slope, abs=0.002), (mu, mu_off, ghost, slope)
