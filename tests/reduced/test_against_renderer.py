@@ -22,7 +22,7 @@ from airr.reduced.otf import luminance_factor
 from airr.render.parity import parity_statistics
 
 A, C_MM, MU = 600.0, 0.3, 0.8
-#: The fit's scene (airr.fit.stages.build_problem on the bundled data: 64 px of 0.2 mm,
+#: The fit's scene (airr.fit.problem.build_problem on the bundled data: 64 px of 0.2 mm,
 #: d_rr = 400 mm, the 4096-texel source) and airr-synth's (conf/synth.yaml: 128 px).
 FIT = dict(
     floating_distance_mm=50.0, retroreflector_distance_mm=400.0, image_size_mm=12.8, resolution=64,
