@@ -105,6 +105,9 @@ class FitProblem:
     whiteners: dict[tuple[float, float], torch.Tensor] = field(default_factory=dict)
     #: (angle, distance) -> ``(K + 1,)`` Monte Carlo variance of the corrected rendered curve
     render_var: dict[tuple[float, float], np.ndarray] = field(default_factory=dict)
+    #: (display_size_mm, source_texture_resolution) of the captures' own scene, before the fit
+    #: enlarges its display: the surface ghost is the captures' display seen in the sheet
+    captured_display: tuple[float, int] | None = None
 
     @property
     def shortest_mm(self) -> float:
@@ -200,6 +203,7 @@ def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProbl
     except TypeError as err:
         raise FitDataError(f"airr-fit: scene overrides: {err}.") from None
     scene = _model_terms(scene, requested, data.scene)
+    captured_display = (float(scene.display_size_mm), int(scene.source_texture_resolution))
     scene = _clear_display_edge(scene, data, cfg)
     try:
         scene.validate()
@@ -219,6 +223,7 @@ def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProbl
         noise_realizations=int(cfg.mtf.noise_realizations),
         noise_draws=int(cfg.fit.noise_draws),
         edge_blur_mm=blur,
+        captured_display=captured_display,
     )
     needed = [(0.0, d) for d in problem.distances_mm] + [(t, problem.shortest_mm) for t in problem.angles_deg]
     margin = float(cfg.stages.reflectance.margin_mm)

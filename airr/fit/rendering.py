@@ -23,7 +23,7 @@ import torch
 
 from airr.fit.problem import FitProblem, _interp_curve, _key, _surrogate_curve
 
-__all__ = ["has_mc_noise", "render", "render_variance", "rendered_curve", "update_corrections"]
+__all__ = ["has_mc_noise", "render", "render_variance", "rendered_curve", "surface_ghost_image", "update_corrections"]
 
 
 def render(
@@ -49,6 +49,41 @@ def render(
     if spp is not None and setting.kind == "rendered":
         setting = setting.replace(spp=int(spp))
     return model_render(setting, problem.scene_for(angle, distance), a, c_mm, mu, seed=seed)
+
+
+#: Samples per pixel of the surface ghost added to the fit's curves: the ghost is a broad veil
+#: (about 1.6 % of the light at 0 deg), rendered once per capture scene and cached.
+GHOST_SPP = 256
+_GHOSTS: dict[tuple, torch.Tensor] = {}
+
+
+def surface_ghost_image(problem: FitProblem, angle: float, distance: float) -> torch.Tensor | None:
+    """The sheet's surface-reflection ghost at (angle, distance), or None where it is not added.
+
+    Captures hold the ghost (``scene.surface_reflection``, the default, as airr-synth renders
+    them; a camera sees it too), while the image-forming render and the reduced model do not
+    trace the surface term. Left out of the fit's curves, the veil lifts the low-frequency MTF
+    of the captures against the model's, and the fit answers with a and c_mm biased low
+    (measured: a -4 % at c a/(pi R) = 1.2). It does not depend on (a, c_mm, mu) (the stray
+    render at mu = 0, :func:`airr.render.stray.surface_ghost`), so it is a constant of the
+    fit: rendered once per scene at :data:`GHOST_SPP` and cached, with the captures' display
+    (the ghost is that display's reflection, not the fit's enlarged one's). None when the scene has no
+    surface term or its model already traces the stray paths.
+    """
+    scene = problem.scene_for(angle, distance)
+    setting = problem.setting_for(angle, distance)
+    stray = scene.stray_paths if setting is None else bool(getattr(setting, "stray_paths", scene.stray_paths))
+    if not scene.surface_reflection or stray:
+        return None
+    if problem.captured_display is not None:  # the captures' display, not the fit's enlarged one
+        size, texels = problem.captured_display
+        scene = scene.replace(display_size_mm=size, source_texture_resolution=texels)
+    key = scene.replace(stray_paths=False, spp=GHOST_SPP, seed=0).key()
+    if key not in _GHOSTS:
+        from airr.render.stray import GHOST_SEED_OFFSET, surface_ghost
+
+        _GHOSTS[key] = torch.from_numpy(surface_ghost(scene, spp=GHOST_SPP, seed=GHOST_SEED_OFFSET))
+    return _GHOSTS[key]
 
 
 def has_mc_noise(problem: FitProblem, angle: float, distance: float) -> bool:
@@ -77,6 +112,9 @@ def rendered_curve(
     With ``corrected`` the control-variate correction of (angle, distance), if any, is added.
     """
     img = render(problem, angle, distance, a, c_mm, problem.mu_render, spp=spp, seed=seed)
+    ghost = surface_ghost_image(problem, angle, distance)
+    if ghost is not None:
+        img = img + ghost.to(img.dtype)
     pitch = problem.scene.pixel_pitch_mm
     if problem.mtf_kind == "surrogate":
         curve = _surrogate_curve(img, pitch, problem.frequencies, problem.target(angle, distance).geometry)

@@ -252,3 +252,16 @@ def test_known_auto_picks_are_not_chosen_again(monkeypatch):
     with pytest.raises(AssertionError, match="chose again"):  # an unknown capture is chosen
         fm.resolve_point_models(ModelSetting(kind="auto"), {(0.0, 250.0): scene}, 32, 1000.0, 0.4, 0.7,
                                 method="surrogate", f_max=1.0, known={"0|50": record})
+
+
+def test_the_surface_ghost_is_added_to_the_fits_curves_where_the_captures_hold_it():
+    from airr.fit.rendering import surface_ghost_image
+
+    problem = _problem(TINY)  # inline captures: airr-synth's default, the ghost included
+    assert problem.scene.surface_reflection
+    ghost = surface_ghost_image(problem, 0.0, 50.0)
+    assert ghost is not None and ghost.shape == (32, 32)
+    assert float(ghost.mean()) > 0.0  # a veil of light, not a zero image
+    assert surface_ghost_image(problem, 0.0, 50.0) is ghost  # rendered once per scene, cached
+    off = _problem([*TINY, "scene.surface_reflection=false"])
+    assert surface_ghost_image(off, 0.0, 50.0) is None
