@@ -30,7 +30,7 @@ noise:               # airr.data.synth.NoiseConfig
   headroom: 0.8              # the brightest clean pixel at this fraction of the range
   shot_noise: true
 scene:               # airr.scene.SceneConfig: the shared scene (written to the manifest)
-  # 400, not DESIGN.md's 150: with 150 mm the camera at +40 deg and L = 50 mm sees the sheet
+  # 400, not the default scene's 150: with 150 mm the camera at +40 deg and L = 50 mm sees the sheet
   # beside the beam splitter (no mid-air image; airr.data.synth.blocked_view refuses it).
   retroreflector_distance_mm: 400
   image_size_mm: 12.8

@@ -17,7 +17,7 @@ optimiser, MTF path) is the composed fit config's.
 The parameter error (:class:`ParamErrors`, :func:`param_errors`) of an estimate at an angle:
 ``a_rel = a_hat / a - 1``, ``c_rel = c_hat / c - 1`` (relative) and ``mu_abs = mu_hat - mu``
 (absolute); ``param_error = max(|a_rel|, |c_rel|, |mu_abs|)`` (dimensionless). Success
-(:data:`TOLERANCES`, issue 5's acceptance): |a_rel| <= 0.03, |c_rel| <= 0.05, |mu_abs| <= 0.01.
+(:data:`TOLERANCES`, the staged fit's tolerances): |a_rel| <= 0.03, |c_rel| <= 0.05, |mu_abs| <= 0.01.
 """
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ __all__ = [
     "synth_config",
 ]
 
-#: Issue 5's acceptance: a within 3 %, c_mm within 5 % (relative), mu within 0.01 (absolute).
+#: The staged fit's tolerances: a within 3 %, c_mm within 5 % (relative), mu within 0.01 (absolute).
 TOLERANCES = {"a_rel": 0.03, "c_rel": 0.05, "mu_abs": 0.01}
 
 

@@ -1,4 +1,4 @@
-"""Captures and datasets (issue 5, data side).
+"""Captures and datasets.
 
 * :mod:`airr.data.manifest`: the documented ``manifest.yaml`` format and
   :func:`load_dataset`, which checks every field and file and decodes the images to linear

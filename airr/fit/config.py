@@ -39,7 +39,7 @@ from airr.scene import MODEL_TERM_FIELDS, SceneConfig
 
 @dataclass
 class RetroreflectorConfig:
-    """Initial values of the fitted parameters (DESIGN.md section 2 for their meaning)."""
+    """Initial values of the fitted parameters (docs/design-notes.md, section 2 for their meaning)."""
 
     a: float = 1000.0  #: diffraction lobe parameter (1/rad), larger is narrower
     c_mm: float = 0.4  #: corner size (mm)

@@ -4,7 +4,7 @@ The config's :class:`airr.model.ModelSetting` (``conf/model``) is made concrete 
 i.e. per (observation angle, floating distance) the stages render, as a :class:`PointModel`:
 
 * ``model=rendered`` (default): the setting as it is, at every capture.
-* ``model=analytic``: the reduced model of DESIGN.md section 4 (:mod:`airr.reduced`) where it
+* ``model=analytic``: the reduced model of docs/design-notes.md, section 4 (:mod:`airr.reduced`) where it
   is valid, the 0-degree captures. It cannot image an oblique view (foreshortening,
   angle-dependent shift and area), so rather than refusing a dataset whose angles run past 0
   (the bundled one does), those captures use the renderer with the same knobs

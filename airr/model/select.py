@@ -6,7 +6,7 @@ see there), measures its MTF with the same estimator on the same ROI as every ca
 (:func:`default_candidates`: the analytic model; the renderer at 16-1024 spp with
 normal-incidence or angle-dependent shift tables at K = 10, and at 256 and 1024 spp with
 K = 20), and tries them in order of estimated cost (:meth:`ModelSetting.cost_estimate_s`;
-ties: fewer terms switched on first, "model no more than a scene needs", DESIGN.md section 4).
+ties: fewer terms switched on first, "model no more than a scene needs", docs/design-notes.md, section 4).
 The first whose error
 
     max |MTF(f) - MTF_ref(f)|  over  0 <= f <= f_max  (default 1 lp/mm, the paper's band)

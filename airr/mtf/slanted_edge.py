@@ -1,6 +1,6 @@
 """Exact slanted-edge MTF (ISO 12233 e-SFR), in NumPy.
 
-Steps (DESIGN.md section 5): orientation and polarity; per-row edge location (Hann-weighted
+Steps (docs/design-notes.md, section 5): orientation and polarity; per-row edge location (Hann-weighted
 centroid of the row derivative, two passes around a robust fit); a straight (or polynomial)
 edge fit; projection of every pixel onto the edge normal into ``oversampling`` bins per pixel
 with empty bins interpolated; LSF by central difference; a flat-top window sized to the LSF's

@@ -1,4 +1,4 @@
-"""The reduced (analytic) mid-air image at observation angle 0 (DESIGN.md section 4).
+"""The reduced (analytic) mid-air image at observation angle 0 (docs/design-notes.md, section 4).
 
 At 0 degrees the mid-air image is the source pattern S (image-plane coordinates, see
 :mod:`airr.scene`) convolved with one PSF (diffraction x ray shift, conventions in

@@ -185,7 +185,7 @@ def test_bad_input_writes_nothing(tmp_path, kwargs, pattern):
 
 def test_blocked_view_geometry():
     """tan(angle) < d_rr / (L + d_rr) at positive angles; the display hides the sheet at
-    steep negative ones (DESIGN.md section 3 geometry, infinite planes)."""
+    steep negative ones (docs/design-notes.md, section 3 geometry, infinite planes)."""
     s = SceneConfig()
     assert blocked_view(s.replace(floating_distance_mm=50, observation_angle_deg=30)) is None
     assert "beam splitter" in blocked_view(s.replace(floating_distance_mm=50, observation_angle_deg=40))

@@ -2,7 +2,7 @@
 
 Tolerances are stated where they are used, with where they come from. The references are
 independent of the library's numerics: scipy quadrature for the 1-D transfer functions,
-the closed forms of DESIGN.md section 4, torch's ``grid_sample`` for the bilinear texture,
+the closed forms of docs/design-notes.md, section 4, torch's ``grid_sample`` for the bilinear texture,
 and a literal Monte Carlo of the image formation (random lattice frame, inverse-CDF sinc²,
 rejection-sampled hexagon) for the whole image.
 """
@@ -166,7 +166,7 @@ def test_otf_broadcasts_and_follows_dtype():
 
 
 def test_small_angle_untruncated_limit_is_tri():
-    """Large K and a: Phi -> tri(pi f R / a); the 2-D OTF -> DESIGN.md's formula.
+    """Large K and a: Phi -> tri(pi f R / a); the 2-D OTF -> the design notes' formula.
 
     Tolerance 3e-4: truncating at K pi removes the tail mass eps = 1/(K pi²) ≈ 1e-4 (K =
     1000), which changes the characteristic function by at most 2 eps / (1 - eps); the tan
@@ -271,7 +271,7 @@ def test_blur_grows_with_path_length_and_corner_size():
     assert all(x > y for x, y in zip(by_l, by_l[1:])), by_l
     by_c = [float(analytic_mtf(f, 600.0, c, SceneConfig())) for c in (0.1, 0.3, 0.6, 1.0)]
     assert all(x > y for x, y in zip(by_c, by_c[1:])), by_c
-    # the shift blur alone does not depend on R (DESIGN.md section 1)
+    # the shift blur alone does not depend on R (docs/design-notes.md, section 1)
     shift_only = [float(analytic_mtf(f, 600.0, 0.5, SceneConfig(floating_distance_mm=L, diffraction=False)))
                   for L in (50, 300)]
     assert shift_only[0] == pytest.approx(shift_only[1], abs=1e-15)
