@@ -9,6 +9,7 @@ defaults:
   - mtf: surrogate           # surrogate (default) | exact (the paper's, with a search)
   - optim: gauss_newton      # optimiser of stages 1-2: gauss_newton | lbfgs | adam | sgd
   - stages: default          # iterations, loss weight, bounds of the three stages
+  - loss: likelihood         # loss of stages 1-2: likelihood (chi^2 of the curves) | paper (Eq. 6 + lambda Eq. 7)
   - _self_
   - experiment: null         # +experiment=NAME presets (conf/experiment/), applied last
 
@@ -28,6 +29,16 @@ render:
                              # null: 0.2 mm with mtf=surrogate, 0 with mtf=exact
   source_spp: 64             # the direct source view (denominator of Eq. 8)
   display_size_mm: null
+
+# The loss (conf/loss sets fit.loss) and the uncertainty of every result (airr/fit/config.py FitOptions).
+fit:
+  identified_rel_width: 0.05 # c_identified: the 90 % interval's half-width <= this fraction of c_mm
+  interval_level: 0.9        # confidence level of every *_interval
+  noise_draws: 128           # draws of each capture's own noise: the covariance of its MTF
+  variance_seeds: 2          # extra render seeds: the renders' Monte Carlo variance
+  profile: true              # profile-likelihood interval of c_mm (a re-minimised per point)
+  profile_span: 1.5          # a side not yet risen is extended by this many curvature standard errors
+  crb: false                 # c_mm_crb by airr.fit.cramer_rao at the estimate (minutes on 2 cores; null when off)
 
 # The model's knobs (conf/model, airr.fit.config.ModelConfig) reach every fit render, at
 # render.spp samples on the render.resolution grid (their only place: conf/model has no spp or

@@ -20,7 +20,8 @@ from airr.fit.config import (
     misplaced_scene_key_hint,
 )
 from airr.fit.data import FitDataError
-from airr.fit.stages import GaussNewton, requested_model, scene_changes
+from airr.fit.optimiser import GaussNewton
+from airr.fit.problem import requested_model, scene_changes
 from airr.model import ModelSetting
 from airr.scene import ModelTerms, SceneConfig
 
@@ -33,7 +34,7 @@ def _compose(overrides=()):
 def test_default_config_composes_with_the_documented_defaults():
     cfg = _compose()
     assert cfg.mtf.kind == "surrogate" and cfg.data.root is None
-    assert cfg.optim._target_ == "airr.fit.stages.GaussNewton"
+    assert cfg.optim._target_ == "airr.fit.optimiser.GaussNewton"
     assert OmegaConf.is_missing(cfg, "run_name") is False
 
 
@@ -43,6 +44,21 @@ def test_every_optimiser_instantiates_as_a_partial(name):
     factory = instantiate(cfg.optim)
     opt = factory([torch.zeros(2, requires_grad=True)])
     assert isinstance(opt, (torch.optim.Optimizer, GaussNewton))
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in (CONF_DIR / "loss").glob("*.yaml")))
+def test_every_loss_sets_fit_loss_and_says_how_to_run_it(name):
+    text = (CONF_DIR / "loss" / f"{name}.yaml").read_text()
+    assert text.startswith("# @package _global_") and f"loss={name}" in text
+    cfg = _compose([f"loss={name}"])
+    assert cfg.fit.loss == name and cfg.fit.identified_rel_width == 0.05 and cfg.fit.interval_level == 0.9
+    assert _compose([f"loss={name}", "fit.loss=paper"]).fit.loss == "paper"  # the field wins over the group
+
+
+def test_a_typo_in_the_fit_node_is_one_line():
+    with pytest.raises(Exception) as err:
+        check_config(["fit.identified_rel_widht=0.1"])
+    assert "identified_rel_widht" in one_line(err.value)
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml")))
