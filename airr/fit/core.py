@@ -117,6 +117,8 @@ class FitResult:
     dataset: str = ""
     scene: dict[str, Any] = field(default_factory=dict)
     model: dict[str, Any] = field(default_factory=dict)
+    #: the scene the fit assumed for the captures (d_rr, L's unit, camera distance, pitch, pooling)
+    assumptions: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON-ready dict of ``results.json`` (NaN written as null)."""
@@ -329,6 +331,7 @@ def _fit(dataset: Any, cfg: Any, ckpt: Any, progress: FitProgress | None) -> Fit
     res.config = resolved
     res.dataset = data.name
     res.scene = dataclasses.asdict(problem.scene)
+    res.assumptions = dict(problem.assumptions)
     res.model = {
         "requested": problem.model_requested,
         "captures": [pm.to_dict() for pm in problem.models.values()],

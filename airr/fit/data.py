@@ -71,10 +71,30 @@ class FitData:
         )
 
     def get(self, angle: float, distance: float) -> Observation:
-        for o in self.observations:
-            if _same(o.observation_angle_deg, angle) and _same(o.floating_distance_mm, distance):
-                return o
-        raise FitDataError(f"airr-fit: no mid-air capture at {angle:g} deg and {distance:g} mm in {self.name}.")
+        """The first mid-air capture at (angle, distance) (:meth:`get_all` for every one)."""
+        return self.get_all(angle, distance)[0]
+
+    def get_all(self, angle: float, distance: float) -> list[Observation]:
+        """Every mid-air capture at (angle, distance), in the dataset's order.
+
+        Real datasets have several there: one capture per accepted edge of a chart photo
+        (airr-ingest), and repeated photos. The fit pools them (:func:`airr.fit.problem.build_problem`).
+        """
+        found = [
+            o for o in self.observations
+            if _same(o.observation_angle_deg, angle) and _same(o.floating_distance_mm, distance)
+        ]
+        if not found:
+            raise FitDataError(f"airr-fit: no mid-air capture at {angle:g} deg and {distance:g} mm in {self.name}.")
+        return found
+
+    def shortest_at(self, angle: float) -> float:
+        """The shortest floating distance (mm) that has captures at ``angle``: where stages 2
+        and 3 fit that angle (a real set may have oblique views at one distance only)."""
+        ds = self.distances(angle)
+        if not ds:
+            raise FitDataError(f"airr-fit: {self.name} has no capture at {angle:g} deg.")
+        return ds[0]
 
     def check(self) -> "FitData":
         """What stages 1 and 2 need, or a :class:`FitDataError` naming what is missing.
@@ -107,20 +127,11 @@ class FitData:
                 f"airr-fit: {self.name} has 0-degree captures at {len(self.distances(0.0))} floating distance; "
                 "stage 1 needs two or more for the slope of Eq. 7."
             )
-        shortest = self.distances(0.0)[0]
-        for angle in self.angles():
-            o = self.get(angle, self.distances(angle)[0]) if self.distances(angle) else None
-            if o is None or not _same(o.floating_distance_mm, shortest):
-                raise FitDataError(
-                    f"airr-fit: {self.name} has no capture at {angle:g} deg and the shortest floating "
-                    f"distance {shortest:g} mm (stages 2 and 3 fit each angle there)."
-                )
         return self
 
     def has_source(self, angle: float) -> bool:
-        """Whether the capture at ``angle`` and the shortest distance has its source view (Eq. 8)."""
-        o = self.get(angle, self.distances(0.0)[0])
-        return o.source is not None
+        """Whether every capture at ``angle`` and its shortest distance has its source view (Eq. 8)."""
+        return all(o.source is not None for o in self.get_all(angle, self.shortest_at(angle)))
 
 
 def _same(x: float, y: float) -> bool:

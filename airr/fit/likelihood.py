@@ -98,7 +98,7 @@ def joint_residuals_weighted(problem: FitProblem, a: Any, c_mm: Any) -> torch.Te
 
 def angle_residuals_weighted(problem: FitProblem, angle: float, a: Any, c_mm: Any) -> torch.Tensor:
     """``(K,)`` whitened curve residuals at ``angle``, shortest distance (stage 2, ``likelihood``)."""
-    d = problem.shortest_mm
+    d = problem.shortest_at(angle)
     return _weighted(problem, angle, d, rendered_curve(problem, angle, d, a, c_mm))
 
 

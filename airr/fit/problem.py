@@ -30,10 +30,12 @@ log = logging.getLogger("airr.fit")
 __all__ = [
     "DEFAULT_EDGE_BLUR_MM",
     "FitProblem",
+    "PITCH_RTOL",
     "Target",
     "blur_mtf",
     "build_problem",
     "camera_noise_variance",
+    "pool_targets",
     "capture_mtf_covariance",
     "requested_model",
     "scene_changes",
@@ -73,6 +75,8 @@ class Target:
     mtf_cov: np.ndarray | None = None
     #: standard error of :attr:`ratio` from the pixel spread of both bright regions, or None
     ratio_stderr: float | None = None
+    #: how many captures were pooled into this target (:func:`pool_targets`)
+    n_captures: int = 1
 
 
 @dataclass
@@ -105,10 +109,20 @@ class FitProblem:
     whiteners: dict[tuple[float, float], torch.Tensor] = field(default_factory=dict)
     #: (angle, distance) -> ``(K + 1,)`` Monte Carlo variance of the corrected rendered curve
     render_var: dict[tuple[float, float], np.ndarray] = field(default_factory=dict)
+    #: sentences on how the captures were used (left-out captures, pooling); in the result's notes
+    notes: list[str] = field(default_factory=list)
+    #: the scene the fit assumes for the captures (:func:`scene_assumptions`; results.json)
+    assumptions: dict[str, Any] = field(default_factory=dict)
 
     @property
     def shortest_mm(self) -> float:
         return self.distances_mm[0]
+
+    def shortest_at(self, angle: float) -> float:
+        """The shortest floating distance with captures at ``angle`` (mm): where stages 2 and
+        3 fit it (:meth:`airr.fit.data.FitData.shortest_at`)."""
+        ds = [d for (t, d) in self.targets if t == _key(angle)]
+        return min(ds) if ds else self.shortest_mm
 
     def target(self, angle: float, distance: float) -> Target:
         return self.targets[(_key(angle), _key(distance))]
@@ -163,14 +177,20 @@ def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProbl
                 f"airr-fit: captures have different shapes ({o.midair.shape} at {o.observation_angle_deg:g} deg, "
                 f"{o.floating_distance_mm:g} mm vs {shape}); the fit needs one grid."
             )
-        if abs(o.pixel_pitch_mm - obs0.pixel_pitch_mm) > 1e-9:
-            raise FitDataError("airr-fit: captures have different pixel pitches; the fit needs one grid.")
+    pitches = np.array([o.pixel_pitch_mm for o in data.observations], dtype=np.float64)
+    pitch_cap = float(np.median(pitches))
+    spread = float(np.max(np.abs(pitches / pitch_cap - 1.0)))
+    if spread > PITCH_RTOL:
+        raise FitDataError(
+            f"airr-fit: capture pixel pitches {pitches.min():.6g}..{pitches.max():.6g} mm differ by "
+            f"{100 * spread:.3g} % from their median; allowed: {100 * PITCH_RTOL:g} % (one fit grid)."
+        )
     if shape[0] != shape[1]:
         raise FitDataError(f"airr-fit: captures are {shape[0]}x{shape[1]}; the fit renders square images.")
     n_cap = shape[0]
     factor = _bin_factor(n_cap, n_cap if requested.resolution is None else int(requested.resolution))
     n_fit = n_cap // factor
-    image_size = n_cap * obs0.pixel_pitch_mm
+    image_size = n_cap * pitch_cap  # the median capture's field; each capture is measured at its own pitch
     pitch = image_size / n_fit
     f_max = float(cfg.mtf.f_max_lpmm)
     if 0.5 / pitch < f_max:
@@ -220,14 +240,26 @@ def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProbl
         noise_draws=int(cfg.fit.noise_draws),
         edge_blur_mm=blur,
     )
-    needed = [(0.0, d) for d in problem.distances_mm] + [(t, problem.shortest_mm) for t in problem.angles_deg]
+    needed = [(0.0, d) for d in problem.distances_mm] + [(t, data.shortest_at(t)) for t in problem.angles_deg]
     margin = float(cfg.stages.reflectance.margin_mm)
     points = list(dict.fromkeys((_key(t), _key(d)) for t, d in needed))
+    init = cfg.retroreflector
     for angle, dist in points:
-        problem.targets[(angle, dist)] = _make_target(problem, data.get(angle, dist), factor, pitch, margin)
+        caps, refused = [], []
+        for o in data.get_all(angle, dist):
+            try:
+                caps.append(_make_target(problem, o, factor, o.pixel_pitch_mm * factor, margin))
+            except FitDataError as err:
+                refused.append(str(err))
+        if not caps:
+            raise FitDataError(refused[0])
+        for msg in refused:  # a pooled point keeps its other captures; say which one it lost and why
+            why = msg[len("airr-fit: "):] if msg.startswith("airr-fit: ") else msg
+            problem.notes.append(f"1 of {len(caps) + len(refused)} captures at {angle:g} deg, {dist:g} mm left out: {why}")
+            log.warning("%s", problem.notes[-1])
+        problem.targets[(angle, dist)] = caps[0] if len(caps) == 1 else pool_targets(caps)
     from airr.fit.models import resolve_point_models
 
-    init = cfg.retroreflector
     try:
         problem.models = resolve_point_models(
             requested, {p: problem.scene_for(*p) for p in points}, n_fit, float(init.a), float(init.c_mm),
@@ -236,7 +268,160 @@ def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProbl
     except ValueError as err:
         raise FitDataError(f"airr-fit: model={requested.kind}: {' '.join(str(err).split())}") from None
     problem.model_requested = requested.kind
+    problem.assumptions = scene_assumptions(problem, data, pitches)
+    problem.notes.insert(0, problem.assumptions["statement"])
+    if problem.mtf_kind == "surrogate":
+        for angle, dist in points:
+            _match_render_geometry(problem, angle, dist, float(init.a), float(init.c_mm))
     return problem
+
+
+def scene_assumptions(problem: FitProblem, data: FitData, pitches: np.ndarray) -> dict[str, Any]:
+    """What the fit takes the captures' scene to be, with a sentence saying it.
+
+    ``d_rr``, the camera distance and the lengths come from the dataset's scene (its
+    ``manifest.yaml``: for airr-ingest's datasets, ``captures.yaml``'s ``scene``, defaults
+    where it gives none) changed by the fit's ``scene`` group; floating distances are the
+    dataset's ``floating_distance_mm``, taken as millimetres. The path lengths
+    ``R = (d_rr + L) / cos(angle)`` follow from them, so a and a_per_mm depend on them.
+    """
+    sc = problem.scene
+    d_rr = float(sc.retroreflector_distance_mm)
+    ds = problem.distances_mm
+    per_angle = {f"{t:g}": float(data.shortest_at(t)) for t in problem.angles_deg}
+    r_range = [d_rr + ds[0], d_rr + ds[-1]]
+    counts = {f"{t:g} deg, {d:g} mm": int(len(data.get_all(t, d)))
+              for t in problem.angles_deg for d in (ds if abs(t) < 1e-9 else [data.shortest_at(t)])}
+    pooled = any(n > 1 for n in counts.values())
+    desc = _dataset_description(data)
+    statement = (
+        f"scene assumed: floating distances L = {', '.join(f'{d:g}' for d in ds)} mm at 0 deg (the dataset's "
+        f"floating_distance_mm read as mm), d_rr = {d_rr:g} mm (sheet to beam splitter), so R = d_rr + L = "
+        f"{r_range[0]:g}..{r_range[1]:g} mm at 0 deg; camera distance {float(sc.camera_distance_mm):g} mm; "
+        f"capture pixel pitch {float(np.min(pitches)):.5g}..{float(np.max(pitches)):.5g} mm at the image plane "
+        f"(the dataset's, median {float(np.median(pitches)):.5g}), fit grid {sc.resolution} px of "
+        f"{sc.pixel_pitch_mm:.4g} mm over {sc.image_size_mm:.4g} mm; oblique angles fitted at "
+        + ", ".join(f"{k} deg: {v:g} mm" for k, v in per_angle.items() if k != "0")
+        + ("" if len(per_angle) > 1 else "none")
+        + (f"; captures per point {counts}, pooled as their mean curve with the covariance of their spread / N"
+           if pooled else "")
+    )
+    return {
+        "statement": statement,
+        "floating_distance_unit": "mm (the dataset's floating_distance_mm as given)",
+        "floating_distances_mm": [float(d) for d in ds],
+        "retroreflector_distance_mm": d_rr,
+        "path_length_mm_at_0deg": r_range,
+        "camera_distance_mm": float(sc.camera_distance_mm),
+        "capture_pixel_pitch_mm": {"min": float(np.min(pitches)), "median": float(np.median(pitches)),
+                                   "max": float(np.max(pitches))},
+        "fit_pixel_pitch_mm": float(sc.pixel_pitch_mm),
+        "fit_resolution": int(sc.resolution),
+        "image_size_mm": float(sc.image_size_mm),
+        "stage2_distance_mm": per_angle,
+        "captures_per_point": counts,
+        "pooling": ("mean curve per (angle, distance), covariance = sample covariance of the captures' "
+                    "curves / N (ddof 1)") if pooled else "one capture per point",
+        "dataset_description": desc,
+    }
+
+
+def _dataset_description(data: FitData) -> str | None:
+    """The ``description`` of the dataset's ``manifest.yaml`` (None for an in-memory one)."""
+    root = getattr(data.dataset, "root", None)
+    if root is None:
+        return None
+    try:
+        import yaml
+
+        with open(f"{root}/manifest.yaml", encoding="utf-8") as fh:
+            doc = yaml.safe_load(fh)
+    except (OSError, ValueError):
+        return None
+    desc = doc.get("description") if isinstance(doc, dict) else None
+    return str(desc) if desc else None
+
+
+#: Largest relative difference of a capture's pixel pitch from the captures' median: real
+#: photos' magnifications differ by a few percent (camera distance and focus per photo).
+PITCH_RTOL = 0.05
+
+
+def pool_targets(caps: list[Target]) -> Target:
+    """One target from several captures at the same (angle, distance): their mean curve, and
+    the covariance of that mean from their spread.
+
+    Real data have several captures per point: one per accepted edge of a chart photo
+    (airr-ingest) and repeated photos. Their curves differ by more than camera noise (edge
+    anisotropy, focus and position between photos), so the mean's covariance is the sample
+    covariance of the curves over N (ddof 1), which holds all of it; the likelihood shrinks it
+    towards its diagonal (:func:`airr.fit.likelihood.whitener`), which keeps it invertible
+    for N below the number of frequencies. With N = 3 or 4 that variance is itself
+    uncertain (2 or 3 degrees of freedom), which the fit's chi^2 scaling of the intervals does
+    not remove: the intervals are approximate. :attr:`Target.n_captures` records N.
+
+    Args:
+        caps: two or more targets on the same frequency grid.
+    """
+    n = len(caps)
+    curves = np.stack([c.mtf for c in caps])
+    mean = curves.mean(axis=0)
+    cov = np.cov(curves, rowvar=False, ddof=1) / n
+    cov[0, :] = 0.0
+    cov[:, 0] = 0.0
+    first = caps[0]
+    t = Target(
+        floating_distance_mm=first.floating_distance_mm,
+        observation_angle_deg=first.observation_angle_deg,
+        image=first.image,
+        mtf=mean,
+        mean_mtf=float(np.mean([c.mean_mtf for c in caps])),
+        geometry=None,  # the captures' edges differ: the renders get their own (_match_render_geometry)
+        mtf_cov=cov,
+        n_captures=n,
+    )
+    if all(c.ratio is not None for c in caps):
+        ratios = np.array([float(c.ratio) for c in caps])
+        t.source, t.mask = first.source, first.mask
+        t.ratio = float(ratios.mean())
+        t.ratio_stderr = float(ratios.std(ddof=1) / math.sqrt(n))
+    return t
+
+
+def _match_render_geometry(problem: FitProblem, angle: float, dist: float, a: float, c_mm: float) -> None:
+    """The surrogate measures the fit's renders along an edge geometry: the capture's where the
+    capture shows the fit scene's edge (airr-synth's data), else the render's own.
+
+    A real capture's edge (its angle, place and polarity in the crop) is not the fit scene's
+    source edge; measuring a render along the capture's edge line would be wrong. The
+    render's geometry is fitted on one render at the initial (a, c_mm) (detached, fixed for
+    the fit). It replaces the capture's when the point pools several captures or the two
+    edge lines differ by more than half a pixel at either end of the crop.
+    """
+    from airr.fit.rendering import render
+    from airr.mtf import slanted_edge_mtf
+
+    t = problem.target(angle, dist)
+    with torch.no_grad():
+        img = render(problem, angle, dist, a, c_mm, problem.mu_render).detach().numpy().astype(np.float64)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        own = slanted_edge_mtf(img, problem.scene.pixel_pitch_mm, oversampling=problem.oversampling).geometry
+    if t.geometry is None or not _same_edge(t.geometry, own):
+        t.geometry = own
+
+
+def _same_edge(g1: Any, g2: Any) -> bool:
+    if g1.shape != g2.shape or g1.transposed != g2.transposed or g1.polarity != g2.polarity:
+        return False
+    n = g1.shape[1] if g1.transposed else g1.shape[0]
+    rows = np.array([0.0, n - 1.0])
+
+    def line(g: Any) -> np.ndarray:
+        t = (rows - g.row_center) / g.row_scale
+        return sum(c * t**k for k, c in enumerate(g.coefficients))
+
+    return bool(np.all(np.abs(line(g1) - line(g2)) <= 0.5))
 
 
 def requested_model(cfg: Any) -> Any:

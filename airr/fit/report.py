@@ -27,7 +27,7 @@ __all__ = ["assemble", "path_length_mm"]
 def path_length_mm(problem: FitProblem, angle: float) -> float:
     """Sheet -> image centre along the line of sight at ``angle`` and the shortest distance (mm):
     ``(d_rr + L) / cos(angle)`` (the R of the paper's image-plane ``a / R``)."""
-    sc = problem.scene_for(angle, problem.shortest_mm)
+    sc = problem.scene_for(angle, problem.shortest_at(angle))
     return float(sc.path_length_mm / math.cos(math.radians(float(angle))))
 
 
@@ -52,7 +52,7 @@ def assemble(
     seeds = int(opts.variance_seeds)
     a0, c_mm = float(joint.params["a"]), float(joint.params["c_mm"])
     angles = problem.angles_deg
-    notes: list[str] = []
+    notes: list[str] = list(problem.notes)
     unc: dict[str, Any] = {"level": level, "loss": str(opts.loss)}
 
     # Stage 1: (log a, log c) ------------------------------------------------------------------
@@ -138,7 +138,7 @@ def assemble(
         if abs(angle) < 1e-9:
             sig = sig_la
         else:
-            pt = [(angle, problem.shortest_mm)]
+            pt = [(angle, problem.shortest_at(angle))]
             if str(opts.loss) != "likelihood" or _k(pt[0]) not in problem.whiteners:
                 update_weights(problem, pt, a, c_mm, seeds)
 
@@ -211,7 +211,7 @@ def _k(point: tuple[float, float]) -> tuple[float, float]:
 
 
 def _target_ratio_stderr(problem: FitProblem, angle: float) -> float:
-    t = problem.target(angle, problem.shortest_mm)
+    t = problem.target(angle, problem.shortest_at(angle))
     return float(t.ratio_stderr) if t.ratio_stderr is not None else 0.0
 
 
@@ -240,7 +240,7 @@ def _curves(problem: FitProblem, per_angle: dict[float, Any], c_mm: float) -> di
     fitted_means, measured_means = [], []
     with torch.no_grad():
         pts = [(0.0, d) for d in problem.distances_mm] + [
-            (t, problem.shortest_mm) for t in problem.angles_deg if abs(t) > 1e-9
+            (t, problem.shortest_at(t)) for t in problem.angles_deg if abs(t) > 1e-9
         ]
         for angle, dist in pts:
             a = per_angle[angle].params["a"]

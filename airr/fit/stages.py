@@ -251,15 +251,15 @@ def fit_joint(
 
 def angle_residuals(problem: FitProblem, angle: float, a: Any, c_mm: float) -> torch.Tensor:
     """``(K,)`` residuals ``(y_i - t_i) / sqrt(K)`` of Eq. 6 at ``angle``, shortest distance."""
-    curve = rendered_curve(problem, angle, problem.shortest_mm, a, c_mm)
-    target = torch.from_numpy(problem.target(angle, problem.shortest_mm).mtf)
+    curve = rendered_curve(problem, angle, problem.shortest_at(angle), a, c_mm)
+    target = torch.from_numpy(problem.target(angle, problem.shortest_at(angle)).mtf)
     return (curve[1:] - target[1:]) / math.sqrt(target.numel() - 1)
 
 
 def angle_loss(problem: FitProblem, angle: float, a: Any, c_mm: float) -> torch.Tensor:
     """Eq. 6 at ``angle`` and the shortest floating distance."""
-    curve = rendered_curve(problem, angle, problem.shortest_mm, a, c_mm)
-    target = torch.from_numpy(problem.target(angle, problem.shortest_mm).mtf)
+    curve = rendered_curve(problem, angle, problem.shortest_at(angle), a, c_mm)
+    target = torch.from_numpy(problem.target(angle, problem.shortest_at(angle)).mtf)
     return mtf_curve_loss(curve[1:], target[1:])
 
 
@@ -280,7 +280,7 @@ def fit_angle(
     t0 = time.perf_counter()
     lo, hi = bounds_log(stage.a_bounds, "stages.per_angle.a_bounds")
     likelihood = loss == "likelihood"
-    point = [(angle, problem.shortest_mm)]
+    point = [(angle, problem.shortest_at(angle))]
 
     def loss_fn(x: torch.Tensor) -> torch.Tensor:
         if likelihood:
@@ -343,12 +343,12 @@ def rendered_ratio(problem: FitProblem, angle: float, a: Any, c_mm: Any, mu: Any
     ghost) and no stray paths in the render, the ghost's own ratio is added: a constant of
     (a, c_mm, mu), 1.6 % of the ratio at 0 deg and L = 50 mm (airr.render.stray).
     """
-    target = problem.target(angle, problem.shortest_mm)
-    img = render(problem, angle, problem.shortest_mm, a, c_mm, mu)
+    target = problem.target(angle, problem.shortest_at(angle))
+    img = render(problem, angle, problem.shortest_at(angle), a, c_mm, mu)
     mask = torch.from_numpy(target.mask)
     ratio = luminance_ratio(img.to(torch.float64), source_view, mask)
-    scene = problem.scene_for(angle, problem.shortest_mm)
-    setting = problem.setting_for(angle, problem.shortest_mm)
+    scene = problem.scene_for(angle, problem.shortest_at(angle))
+    setting = problem.setting_for(angle, problem.shortest_at(angle))
     stray = scene.stray_paths if setting is None else bool(getattr(setting, "stray_paths", scene.stray_paths))
     if scene.surface_reflection and not stray:
         from airr.render.stray import surface_ghost_ratio
@@ -361,7 +361,7 @@ def source_view(problem: FitProblem, angle: float, spp: int) -> torch.Tensor:
     """The fit's render of the direct source view at ``angle`` (denominator of Eq. 8)."""
     from airr.render.api import render_source
 
-    return render_source(problem.scene_for(angle, problem.shortest_mm), spp=int(spp)).to(torch.float64)
+    return render_source(problem.scene_for(angle, problem.shortest_at(angle)), spp=int(spp)).to(torch.float64)
 
 
 def fit_reflectance(
@@ -389,7 +389,7 @@ def fit_reflectance(
     from airr.fit.problem import ratio_stderr
 
     t0 = time.perf_counter()
-    target = problem.target(angle, problem.shortest_mm)
+    target = problem.target(angle, problem.shortest_at(angle))
     if target.ratio is None:
         raise FitDataError(f"airr-fit: no source capture at {angle:g} deg for Eq. 8.")
     src = source_view(problem, angle, int(source_spp))
@@ -414,7 +414,7 @@ def fit_reflectance(
         if done:
             break
     with torch.no_grad():
-        img = render(problem, angle, problem.shortest_mm, a, c_mm, mu)
+        img = render(problem, angle, problem.shortest_at(angle), a, c_mm, mu)
         mask = torch.from_numpy(target.mask)
         r = luminance_ratio(img.to(torch.float64), src, mask)
     loss = float(reflectance_loss(r, target.ratio))
