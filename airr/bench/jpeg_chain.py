@@ -2,6 +2,7 @@
 against the same render as 16-bit linear PNG, both through airr-ingest.
 
     python -m airr.bench.jpeg_chain [--spp 32] [--resolution 600] [--quality 95] [--out DIR]
+    python -m airr.bench.jpeg_chain --fit [--distances 50 150 250] [--spp 32] [--out DIR]
 
 The source display shows a lit chart (24 mm, level 1) with a 10 mm dark square (level 0.05)
 turned by 6 deg, on a dark surround (0.01). ``airr.render_midair`` renders the mid-air image
@@ -9,7 +10,12 @@ turned by 6 deg, on a dark surround (0.01). ``airr.render_midair`` renders the m
 pitch). The linear render is written twice with OpenCV: as a 16-bit linear PNG and as an
 sRGB-encoded 8-bit JPEG; each is ingested (``encoding: linear`` / ``srgb``) and the two mean
 MTFs are compared with the reported uncertainty (spread between the four edges). Prints
-what it measured; the figures are in docs/real-captures.md. ``--out`` (relative to the current
+what it measured; the figures are in docs/real-captures.md.
+
+``--fit`` (:func:`run_fit`) goes on to the parameters: the chart is rendered at each of
+``--distances`` (0 deg, same truth), both encodings are ingested into one dataset each (four
+edge captures per distance, as a real photo gives) and ``airr.fit.fit`` fits each; it prints
+a and c_mm with their intervals for both, against the truth and against each other. ``--out`` (relative to the current
 folder) keeps the PNG, JPEG and ingested datasets; without it they go to a temporary folder.
 """
 from __future__ import annotations
@@ -79,13 +85,116 @@ def run(spp: int = 32, resolution: int = 600, quality: int = 95, out: Path | Non
             "edge_diff": np.array(b["edge_mean_mtf"]) - np.array(a["edge_mean_mtf"])}
 
 
+#: Truth of the chain's renders (1/rad, mm, 1).
+TRUTH = {"a": 1200.0, "c_mm": 0.5, "mu": 0.8}
+
+
+def _encode(v: np.ndarray, d: Path, stem: str, encoding: str, quality: int) -> str:
+    """Writes the display-referred linear image ``v`` (0..1) as 16-bit PNG or sRGB JPEG."""
+    if encoding == "linear":
+        cv2.imwrite(str(d / f"{stem}.png"), np.rint(v * 65535).astype(np.uint16))
+        return f"{stem}.png"
+    s = np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1 / 2.4) - 0.055)
+    cv2.imwrite(str(d / f"{stem}.jpg"), np.rint(255 * s).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return f"{stem}.jpg"
+
+
+def fit_config(quick: bool = False) -> dict:
+    """The fit config of :func:`run_fit`: conf/fit.yaml's defaults on the ingested 96 px crops
+    binned to 48 px (0.1 mm); ``quick`` shrinks samples and steps (the test)."""
+    cfg: dict = {"render": {"resolution": 48}, "progress": False}
+    if quick:
+        cfg["model"] = {"kind": "analytic"}
+        cfg["render"].update(spp=16, reference_spp=128, correction_rounds=1)
+        cfg["fit"] = {"noise_draws": 16, "variance_seeds": 1, "profile": False}
+        cfg["stages"] = {"joint": {"iterations": 6}}
+    return cfg
+
+
+def run_fit(
+    distances: tuple[float, ...] = (50.0, 150.0, 250.0),
+    spp: int = 32,
+    resolution: int = 600,
+    quality: int = 95,
+    out: Path | None = None,
+    seed: int = 0,
+    quick: bool = False,
+) -> dict:
+    """Renders the chart at ``distances``, ingests it as 16-bit PNG and as sRGB JPEG, fits both.
+
+    Returns:
+        ``{"linear16": FitResult, "srgb8": FitResult, "truth": TRUTH, "distances_mm": [...]}``.
+    """
+    from airr.data import load_dataset
+    from airr.data.ingest import ingest
+    from airr.fit import fit
+    from airr.render import render_midair
+    from airr.render.variant import ensure_variant
+    from airr.scene import SceneConfig
+
+    ensure_variant()
+    work = Path(out or tempfile.mkdtemp(prefix="jpeg_chain_fit_"))
+    src = chart_source()
+    docs = {name: {"camera": {"pixel_size_mm": 0.005, "focal_length_mm": 50.0, "distance_mm": 550.0},
+                   "chart": {"square_side_mm": None}, "encoding": enc,
+                   "scene": {"retroreflector_distance_mm": 150.0}, "images": []}
+            for name, enc in (("linear16", "linear"), ("srgb8", "srgb"))}
+    for k, dist in enumerate(distances):
+        scene = SceneConfig(floating_distance_mm=float(dist), image_size_mm=0.05 * resolution, resolution=resolution,
+                            retroreflector_distance_mm=150.0)
+        img = render_midair(scene, TRUTH["a"], TRUTH["c_mm"], TRUTH["mu"], spp=spp, seed=seed + 7919 * k,
+                            source=src).numpy()
+        v = np.clip(img / (1.25 * float(np.percentile(img, 99.9))), 0, 1)
+        for name, doc in docs.items():
+            d = work / name
+            d.mkdir(parents=True, exist_ok=True)
+            fname = _encode(v, d, f"L{dist:g}", doc["encoding"], quality)
+            doc["images"].append({"file": fname, "kind": "midair", "floating_distance_mm": float(dist),
+                                  "observation_angle_deg": 0})
+    results = {}
+    for name, doc in docs.items():
+        (work / name / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+        ingest(work / name, work / f"{name}_ds", roi_size_px=96, overwrite=True)
+        results[name] = fit(load_dataset(work / f"{name}_ds"), fit_config(quick))
+    return {**results, "truth": dict(TRUTH), "distances_mm": [float(d) for d in distances]}
+
+
+def _print_fit(r: dict) -> None:
+    t = r["truth"]
+    print(f"truth: a = {t['a']:g} /rad, c_mm = {t['c_mm']:g} mm; distances {r['distances_mm']} mm, d_rr 150 mm")
+    for k in ("linear16", "srgb8"):
+        res = r[k]
+        e = res.angles[0]
+        c_lo, c_hi = res.c_mm_interval
+        a_lo, a_hi = e.a_interval
+        s1 = res.uncertainty.get("stage1", {})
+        print(f"{k:9s}: a = {e.a:.1f} [{a_lo:.1f}, {a_hi:.1f}] /rad (truth {'inside' if a_lo <= t['a'] <= a_hi else 'OUTSIDE'}), "
+              f"a_per_mm = {e.a_per_mm:.3f} /mm at R = {e.R_mm:g} mm; c_mm = {res.c_mm:.4f} [{c_lo:.4f}, {c_hi:.4f}] "
+              f"(truth {'inside' if c_lo <= t['c_mm'] <= c_hi else 'OUTSIDE'}; "
+              f"{'identified' if res.c_identified else 'NOT identified'}); chi^2/dof {s1.get('chi2', float('nan')):.1f}/"
+              f"{s1.get('dof', 0)}")
+    a, b = r["linear16"], r["srgb8"]
+    da, dc = b.angles[0].a - a.angles[0].a, b.c_mm - a.c_mm
+    sa = math.hypot(a.angles[0].a_stderr, b.angles[0].a_stderr)
+    sc = math.hypot(a.c_mm_stderr, b.c_mm_stderr)
+    print(f"JPEG - 16-bit: a {da:+.1f} /rad ({abs(da) / sa:.2f} sigma of the two stderrs), "
+          f"c_mm {dc:+.4f} mm ({abs(dc) / sc:.2f} sigma)")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     ap.add_argument("--spp", type=int, default=32)
     ap.add_argument("--resolution", type=int, default=600)
     ap.add_argument("--quality", type=int, default=95)
     ap.add_argument("--out", default=None, help="folder to keep the images and datasets in (default: a temporary one)")
+    ap.add_argument("--fit", action="store_true", help="also fit a and c_mm on both ingested datasets")
+    ap.add_argument("--distances", type=float, nargs="+", default=[50.0, 150.0, 250.0],
+                    help="floating distances (mm) of --fit's renders")
     args = ap.parse_args(argv)
+    if args.fit:
+        _print_fit(run_fit(tuple(args.distances), args.spp, args.resolution, args.quality,
+                           Path(args.out) if args.out else None))
+        return 0
     r = run(args.spp, args.resolution, args.quality, Path(args.out) if args.out else None)
     for k in ("linear16", "srgb8"):
         x = r[k]

@@ -157,6 +157,9 @@ def assemble(
             if scale2 > 1.0:
                 notes.append(f"stage 2 at {angle:g} deg: chi^2/dof = {cu.chi2 / (cu.dof + 1):.3g}; a's interval is "
                              f"widened by {math.sqrt(scale2):.3g}.")
+        bound_note = _a_bound_note(cfg, angle, a)
+        if bound_note:
+            notes.append(bound_note)
         R = path_length_mm(problem, angle)
         entry = AngleResult(
             observation_angle_deg=float(angle), a=a, mu=None, a_stderr=a * sig, a_interval=_log_interval(a, sig, z),
@@ -204,6 +207,23 @@ def assemble(
     for line in notes:
         log.info("%s", line)
     return res
+
+
+def _a_bound_note(cfg: FitConfig, angle: float, a: float) -> str | None:
+    """A sentence when a stage's a ended on one of its bounds (within 0.5 %), else None.
+
+    There the loss still falls beyond the bound, so a is not pinned down by the data within
+    the bounds, and the curvature interval around the bound is not a confidence interval.
+    """
+    key = "joint" if abs(angle) < 1e-9 else "per_angle"
+    lo, hi = (float(x) for x in getattr(cfg.stages, key).a_bounds)
+    for side, b in (("lower", lo), ("upper", hi)):
+        if abs(a / b - 1.0) <= 0.005:
+            return (f"a at {angle:g} deg ended at the {side} bound {b:g} /rad of stages.{key}.a_bounds [{lo:g}, {hi:g}]: "
+                    f"the data ask for a {'blurrier' if side == 'lower' else 'sharper'} lobe than the bounds allow "
+                    "(or the model does not describe these captures), so a there is not identified and its "
+                    "interval is the curvature's at the bound, not a confidence interval.")
+    return None
 
 
 def _k(point: tuple[float, float]) -> tuple[float, float]:

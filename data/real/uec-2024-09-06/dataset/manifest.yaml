@@ -4,6 +4,7 @@ description: real AIRR captures, UEC 2024-09-06 (Sony ILCE-7M3, 35 mm, f/4, 8-bi
 scene:
   image_size_mm: 5.798673
   resolution: 128
+  camera_distance_mm: 300
 image_defaults:
   encoding: linear
   scale: 1.0

@@ -8,7 +8,8 @@ camera:
 chart:
   square_side_mm: null
 encoding: srgb
-scene: {}
+scene:                      # the fit's scene (SceneConfig fields); the rest are its defaults (d_rr 150 mm)
+  camera_distance_mm: 300   # the lab's camera distance, as in camera.distance_mm (the pitch)
 images:
   - {file: L15_a0.jpg, kind: midair, floating_distance_mm: 15, observation_angle_deg: 0}
   - {file: L20_a0.jpg, kind: midair, floating_distance_mm: 20, observation_angle_deg: 0}

@@ -1,0 +1,97 @@
+"""The fit on real captures: the bundled photos ingested, then fitted end to end.
+
+Real data have several captures per (angle, distance) (one per accepted edge of the chart
+square, and a repeated photo), oblique views at one distance that is not the shortest, and
+no direct views of the source: the fit pools the first, fits each angle where it was taken,
+and reports mu as null with the reason.
+"""
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from airr.data import load_dataset
+from airr.data.ingest import ingest
+from airr.fit import fit
+from airr.fit.data import from_dataset
+from airr.fit.problem import pool_targets
+
+REPO = Path(__file__).resolve().parents[2]
+INPUTS = REPO / "data/real/uec-2024-09-06/inputs"
+#: 0 deg at three distances (two shots at D = 30) and the 5-degree photo, taken at D = 30 only
+PHOTOS = ("L15_a0.jpg", "L30_a0.jpg", "L30_a0_b.jpg", "L45_a0.jpg", "L30_a5.jpg")
+
+
+@pytest.fixture(scope="module")
+def real_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    src = tmp_path_factory.mktemp("in")
+    doc = yaml.safe_load((INPUTS / "captures.yaml").read_text())
+    doc["images"] = [e for e in doc["images"] if e["file"] in PHOTOS]
+    for e in doc["images"]:
+        shutil.copy(INPUTS / e["file"], src / e["file"])
+    (src / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    out = tmp_path_factory.mktemp("ds") / "ds"
+    ingest(src, out)
+    return out
+
+
+def _small_config() -> dict:
+    """conf/fit.yaml's defaults, shrunk: the reduced model at 0 deg, few samples and steps."""
+    return {
+        "model": {"kind": "analytic"},
+        "render": {"spp": 16, "reference_spp": 128, "correction_rounds": 1, "source_spp": 16},
+        "fit": {"noise_draws": 16, "variance_seeds": 1, "profile": False},
+        "stages": {"joint": {"iterations": 6}, "per_angle": {"iterations": 3, "scan_points": 3}},
+        "progress": False,
+    }
+
+
+@pytest.mark.slow
+def test_real_captures_fit_end_to_end(real_dataset: Path):
+    ds = load_dataset(real_dataset)
+    data = from_dataset(ds)
+    assert len(data.get_all(0.0, 30.0)) == 8  # two photos, four edges each: pooled, not refused
+    assert data.shortest_at(5.0) == 30.0 and data.shortest_at(0.0) == 15.0
+
+    res = fit(ds, _small_config())
+    assert math.isfinite(res.c_mm) and res.c_mm > 0
+    lo, hi = res.c_mm_interval
+    assert lo <= res.c_mm <= hi and hi > lo
+    assert isinstance(res.c_identified, bool)
+    assert [round(e.observation_angle_deg) for e in res.angles] == [0, 5]
+    d_rr = res.assumptions["retroreflector_distance_mm"]
+    for e, dist in zip(res.angles, (15.0, 30.0)):  # each angle at the shortest distance it has
+        lo, hi = e.a_interval
+        assert lo <= e.a <= hi and hi > lo
+        R = (d_rr + dist) / math.cos(math.radians(e.observation_angle_deg))
+        assert e.R_mm == pytest.approx(R, rel=1e-9)
+        assert e.a_per_mm == pytest.approx(e.a / R, rel=1e-9)
+        assert e.mu is None and e.mu_interval is None and "no source capture" in e.mu_reason
+    assert "no source capture" in res.mu_reason
+    # the scene the fit assumed is stated, in results.json and the notes
+    doc = res.to_dict()
+    a = doc["assumptions"]
+    assert a["floating_distances_mm"] == [15.0, 30.0, 45.0]
+    assert a["captures_per_point"]["0 deg, 30 mm"] == 8 and a["stage2_distance_mm"]["5"] == 30.0
+    assert a["capture_pixel_pitch_mm"]["median"] == pytest.approx(0.0453021, rel=1e-5)
+    assert "d_rr" in res.notes[0] and "read as mm" in res.notes[0]
+
+
+def test_pool_targets_mean_and_spread():
+    """The pooled curve is the captures' mean; its covariance is their spread over N."""
+    from airr.fit.problem import Target
+
+    rng = np.random.default_rng(3)
+    curves = 1.0 - np.linspace(0, 0.5, 6)[None] + 0.01 * rng.standard_normal((4, 6))
+    curves[:, 0] = 1.0
+    caps = [Target(30.0, 0.0, np.zeros((4, 4)), c, float(c[1:].mean())) for c in curves]
+    t = pool_targets(caps)
+    assert t.n_captures == 4
+    np.testing.assert_allclose(t.mtf, curves.mean(axis=0))
+    np.testing.assert_allclose(np.diag(t.mtf_cov)[1:], curves[:, 1:].var(axis=0, ddof=1) / 4)
+    assert t.mtf_cov[0].tolist() == [0.0] * 6 and t.ratio is None
