@@ -33,15 +33,16 @@ import yaml
 PROG = "python -m airr.bench.jpeg_chain"
 
 
-def chart_source(n: int = 4096, display_mm: float = 120.0) -> torch.Tensor:
-    """(n, n) source texture over the display: lit chart, dark slanted square, dark surround."""
+def chart_source(n: int = 4096, display_mm: float = 120.0, chart_mm: float = 24.0, square_mm: float = 10.0) -> torch.Tensor:
+    """(n, n) source texture over the display: lit chart (side ``chart_mm``), dark square
+    (side ``square_mm``) turned by 6 deg, dark surround."""
     mm = (np.arange(n) + 0.5) / n * display_mm - display_mm / 2
     x, y = np.meshgrid(mm, -mm)
     img = np.full((n, n), 0.01, np.float32)
-    img[(np.abs(x) < 12) & (np.abs(y) < 12)] = 1.0
+    img[(np.abs(x) < chart_mm / 2) & (np.abs(y) < chart_mm / 2)] = 1.0
     a = math.radians(6.0)
     u, v = x * math.cos(a) + y * math.sin(a), -x * math.sin(a) + y * math.cos(a)
-    img[(np.abs(u) < 5) & (np.abs(v) < 5)] = 0.05
+    img[(np.abs(u) < square_mm / 2) & (np.abs(v) < square_mm / 2)] = 0.05
     return torch.from_numpy(cv2.GaussianBlur(img, (0, 0), 0.5))
 
 
@@ -119,6 +120,8 @@ def run_fit(
     out: Path | None = None,
     seed: int = 0,
     quick: bool = False,
+    chart_mm: float = 24.0,
+    square_mm: float = 10.0,
 ) -> dict:
     """Renders the chart at ``distances``, ingests it as 16-bit PNG and as sRGB JPEG, fits both.
 
@@ -134,7 +137,7 @@ def run_fit(
 
     ensure_variant()
     work = Path(out or tempfile.mkdtemp(prefix="jpeg_chain_fit_"))
-    src = chart_source()
+    src = chart_source(chart_mm=chart_mm, square_mm=square_mm)
     docs = {name: {"camera": {"pixel_size_mm": 0.005, "focal_length_mm": 50.0, "distance_mm": 550.0},
                    "chart": {"square_side_mm": None}, "encoding": enc,
                    "scene": {"retroreflector_distance_mm": 150.0}, "images": []}
@@ -156,12 +159,14 @@ def run_fit(
         (work / name / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
         ingest(work / name, work / f"{name}_ds", roi_size_px=96, overwrite=True)
         results[name] = fit(load_dataset(work / f"{name}_ds"), fit_config(quick))
-    return {**results, "truth": dict(TRUTH), "distances_mm": [float(d) for d in distances]}
+    return {**results, "truth": dict(TRUTH), "distances_mm": [float(d) for d in distances],
+            "chart_mm": chart_mm, "square_mm": square_mm}
 
 
 def _print_fit(r: dict) -> None:
     t = r["truth"]
-    print(f"truth: a = {t['a']:g} /rad, c_mm = {t['c_mm']:g} mm; distances {r['distances_mm']} mm, d_rr 150 mm")
+    print(f"truth: a = {t['a']:g} /rad, c_mm = {t['c_mm']:g} mm; distances {r['distances_mm']} mm, d_rr 150 mm; "
+          f"chart {r['chart_mm']:g} mm, square {r['square_mm']:g} mm")
     for k in ("linear16", "srgb8"):
         res = r[k]
         e = res.angles[0]
@@ -188,12 +193,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quality", type=int, default=95)
     ap.add_argument("--out", default=None, help="folder to keep the images and datasets in (default: a temporary one)")
     ap.add_argument("--fit", action="store_true", help="also fit a and c_mm on both ingested datasets")
+    ap.add_argument("--chart-mm", type=float, default=24.0, help="side of --fit's lit chart (mm)")
+    ap.add_argument("--square-mm", type=float, default=10.0, help="side of --fit's dark square (mm)")
     ap.add_argument("--distances", type=float, nargs="+", default=[50.0, 150.0, 250.0],
                     help="floating distances (mm) of --fit's renders")
     args = ap.parse_args(argv)
     if args.fit:
         _print_fit(run_fit(tuple(args.distances), args.spp, args.resolution, args.quality,
-                           Path(args.out) if args.out else None))
+                           Path(args.out) if args.out else None, chart_mm=args.chart_mm, square_mm=args.square_mm))
         return 0
     r = run(args.spp, args.resolution, args.quality, Path(args.out) if args.out else None)
     for k in ("linear16", "srgb8"):

@@ -284,14 +284,14 @@ def scene_assumptions(problem: FitProblem, data: FitData, pitches: np.ndarray) -
     where it gives none) changed by the fit's ``scene`` group; floating distances are the
     dataset's ``floating_distance_mm``, taken as millimetres. The path lengths
     ``R = (d_rr + L) / cos(angle)`` follow from them, so a and a_per_mm depend on them.
+    Captures per point count those used (after any left out).
     """
     sc = problem.scene
     d_rr = float(sc.retroreflector_distance_mm)
     ds = problem.distances_mm
     per_angle = {f"{t:g}": float(data.shortest_at(t)) for t in problem.angles_deg}
     r_range = [d_rr + ds[0], d_rr + ds[-1]]
-    counts = {f"{t:g} deg, {d:g} mm": int(len(data.get_all(t, d)))
-              for t in problem.angles_deg for d in (ds if abs(t) < 1e-9 else [data.shortest_at(t)])}
+    counts = {f"{t:g} deg, {d:g} mm": int(tg.n_captures) for (t, d), tg in problem.targets.items()}
     pooled = any(n > 1 for n in counts.values())
     desc = _dataset_description(data)
     statement = (
@@ -306,6 +306,7 @@ def scene_assumptions(problem: FitProblem, data: FitData, pitches: np.ndarray) -
         + (f"; captures per point {counts}, pooled as their mean curve with the covariance of their spread / N"
            if pooled else "")
     )
+    log.info("%s", statement)
     return {
         "statement": statement,
         "floating_distance_unit": "mm (the dataset's floating_distance_mm as given)",
