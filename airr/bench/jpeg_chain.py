@@ -105,7 +105,6 @@ def fit_config(quick: bool = False) -> dict:
     binned to 48 px (0.1 mm); ``quick`` shrinks samples and steps (the test)."""
     cfg: dict = {"render": {"resolution": 48}, "progress": False}
     if quick:
-        cfg["model"] = {"kind": "analytic"}
         cfg["render"].update(spp=16, reference_spp=128, correction_rounds=1)
         cfg["fit"] = {"noise_draws": 16, "variance_seeds": 1, "profile": False}
         cfg["stages"] = {"joint": {"iterations": 6}}

@@ -41,9 +41,9 @@ def real_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _small_config() -> dict:
-    """conf/fit.yaml's defaults, shrunk: the reduced model at 0 deg, few samples and steps."""
+    """conf/fit.yaml's defaults, shrunk: few samples and steps (the renderer: on these 64 px
+    grids it is faster than the analytic model's table look-ups)."""
     return {
-        "model": {"kind": "analytic"},
         "render": {"spp": 16, "reference_spp": 128, "correction_rounds": 1, "source_spp": 16},
         "fit": {"noise_draws": 16, "variance_seeds": 1, "profile": False},
         "stages": {"joint": {"iterations": 6}, "per_angle": {"iterations": 3, "scan_points": 3}},
