@@ -248,7 +248,7 @@ def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProbl
         caps, refused = [], []
         for o in data.get_all(angle, dist):
             try:
-                caps.append(_make_target(problem, o, factor, o.pixel_pitch_mm * factor, margin))
+                caps.append(_make_target(problem, o, factor, pitch * (o.pixel_pitch_mm / pitch_cap), margin))
             except FitDataError as err:
                 refused.append(str(err))
         if not caps:
@@ -397,12 +397,24 @@ def _match_render_geometry(problem: FitProblem, angle: float, dist: float, a: fl
     source edge; measuring a render along the capture's edge line would be wrong. The
     render's geometry is fitted on one render at the initial (a, c_mm) (detached, fixed for
     the fit). It replaces the capture's when the point pools several captures or the two
-    edge lines differ by more than half a pixel at either end of the crop.
+    edge lines differ by more than half a pixel at either end of the crop. A single capture
+    whose source view shows its edge line is kept as it is, without the render.
     """
     from airr.fit.rendering import render
     from airr.mtf import slanted_edge_mtf
 
     t = problem.target(angle, dist)
+    if t.geometry is not None and t.n_captures == 1 and t.source is not None:
+        # a capture with its source view (airr-synth's data): the same camera saw the fit
+        # scene's edge if the source view's edge line is the capture's; no render needed
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                src = slanted_edge_mtf(t.source, problem.scene.pixel_pitch_mm, oversampling=problem.oversampling).geometry
+            except ValueError:
+                src = None
+        if src is not None and _same_edge(t.geometry, src):
+            return
     with torch.no_grad():
         img = render(problem, angle, dist, a, c_mm, problem.mu_render).detach().numpy().astype(np.float64)
     with warnings.catch_warnings():
