@@ -117,6 +117,8 @@ class FitResult:
     dataset: str = ""
     scene: dict[str, Any] = field(default_factory=dict)
     model: dict[str, Any] = field(default_factory=dict)
+    #: the scene the fit assumed for the captures (d_rr, L's unit, camera distance, pitch, pooling)
+    assumptions: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON-ready dict of ``results.json`` (NaN written as null)."""
@@ -329,6 +331,7 @@ def _fit(dataset: Any, cfg: Any, ckpt: Any, progress: FitProgress | None) -> Fit
     res.config = resolved
     res.dataset = data.name
     res.scene = dataclasses.asdict(problem.scene)
+    res.assumptions = dict(problem.assumptions)
     res.model = {
         "requested": problem.model_requested,
         "captures": [pm.to_dict() for pm in problem.models.values()],
@@ -350,7 +353,7 @@ def _stages(problem: Any, data: FitData, cfg: FitConfig, solver: Any, ckpt: Any,
         return lambda i, value: progress(label, i, value)
 
     def cached(section: str, angle: float | None, run: Callable[[], StageResult], what: str) -> StageResult:
-        points = [(0.0, d) for d in problem.distances_mm] if angle is None else [(angle, problem.shortest_mm)]
+        points = [(0.0, d) for d in problem.distances_mm] if angle is None else [(angle, problem.shortest_at(angle))]
         rec = ckpt.get(section, angle) if ckpt is not None else None
         if rec is not None:
             r = StageResult.from_dict(rec)

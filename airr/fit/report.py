@@ -27,7 +27,7 @@ __all__ = ["assemble", "path_length_mm"]
 def path_length_mm(problem: FitProblem, angle: float) -> float:
     """Sheet -> image centre along the line of sight at ``angle`` and the shortest distance (mm):
     ``(d_rr + L) / cos(angle)`` (the R of the paper's image-plane ``a / R``)."""
-    sc = problem.scene_for(angle, problem.shortest_mm)
+    sc = problem.scene_for(angle, problem.shortest_at(angle))
     return float(sc.path_length_mm / math.cos(math.radians(float(angle))))
 
 
@@ -52,7 +52,7 @@ def assemble(
     seeds = int(opts.variance_seeds)
     a0, c_mm = float(joint.params["a"]), float(joint.params["c_mm"])
     angles = problem.angles_deg
-    notes: list[str] = []
+    notes: list[str] = list(problem.notes)
     unc: dict[str, Any] = {"level": level, "loss": str(opts.loss)}
 
     # Stage 1: (log a, log c) ------------------------------------------------------------------
@@ -138,7 +138,7 @@ def assemble(
         if abs(angle) < 1e-9:
             sig = sig_la
         else:
-            pt = [(angle, problem.shortest_mm)]
+            pt = [(angle, problem.shortest_at(angle))]
             if str(opts.loss) != "likelihood" or _k(pt[0]) not in problem.whiteners:
                 update_weights(problem, pt, a, c_mm, seeds)
 
@@ -157,6 +157,9 @@ def assemble(
             if scale2 > 1.0:
                 notes.append(f"stage 2 at {angle:g} deg: chi^2/dof = {cu.chi2 / (cu.dof + 1):.3g}; a's interval is "
                              f"widened by {math.sqrt(scale2):.3g}.")
+        bound_note = _a_bound_note(cfg, angle, a)
+        if bound_note:
+            notes.append(bound_note)
         R = path_length_mm(problem, angle)
         entry = AngleResult(
             observation_angle_deg=float(angle), a=a, mu=None, a_stderr=a * sig, a_interval=_log_interval(a, sig, z),
@@ -206,12 +209,29 @@ def assemble(
     return res
 
 
+def _a_bound_note(cfg: FitConfig, angle: float, a: float) -> str | None:
+    """A sentence when a stage's a ended on one of its bounds (within 0.5 %), else None.
+
+    There the loss still falls beyond the bound, so a is not pinned down by the data within
+    the bounds, and the curvature interval around the bound is not a confidence interval.
+    """
+    key = "joint" if abs(angle) < 1e-9 else "per_angle"
+    lo, hi = (float(x) for x in getattr(cfg.stages, key).a_bounds)
+    for side, b in (("lower", lo), ("upper", hi)):
+        if abs(a / b - 1.0) <= 0.005:
+            return (f"a at {angle:g} deg ended at the {side} bound {b:g} /rad of stages.{key}.a_bounds [{lo:g}, {hi:g}]: "
+                    f"the data ask for a {'blurrier' if side == 'lower' else 'sharper'} lobe than the bounds allow "
+                    "(or the model does not describe these captures), so a there is not identified and its "
+                    "interval is the curvature's at the bound, not a confidence interval.")
+    return None
+
+
 def _k(point: tuple[float, float]) -> tuple[float, float]:
     return (round(float(point[0]), 6), round(float(point[1]), 6))
 
 
 def _target_ratio_stderr(problem: FitProblem, angle: float) -> float:
-    t = problem.target(angle, problem.shortest_mm)
+    t = problem.target(angle, problem.shortest_at(angle))
     return float(t.ratio_stderr) if t.ratio_stderr is not None else 0.0
 
 
@@ -240,7 +260,7 @@ def _curves(problem: FitProblem, per_angle: dict[float, Any], c_mm: float) -> di
     fitted_means, measured_means = [], []
     with torch.no_grad():
         pts = [(0.0, d) for d in problem.distances_mm] + [
-            (t, problem.shortest_mm) for t in problem.angles_deg if abs(t) > 1e-9
+            (t, problem.shortest_at(t)) for t in problem.angles_deg if abs(t) > 1e-9
         ]
         for angle, dist in pts:
             a = per_angle[angle].params["a"]
