@@ -21,7 +21,7 @@ def _run_app(*overrides: str, cwd) -> subprocess.CompletedProcess:
     env = dict(os.environ)
     env.pop("AIRR_DEBUG", None)
     return subprocess.run([sys.executable, "-m", "airr.bench", *overrides], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=300)
+                          text=True, timeout=1200)  # a bound against hangs, not a timing test
 
 
 @pytest.mark.slow

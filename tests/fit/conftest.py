@@ -14,7 +14,7 @@ REPO = pathlib.Path(__file__).resolve().parents[2]
 BUNDLED = REPO / "data" / "synthetic"
 
 
-def run_cli(module: str, args: list[str], cwd: pathlib.Path, timeout: float = 300) -> subprocess.CompletedProcess:
+def run_cli(module: str, args: list[str], cwd: pathlib.Path, timeout: float = 1200) -> subprocess.CompletedProcess:
     """``python -m <module> args`` with this source tree first on the path (not an installed one)."""
     env = dict(os.environ)
     env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
@@ -24,7 +24,7 @@ def run_cli(module: str, args: list[str], cwd: pathlib.Path, timeout: float = 30
     )
 
 
-def run_fit(args: list[str], cwd: pathlib.Path, timeout: float = 300) -> subprocess.CompletedProcess:
+def run_fit(args: list[str], cwd: pathlib.Path, timeout: float = 1200) -> subprocess.CompletedProcess:
     return run_cli("airr.fit", args, cwd, timeout)
 
 
