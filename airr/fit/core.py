@@ -41,6 +41,7 @@ import torch
 
 from airr.fit.config import FitConfig
 from airr.fit.data import FitData, FitDataError, from_dataset
+from airr.fit.outputs import _json_default  # results.json's one encoder of NumPy values
 
 log = logging.getLogger("airr.fit")
 
@@ -132,14 +133,6 @@ class FitResult:
 
             atomic_write_text(pathlib.Path(path), text)
         return text
-
-
-def _json_default(x: Any) -> Any:
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
 def _finite(x: Any) -> Any:
