@@ -63,7 +63,9 @@ def analytic_fit_data(
     camera noise of variance ``noise^2 (I + 0.05)`` (shot + read, as the fit measures it).
 
     The captures' scene is the fit's own (so ``scene=dataset``): with no noise the analytic fit
-    sees its own model, and every residual is the added noise.
+    sees its own model, and every residual is the added noise. The scene has no surface
+    reflection: the reduced model does not trace it, and with it on the fit would add a ghost
+    to its curves that these captures do not hold.
     """
     import numpy as np
 
@@ -72,7 +74,7 @@ def analytic_fit_data(
     from airr.render.api import render_source
     from airr.scene import SceneConfig
 
-    scene = SceneConfig(resolution=resolution, spp=16, seed=3)
+    scene = SceneConfig(resolution=resolution, spp=16, seed=3, surface_reflection=False)
     rng = np.random.default_rng(seed)
     obs = []
     for d in distances_mm:
