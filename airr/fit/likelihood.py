@@ -2,8 +2,11 @@
 their covariance.
 
 For a capture at (angle, distance) with measured curve t and the fit's corrected rendered
-curve y (frequencies 0 < f <= f_max), the residual is ``W (y - t)`` with ``W = L^-1`` and
-``L L^T = Sigma``, the covariance of ``y - t``:
+curve y (frequencies 0 < f <= f_max), the residual is ``W (y' - t)`` with ``W = L^-1`` and
+``L L^T = Sigma``, the covariance of ``y - t``. The capture's curve is taken as measured and
+the model is given the power p its noise adds to the squared MTF, ``y' = sqrt(y^2 + p)``
+(:attr:`airr.fit.problem.Target.noise_power`): subtracting p from the capture instead has to
+clip where the MTF is below the noise, which biases the high frequencies. Sigma is:
 
 * the capture's: :attr:`airr.fit.problem.Target.mtf_cov`, its own camera noise measured on its
   flat regions and propagated through the estimator by noise draws, shrunk towards its
@@ -85,8 +88,14 @@ def _weighted(problem: FitProblem, angle: float, dist: float, curve: torch.Tenso
         raise RuntimeError(
             f"airr.fit.likelihood: no weights at {angle:g} deg, {dist:g} mm; call update_weights first."
         )
-    t = torch.from_numpy(problem.target(angle, dist).mtf)
-    return w @ (curve[1:].double() - t[1:])
+    tg = problem.target(angle, dist)
+    y = curve[1:].double()
+    if tg.mtf_raw is not None and tg.noise_power is not None:  # the model as the noisy capture sees it
+        t = torch.from_numpy(tg.mtf_raw[1:])
+        y = torch.sqrt(y * y + torch.from_numpy(tg.noise_power[1:]))
+    else:
+        t = torch.from_numpy(tg.mtf[1:])
+    return w @ (y - t)
 
 
 def joint_residuals_weighted(problem: FitProblem, a: Any, c_mm: Any) -> torch.Tensor:

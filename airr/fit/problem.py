@@ -3,7 +3,7 @@
 :func:`build_problem` turns :class:`airr.fit.data.FitData` and a typed
 :class:`airr.fit.config.FitConfig` into a :class:`FitProblem`: the fit's render scene, the
 frequency grid and one :class:`Target` per capture the stages use (its MTF on that grid, the
-camera noise's bias removed, its mean MTF, edge geometry, luminance ratio, and the covariance
+noise's bias removed (and the noise's power, :func:`noise_power`), its mean MTF, edge geometry, luminance ratio, and the covariance
 of its MTF from the capture's own noise, :func:`capture_mtf_covariance`).
 
 Measured and rendered images are measured with the same estimator, on the same pixel grid
@@ -37,6 +37,8 @@ __all__ = [
     "camera_noise_variance",
     "pool_targets",
     "capture_mtf_covariance",
+    "capture_noise_variance",
+    "noise_power",
     "requested_model",
     "scene_changes",
 ]
@@ -77,6 +79,12 @@ class Target:
     ratio_stderr: float | None = None
     #: how many captures were pooled into this target (:func:`pool_targets`)
     n_captures: int = 1
+    #: ``(K + 1,)`` the capture's MTF as measured, noise bias included (``mtf`` has it removed)
+    mtf_raw: np.ndarray | None = None
+    #: ``(K + 1,)`` the power its own noise adds to the squared MTF (:func:`noise_power`): the
+    #: likelihood compares ``mtf_raw`` with ``sqrt(model^2 + noise_power)``, which needs no
+    #: clipping where the MTF is below the noise; None without a correction
+    noise_power: np.ndarray | None = None
 
 
 @dataclass
@@ -386,6 +394,9 @@ def pool_targets(caps: list[Target]) -> Target:
         mtf_cov=cov,
         n_captures=n,
     )
+    if all(c.mtf_raw is not None and c.noise_power is not None for c in caps):
+        t.mtf_raw = np.stack([c.mtf_raw for c in caps]).mean(axis=0)
+        t.noise_power = np.stack([c.noise_power for c in caps]).mean(axis=0)
     if all(c.ratio is not None for c in caps):
         ratios = np.array([float(c.ratio) for c in caps])
         t.source, t.mask = first.source, first.mask
@@ -555,11 +566,15 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
     else:
         curve = _interp_curve(res, problem.frequencies)
         geometry = None
-    if problem.noise_realizations > 0:
-        curve = _remove_noise_bias(img, curve, pitch, problem.frequencies, res.geometry, problem.noise_realizations)
+    var = capture_noise_variance(img, pitch, res.geometry)
     g = blur_mtf(problem, o.observation_angle_deg)
-    curve = curve * g
-    cov = capture_mtf_covariance(img, pitch, problem.frequencies, res.geometry, problem.noise_draws)
+    raw, power = curve * g, None
+    if problem.noise_realizations > 0:
+        power = noise_power(img, pitch, problem.frequencies, res.geometry, problem.noise_realizations, var) * g * g
+        curve = np.sqrt(np.maximum(raw * raw - power, 0.0))
+    else:
+        curve = raw
+    cov = capture_mtf_covariance(img, pitch, problem.frequencies, res.geometry, problem.noise_draws, variance=var)
     t = Target(
         floating_distance_mm=o.floating_distance_mm,
         observation_angle_deg=o.observation_angle_deg,
@@ -568,6 +583,8 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
         mean_mtf=float(mean_mtf(problem.frequencies, torch.from_numpy(curve))),
         geometry=geometry,
         mtf_cov=cov * np.outer(g, g),
+        mtf_raw=raw,
+        noise_power=power,
     )
     if o.source is not None:
         src = bin_image(o.source, factor)
@@ -598,22 +615,27 @@ def ratio_stderr(midair: np.ndarray, source: np.ndarray, mask: np.ndarray, ratio
 
 
 def capture_mtf_covariance(
-    img: np.ndarray, pitch: float, freqs: torch.Tensor, geometry: Any, draws: int, seed: int = 1
+    img: np.ndarray,
+    pitch: float,
+    freqs: torch.Tensor,
+    geometry: Any,
+    draws: int,
+    seed: int = 1,
+    variance: np.ndarray | None = None,
 ) -> np.ndarray:
-    """``(K + 1, K + 1)`` covariance of a capture's MTF from its own camera noise.
+    """``(K + 1, K + 1)`` covariance of a capture's MTF from its own noise.
 
-    The capture's per-pixel noise variance is measured on its flat regions
-    (:func:`camera_noise_variance`, shot + read noise); ``draws`` images with that noise added
-    (fixed ``seed``) go through the surrogate estimator on the capture's edge geometry, and
-    the sample covariance of their MTFs is the covariance of the capture's MTF to first order
-    (the estimator is smooth in the pixels at this noise level). Zeros when ``draws`` is 0 or
-    no noise is measurable (a noise-free render): the capture's own Monte Carlo noise near the
-    edge, if any, is not seen here, and the fit's chi^2/dof scaling of the intervals carries it.
+    The capture's per-pixel noise variance (``variance``, else :func:`capture_noise_variance`:
+    the plateaus' shot + read noise, raised near the edge to the pixels' own scatter about
+    the edge's ESF); ``draws`` images with that noise added (fixed ``seed``) go through the
+    surrogate estimator on the capture's edge geometry, and the sample covariance of their
+    MTFs is the covariance of the capture's MTF to first order (the estimator is smooth in
+    the pixels at this noise level). Zeros when ``draws`` is 0 or no noise is measurable.
     """
     k = int(freqs.numel())
     if draws <= 1:
         return np.zeros((k, k))
-    var = camera_noise_variance(img, pitch)
+    var = capture_noise_variance(img, pitch, geometry) if variance is None else variance
     if not np.any(var > 0):
         return np.zeros((k, k))
     rng = np.random.default_rng(seed)
@@ -656,28 +678,92 @@ def camera_noise_variance(img: np.ndarray, pitch: float, margin_mm: float = 2.0)
     return alpha * np.clip(img, 0.0, None) + beta
 
 
-def _remove_noise_bias(
-    img: np.ndarray, curve: np.ndarray, pitch: float, freqs: torch.Tensor, geometry: Any, realizations: int
+#: Width (px) of the normal-distance bins of :func:`capture_noise_variance`'s scatter profile.
+SCATTER_BIN_PX = 1.0
+
+
+def capture_noise_variance(img: np.ndarray, pitch: float, geometry: Any = None, margin_mm: float = 2.0) -> np.ndarray:
+    """Per-pixel variance of a capture's noise: the plateaus' model, raised near the edge.
+
+    The plateaus give shot + read noise (:func:`camera_noise_variance`), but a capture can be
+    noisier across its edge than on either side: a render's Monte Carlo noise is largest
+    where its lobe straddles the edge (measured at 64 spp: 20-25 times the plateaus'
+    variance there), and a camera's demosaicing or compression can add to it there too. So
+    each pixel's residual against the edge's own ESF (bins of 1/4 px along the normal,
+    linear between their centroids, each residual corrected by ``n / (n - 1)`` for its bin's
+    mean) is averaged in bins of :data:`SCATTER_BIN_PX` of normal distance, smoothed
+    (1-2-1), and a pixel's variance is the larger of that profile and the plateaus' model.
+    The profile includes whatever else scatters about the ESF (a ragged edge, shading
+    along it): noise as far as the estimator can tell.
+
+    Args:
+        img: ``(H, W)`` the capture (linear).
+        pitch: pixel pitch (mm).
+        geometry: the capture's :class:`airr.mtf.EdgeGeometry` (None: the plateaus only).
+        margin_mm: distance from the edge of the plateaus.
+
+    Returns:
+        ``(H, W)`` variance (image units squared).
+    """
+    flat = camera_noise_variance(img, pitch, margin_mm)
+    if geometry is None:
+        return flat
+    a = np.asarray(img, dtype=np.float64)
+    a = a.T if geometry.transposed else a
+    d = geometry.normal_distances().ravel()
+    v = a.ravel()
+    fine = np.floor(d * 4.0).astype(np.int64)
+    fine -= fine.min()
+    n = np.bincount(fine)
+    keep = n > 0
+    centre = np.bincount(fine, weights=d)[keep] / n[keep]
+    mean = np.bincount(fine, weights=v)[keep] / n[keep]
+    if centre.size < 4:
+        return flat
+    nf = n[fine].astype(np.float64)
+    r2 = (v - np.interp(d, centre, mean)) ** 2 * np.where(nf > 1, nf / np.maximum(nf - 1, 1), 0.0)
+    coarse = np.floor(d / SCATTER_BIN_PX + 0.5).astype(np.int64)
+    coarse -= coarse.min()
+    m = np.bincount(coarse, weights=(nf > 1).astype(np.float64))
+    prof = np.bincount(coarse, weights=r2) / np.maximum(m, 1.0)
+    prof = np.where(m >= 8, prof, 0.0)
+    if prof.size >= 3:
+        padded = np.pad(prof, 1, mode="edge")
+        prof = 0.25 * padded[:-2] + 0.5 * padded[1:-1] + 0.25 * padded[2:]
+    scatter = prof[coarse].reshape(a.shape)
+    scatter = scatter.T if geometry.transposed else scatter
+    return np.maximum(flat, scatter)
+
+
+def noise_power(
+    img: np.ndarray,
+    pitch: float,
+    freqs: torch.Tensor,
+    geometry: Any,
+    realizations: int,
+    variance: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The capture's MTF without the camera noise's bias: sqrt(MTF^2 - E|noise term|^2).
+    """``(K + 1,)`` power a capture's own noise adds to its squared MTF, ``E|M|^2 - |M_0|^2``.
 
     Noise adds power to the DFT of the LSF, so a noisy capture's MTF is biased high where
-    the MTF is small. The bias is estimated by adding ``realizations`` draws of the
-    capture's own noise (:func:`camera_noise_variance`, fixed seed) and measuring how much
-    the mean squared MTF grows. The fit's renders have the control variate's (much smaller)
-    Monte Carlo noise, so without this the capture looks sharper than any render.
+    the MTF is small. The power is estimated by adding ``realizations`` draws of the
+    capture's own noise (``variance``, else :func:`capture_noise_variance`; fixed seed) and
+    measuring how much the mean squared MTF grows. The fit's renders have the control
+    variate's (much smaller) Monte Carlo noise, so a capture compared without it looks
+    sharper than any render, and c_mm comes out low. Zeros at f = 0 and without noise.
     """
-    var = camera_noise_variance(img, pitch)
+    k = int(freqs.numel())
+    var = capture_noise_variance(img, pitch, geometry) if variance is None else variance
     if not np.any(var > 0):
-        return curve
+        return np.zeros(k)
     rng = np.random.default_rng(0)
     sd = np.sqrt(var)
     noisy = torch.from_numpy(img[None] + sd[None] * rng.standard_normal((realizations, *img.shape)))
     base = _surrogate_curve(torch.from_numpy(img), pitch, freqs, geometry).numpy()
     m = _surrogate_curve(noisy, pitch, freqs, [geometry]).numpy()
-    bias = np.maximum((m * m).mean(axis=0) - base * base, 0.0)
-    bias[0] = 0.0
-    return np.sqrt(np.maximum(curve * curve - bias, 0.0))
+    power = np.maximum((m * m).mean(axis=0) - base * base, 0.0)
+    power[0] = 0.0
+    return power
 
 
 def _surrogate_curve(img: torch.Tensor, pitch: float, freqs: torch.Tensor, geometry: Any) -> torch.Tensor:

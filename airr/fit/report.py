@@ -96,6 +96,24 @@ def assemble(
             )
     c_interval = [max(c_interval[0], lo_c), min(c_interval[1], hi_c)]
     stage1["c_mm_interval_method"] = method
+    # a at 0 deg and c_mm share the valley: a's interval follows c_mm's (profile) interval along
+    # it, plus a's own spread at fixed c_mm; for a quadratic chi^2 this is the curvature's.
+    ja = cur.jacobian[:, 0]
+    sig_la_cond = math.sqrt(cur.scale / float(ja @ ja)) if float(ja @ ja) > 0 else math.inf
+    a0_interval = _log_interval(a0, sig_la, z)
+    dlc = (math.log(c_interval[0]) - math.log(c_mm), math.log(c_interval[1]) - math.log(c_mm))
+    if method == "profile":
+        lc_pts = [math.log(c_mm), *prof.log_c]
+        la_pts = [math.log(a0), *prof.log_a]
+        order = np.argsort(lc_pts)
+        lc_s, la_s = np.asarray(lc_pts)[order], np.asarray(la_pts)[order]
+        ends = [float(np.interp(math.log(c), lc_s, la_s)) - math.log(a0) for c in c_interval]
+        lo_d = min(ends[0], ends[1], 0.0)
+        hi_d = max(ends[0], ends[1], 0.0)
+        a0_interval = [min(a0_interval[0], a0 * math.exp(-math.hypot(lo_d, z * sig_la_cond))),
+                       max(a0_interval[1], a0 * math.exp(math.hypot(hi_d, z * sig_la_cond)))]
+    stage1["a_interval_0deg"] = a0_interval
+    stage1["sigma_log_a_given_c"] = sig_la_cond
     unc["stage1"] = stage1
     half = 0.5 * (c_interval[1] - c_interval[0]) / c_mm
     identified = bool(half <= float(opts.identified_rel_width) and not touches and not open_ended)
@@ -137,6 +155,7 @@ def assemble(
         a = float(per_angle[angle].params["a"])
         if abs(angle) < 1e-9:
             sig = sig_la
+            iv = a0_interval
         else:
             pt = [(angle, problem.shortest_at(angle))]
             if str(opts.loss) != "likelihood" or _k(pt[0]) not in problem.whiteners:
@@ -152,6 +171,10 @@ def assemble(
             var_cond = scale2 / jaa if jaa > 0 else math.inf
             slope = -float(ja @ jc) / jaa if jaa > 0 else 0.0
             sig = math.sqrt(var_cond + slope * slope * var_lc)
+            # c_mm's own interval (profile, asymmetric) carried through the angle's a-c coupling
+            lo_s, hi_s = sorted(slope * v for v in dlc)
+            iv = [a * math.exp(-math.hypot(min(lo_s, 0.0), z * math.sqrt(var_cond))),
+                  a * math.exp(math.hypot(max(hi_s, 0.0), z * math.sqrt(var_cond)))]
             stage2[f"{angle:g}"] = {"chi2": cu.chi2, "dof": cu.dof + 1, "chi2_scale": scale2,
                                     "sigma_log_a_given_c": math.sqrt(var_cond), "dlog_a_dlog_c": slope}
             if scale2 > 1.0:
@@ -162,7 +185,7 @@ def assemble(
             notes.append(bound_note)
         R = path_length_mm(problem, angle)
         entry = AngleResult(
-            observation_angle_deg=float(angle), a=a, mu=None, a_stderr=a * sig, a_interval=_log_interval(a, sig, z),
+            observation_angle_deg=float(angle), a=a, mu=None, a_stderr=a * sig, a_interval=iv,
             R_mm=R, a_per_mm=a / R,
         )
         r3 = refl.get(angle)

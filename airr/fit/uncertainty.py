@@ -20,8 +20,15 @@ chi^2 of the whitened MTF residuals (:mod:`airr.fit.likelihood`) at the estimate
   beyond; a side whose profile has not risen enough is extended outwards by
   ``fit.profile_span`` curvature standard errors (up to three times), and stops
   (``touches_bound``) at the stage's bound on c_mm.
+* **a at 0 degrees** shares the valley with c_mm: its interval is the curvature's, widened
+  where c_mm's profile interval reaches farther along the valley: on each side
+  ``hypot(delta log a_valley, z sigma_a|c)``, with ``delta log a_valley`` the profile's
+  re-minimised log a at that end of c_mm's interval and ``sigma_a|c`` a's spread at fixed c_mm.
+  For a quadratic chi^2 this is the curvature's interval again.
 * **Stage 2** (a per angle, c_mm fixed there): the angle's own curvature in log a, plus c_mm's
-  variance carried through the angle's a-c coupling, ``(d log a / d log c)^2 var(log c)``.
+  interval (the profile's, asymmetric) carried through the angle's a-c coupling: on each side
+  ``hypot(s delta log c, z sigma_a|c)``, ``s = d log a / d log c``; the standard error uses
+  the curvature's ``s^2 var(log c)``.
 * **Stage 3** (mu): the luminance ratios' standard errors (pixel spread of both bright
   regions, captured and rendered) over d ratio / d mu.
 """
