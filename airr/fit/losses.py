@@ -20,6 +20,9 @@ import math
 import numpy as np
 import torch
 
+# The mean MTF (the band rule, trapezoidal) is defined once in airr.mtf.band; the fit calls it
+# without f_max, the mean over its whole grid 0 .. f_max (frequency_grid starts at 0).
+from airr.mtf.band import mean_mtf
 # Eq. 8's bright region and ratio are defined once, next to render_source (their reference)
 from airr.render.luminance import bright_mask, luminance_ratio
 
@@ -44,8 +47,8 @@ SLOPE_UNIT_MM = 100.0
 def frequency_grid(f_max: float, n: int, dtype: torch.dtype = torch.float64) -> torch.Tensor:
     """``(n + 1,)`` evenly spaced frequencies 0, f_max/n, ..., f_max (lp/mm).
 
-    The grid includes 0 (where every MTF is 1) so that :func:`mean_mtf` integrates from 0;
-    Eq. 6 uses the points above 0.
+    The grid includes 0 (where every MTF is 1) so that :func:`airr.mtf.mean_mtf` without
+    ``f_max`` integrates from 0 to ``f_max``; Eq. 6 uses the points above 0.
     """
     if not (isinstance(n, int) and n >= 2):
         raise ValueError(f"airr.fit.frequency_grid(): n={n!r} must be an integer >= 2.")
@@ -70,22 +73,6 @@ def mtf_curve_loss(rendered: torch.Tensor, measured: torch.Tensor) -> torch.Tens
             f"{rendered.shape[-1]} and {measured.shape[-1]}."
         )
     return ((rendered - measured) ** 2).mean(dim=-1)
-
-
-def mean_mtf(frequencies: torch.Tensor, mtf: torch.Tensor) -> torch.Tensor:
-    """Mean MTF over ``frequencies[0] .. frequencies[-1]`` (trapezoidal rule).
-
-    With :func:`frequency_grid` that is the paper's mean over 0 < f <= f_max.
-
-    Args:
-        frequencies: ``(K,)`` increasing.
-        mtf: ``(..., K)``.
-
-    Returns:
-        ``(...)``.
-    """
-    span = frequencies[-1] - frequencies[0]
-    return torch.trapezoid(mtf, frequencies, dim=-1) / span
 
 
 def fitted_slope(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

@@ -22,7 +22,8 @@ import numpy as np
 import torch
 
 from airr.fit.data import FitData, FitDataError, Observation
-from airr.fit.losses import bin_image, bright_mask, frequency_grid, luminance_ratio, mean_mtf
+from airr.fit.losses import bin_image, bright_mask, frequency_grid, luminance_ratio
+from airr.mtf import mean_mtf, mtf_on_grid
 from airr.scene import SceneConfig, display_margin_mm, edge_blur_mtf, lobe_reach_mm
 
 log = logging.getLogger("airr.fit")
@@ -537,23 +538,22 @@ def _clear_display_edge(scene: SceneConfig, data: FitData, cfg: Any) -> SceneCon
 
 
 def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float, margin_mm: float) -> Target:
-    from airr.mtf import slanted_edge_mtf
-
     img = bin_image(o.midair, factor)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            res = slanted_edge_mtf(img, pitch, oversampling=problem.oversampling)
+            exact = mtf_on_grid(img, pitch, method="exact", oversampling=problem.oversampling)
     except ValueError as err:
         raise FitDataError(
             f"airr-fit: the mid-air capture at {o.observation_angle_deg:g} deg, {o.floating_distance_mm:g} mm has no "
             f"usable slanted edge ({' '.join(str(err).split())})"
         ) from None
+    res = exact.estimate
     if problem.mtf_kind == "surrogate":
-        curve = _surrogate_curve(torch.from_numpy(img), pitch, problem.frequencies, res.geometry).numpy()
+        curve = _surrogate_on_grid(img, pitch, problem.frequencies, res.geometry)
         geometry = res.geometry
     else:
-        curve = _interp_curve(res, problem.frequencies)
+        curve = exact.at(problem.frequencies)
         geometry = None
     if problem.noise_realizations > 0:
         curve = _remove_noise_bias(img, curve, pitch, problem.frequencies, res.geometry, problem.noise_realizations)
@@ -617,8 +617,8 @@ def capture_mtf_covariance(
     if not np.any(var > 0):
         return np.zeros((k, k))
     rng = np.random.default_rng(seed)
-    noisy = torch.from_numpy(img[None] + np.sqrt(var)[None] * rng.standard_normal((int(draws), *img.shape)))
-    m = _surrogate_curve(noisy, pitch, freqs, [geometry]).numpy()
+    noisy = img[None] + np.sqrt(var)[None] * rng.standard_normal((int(draws), *img.shape))
+    m = _surrogate_on_grid(noisy, pitch, freqs, [geometry])
     cov = np.cov(m, rowvar=False)
     cov[0, :] = 0.0
     cov[:, 0] = 0.0
@@ -672,21 +672,19 @@ def _remove_noise_bias(
         return curve
     rng = np.random.default_rng(0)
     sd = np.sqrt(var)
-    noisy = torch.from_numpy(img[None] + sd[None] * rng.standard_normal((realizations, *img.shape)))
-    base = _surrogate_curve(torch.from_numpy(img), pitch, freqs, geometry).numpy()
-    m = _surrogate_curve(noisy, pitch, freqs, [geometry]).numpy()
+    noisy = img[None] + sd[None] * rng.standard_normal((realizations, *img.shape))
+    base = _surrogate_on_grid(img, pitch, freqs, geometry)
+    m = _surrogate_on_grid(noisy, pitch, freqs, [geometry])
     bias = np.maximum((m * m).mean(axis=0) - base * base, 0.0)
     bias[0] = 0.0
     return np.sqrt(np.maximum(curve * curve - bias, 0.0))
 
 
-def _surrogate_curve(img: torch.Tensor, pitch: float, freqs: torch.Tensor, geometry: Any) -> torch.Tensor:
-    from airr.mtf import surrogate_mtf
+def _surrogate_on_grid(img: np.ndarray, pitch: float, freqs: torch.Tensor, geometry: Any) -> np.ndarray:
+    """``(K + 1,)`` (``(B, K + 1)`` for a batch) surrogate MTF of capture pixels, detached to NumPy.
 
-    return surrogate_mtf(img.to(torch.float64), pitch, frequencies=freqs, geometry=geometry).mtf
-
-
-def _interp_curve(res: Any, freqs: torch.Tensor) -> np.ndarray:
-    f = np.asarray(freqs, dtype=np.float64)
-    return np.interp(f, np.asarray(res.frequencies, dtype=np.float64), np.asarray(res.mtf, dtype=np.float64))
+    :func:`airr.mtf.mtf_on_grid` on the capture's edge geometry; the NumPy result is what a
+    capture's curve, noise bias and covariance are stored as (no gradient is needed there).
+    """
+    return mtf_on_grid(torch.from_numpy(img), pitch, freqs, method="surrogate", geometry=geometry).mtf.detach().numpy()
 

@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from airr.fit.problem import FitProblem, _interp_curve, _key, _surrogate_curve
+from airr.fit.problem import FitProblem, _key
+from airr.mtf import mtf_on_grid
 
 __all__ = ["has_mc_noise", "render", "render_variance", "rendered_curve", "surface_ghost_image", "update_corrections"]
 
@@ -117,14 +118,13 @@ def rendered_curve(
         img = img + ghost.to(img.dtype)
     pitch = problem.scene.pixel_pitch_mm
     if problem.mtf_kind == "surrogate":
-        curve = _surrogate_curve(img, pitch, problem.frequencies, problem.target(angle, distance).geometry)
+        geometry = problem.target(angle, distance).geometry
+        curve = mtf_on_grid(img, pitch, problem.frequencies, method="surrogate", geometry=geometry).mtf
     else:
-        from airr.mtf import slanted_edge_mtf
-
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            res = slanted_edge_mtf(img.detach().numpy().astype(np.float64), pitch, oversampling=problem.oversampling)
-        curve = torch.from_numpy(_interp_curve(res, problem.frequencies))
+            exact = mtf_on_grid(img, pitch, problem.frequencies, method="exact", oversampling=problem.oversampling)
+        curve = torch.from_numpy(exact.mtf)
     corr = problem.corrections.get((_key(angle), _key(distance))) if corrected else None
     return curve if corr is None else curve + corr
 

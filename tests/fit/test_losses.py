@@ -43,6 +43,16 @@ def test_mean_mtf_of_a_line_is_its_midpoint():
     assert float(mean_mtf(f, 1.0 - 0.5 * f)) == pytest.approx(0.75, abs=1e-12)  # trapezoid exact
 
 
+def test_the_fit_uses_the_one_mean_mtf_of_airr_mtf():
+    import airr.fit
+    import airr.mtf
+
+    assert airr.fit.mean_mtf is airr.mtf.mean_mtf  # one band rule: the fit has no copy of its own
+    f = frequency_grid(2.0, 20)
+    m = torch.stack([torch.exp(-f), torch.exp(-2.0 * f)])  # (2, K): a batch, the mean over the whole grid
+    assert torch.allclose(mean_mtf(f, m), torch.trapezoid(m, f, dim=-1) / 2.0, rtol=0, atol=1e-15)
+
+
 def test_fitted_slope_recovers_a_line_and_eq7_compares_slopes():
     x = torch.tensor([50.0, 100.0, 150.0, 200.0, 250.0], dtype=torch.float64)
     y = 0.4 - 4e-4 * x
