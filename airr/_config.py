@@ -1,7 +1,10 @@
-"""Config nodes to dataclasses (shared by SceneConfig and ModelSetting)."""
+"""Config nodes to dataclasses (shared by SceneConfig and ModelSetting), and the unknown-key
+check of the YAML files airr reads (a dataset's manifest, an ingest's captures file)."""
 from __future__ import annotations
 
 import dataclasses
+import difflib
+from collections.abc import Iterable
 from typing import Any, TypeVar
 
 T = TypeVar("T")
@@ -25,3 +28,18 @@ def dataclass_from_mapping(cls: type[T], mapping: Any, api: str) -> T:
     if unknown:
         raise ValueError(f"{api}: unknown field(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}.")
     return cls(**mapping)
+
+
+def unknown_key(mapping: Iterable[Any], allowed: Iterable[str], what: str = "key") -> str | None:
+    """The text that reports the first key of ``mapping`` not in ``allowed``, or None if none.
+
+    The text is ``"unknown {what} 'x' (did you mean 'y'?); allowed: a, b"`` (the hint only
+    where a close match exists); the caller puts its own file and location in front.
+    """
+    allowed = tuple(allowed)
+    for key in mapping:
+        if key not in allowed:
+            near = difflib.get_close_matches(str(key), allowed, n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            return f"unknown {what} {key!r}{hint}; allowed: {', '.join(allowed)}"
+    return None

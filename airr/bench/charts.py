@@ -1,7 +1,9 @@
 """Benchmark tables and charts: CSV in and out, the Pareto front, time-against-error charts.
 
-* :func:`write_csv` / :func:`read_csv`: rows of dicts with a fixed column order; NaN is written
-  as an empty cell (and read back as NaN).
+* :func:`write_csv` / :func:`read_csv`: rows of dicts with a fixed column order (or the first
+  row's keys), floats to 6 significant digits; NaN is written as an empty cell (and read back
+  as NaN). Every benchmark's CSV goes through :func:`write_csv`.
+* :func:`save_figure`: a chart written as a PNG (folders made) and closed.
 * :func:`pareto_front`: the points no other point beats in both time and error.
 * :func:`plot_time_vs_error`: one panel per scene, wall time against MTF error on log axes,
   the Pareto front drawn and its points labelled.
@@ -18,24 +20,50 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["pareto_front", "plot_fit_stability", "plot_stability", "plot_time_vs_error", "read_csv", "write_csv"]
+__all__ = [
+    "pareto_front",
+    "plot_fit_stability",
+    "plot_stability",
+    "plot_time_vs_error",
+    "read_csv",
+    "save_figure",
+    "write_csv",
+]
 
 
-def _cell(v) -> str:
+def _cell(v: Any, digits: int, nan: str) -> str:
     if isinstance(v, float):
-        return "" if math.isnan(v) else f"{v:.6g}"
+        return nan if math.isnan(v) else f"{v:.{digits}g}"
     return str(v)
 
 
-def write_csv(path: str | Path, rows: Iterable[dict], columns: Sequence[str]) -> Path:
-    """Writes ``rows`` (dicts) with ``columns`` in order; NaN as an empty cell."""
+def write_csv(
+    path: str | Path,
+    rows: Iterable[dict],
+    columns: Sequence[str] | None = None,
+    *,
+    digits: int = 6,
+    nan: str = "",
+) -> Path:
+    """Writes ``rows`` (dicts) as a CSV, its folder made; returns the path.
+
+    Args:
+        path: the file.
+        rows: one dict a row; a key missing from a row is an empty cell.
+        columns: the header, in order; ``None``: the first row's keys.
+        digits: significant digits of a float.
+        nan: what a NaN float is written as (``""``, which :func:`read_csv` reads back as NaN;
+            some benchmark files keep ``"nan"``).
+    """
     path = Path(path)
+    rows = list(rows)
+    cols = list(rows[0]) if columns is None and rows else list(columns or [])
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(columns)
+        w.writerow(cols)
         for r in rows:
-            w.writerow([_cell(r.get(c, "")) for c in columns])
+            w.writerow([_cell(r.get(c, ""), digits, nan) for c in cols])
     return path
 
 
@@ -57,13 +85,13 @@ def read_csv(path: str | Path) -> list[dict]:
         return [{k: _parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
 
 
-def _save_figure(fig: Any, path: str | Path) -> Path:
-    """Writes ``fig`` as a PNG (folders made) and closes it."""
+def save_figure(fig: Any, path: str | Path, *, dpi: int = 110) -> Path:
+    """Writes ``fig`` as a PNG at ``dpi`` (folders made), closes it and returns the path."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 
@@ -171,7 +199,7 @@ def plot_time_vs_error(rows: Sequence[dict], path: str | Path, *, title: str = "
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0.09, 1, 0.97))
-    return _save_figure(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_stability(init_rows: Sequence[dict], c_rows: Sequence[dict], path: str | Path, *, title: str = "") -> Path:
@@ -249,7 +277,7 @@ def plot_stability(init_rows: Sequence[dict], c_rows: Sequence[dict], path: str 
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
-    return _save_figure(fig, path)
+    return save_figure(fig, path)
 
 
 def _normalised_error(r: dict) -> float:
@@ -366,7 +394,7 @@ def plot_fit_stability(rows: Sequence[dict], path: str | Path, *, title: str = "
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
-    return _save_figure(fig, path)
+    return save_figure(fig, path)
 
 
 def _missing(v) -> bool:

@@ -20,13 +20,13 @@ the surrogate with its own torch fit (the default now).
 from __future__ import annotations
 
 import argparse
-import csv
 import pathlib
 import time
 
 import numpy as np
 import torch
 
+from airr.bench.charts import save_figure, write_csv
 from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf
 
 PROG = "python -m airr.bench.mtf_accuracy"
@@ -39,15 +39,6 @@ TARGETS = {"max_err_median": 0.005, "max_err_worst": 0.01, "mtf50_median_pct": 0
 
 def truth_mtf50(angle: float, sigma: float) -> float:
     return edge_mtf_crossing(angle, width_px=sigma)
-
-
-def write_rows(rows: list[dict], path: pathlib.Path, digits: int = 6) -> None:
-    """One CSV row per dict (the keys of the first are the header), floats to ``digits``."""
-    with open(path, "w", newline="") as fh:
-        wr = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        wr.writeheader()
-        for r in rows:
-            wr.writerow({k: (f"{v:.{digits}g}" if isinstance(v, float) else v) for k, v in r.items()})
 
 
 def versus_exact(img: np.ndarray) -> tuple[float, float]:
@@ -85,8 +76,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="folder for mtf_accuracy.csv and .png (default: data/benchmarks)")
     ap.add_argument("--noisy-seeds", type=int, default=2, help="noise realisations per noisy edge")
     args = ap.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = pathlib.Path(args.out)  # (the writers make it)
     rng = np.random.default_rng(2026)
     rows = []
     t0 = time.time()
@@ -111,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
                                          orientation=orient, seed=seed, max_err=err, mtf50_err=e50,
                                          vs_exact_before=vs[0] if est == "surrogate" else "",
                                          vs_exact_after=vs[1] if est == "surrogate" else ""))
-    write_rows(rows, out / "mtf_accuracy.csv")
+    write_csv(out / "mtf_accuracy.csv", rows, nan="nan")
 
     print(f"mtf_accuracy: {len(rows)} measurements in {time.time() - t0:.0f} s")
     ok = True
@@ -172,8 +162,7 @@ def _chart(rows: list[dict], path: pathlib.Path) -> None:
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    save_figure(fig, path, dpi=80)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ import time
 import numpy as np
 import torch
 
-from airr.bench.mtf_accuracy import write_rows
+from airr.bench.charts import save_figure, write_csv
 from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf
 
 PROG = "python -m airr.bench.mtf_stability"
@@ -89,8 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="data/benchmarks",
                     help="folder for mtf_stability.csv and .png (default: data/benchmarks)")
     args = ap.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = pathlib.Path(args.out)  # (the writers make it)
     rng = np.random.default_rng(12233)
     rows = []
     t0 = time.time()
@@ -102,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             for est in ("exact", "surrogate"):
                 r = _run(est, img, c, t50)
                 rows.append(dict(sweep=c["sweep"], value=c["value"], estimator=est, seed=seed, **r))
-    write_rows(rows, out / "mtf_stability.csv", digits=5)
+    write_csv(out / "mtf_stability.csv", rows, digits=5, nan="nan")
     print(f"mtf_stability: {len(rows)} measurements in {time.time() - t0:.0f} s")
     silent = []
     for sweep in dict.fromkeys(r["sweep"] for r in rows):
@@ -183,8 +182,7 @@ def _chart(rows: list[dict], path: pathlib.Path) -> None:
                 ax.legend(fontsize=6)
         axes[row][0].set_ylabel(ylabel + "\nlarge marker = warned")
     fig.tight_layout()
-    fig.savefig(path, dpi=60)
-    plt.close(fig)
+    save_figure(fig, path, dpi=60)
 
 
 if __name__ == "__main__":

@@ -27,13 +27,13 @@ band), ``bound`` (max of |Delta| + 2 SE: an upper bound of the true change), ``d
 from __future__ import annotations
 
 import argparse
-import csv
 import pathlib
 import time
 
 import numpy as np
 
 from airr._resources import CONF_DIR
+from airr.bench.charts import write_csv
 from airr.scene import config_from_mapping
 from airr.render.stray import stray_path_effect, surface_reflection_effect
 
@@ -82,13 +82,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['se_at_max']:.4f}) floor {r['noise_floor']:.4f} bound {r['bound']:.4f} d mean "
                   f"{r['d_mean']:+.4f}±{r['d_mean_se']:.4f} lum {r['luminance_change']:+.2%} "
                   f"{'resolved' if r['resolved'] else 'below the floor'} ({r['wall_time_s']:.0f} s)", flush=True)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "mtf_stray_paths.csv"
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows({k: f"{v:.6g}" if isinstance(v, float) else v for k, v in r.items()} for r in rows)
+    path = write_csv(pathlib.Path(args.out) / "mtf_stray_paths.csv", rows, nan="nan")
     print(f"wrote {path} ({time.time() - t0:.0f} s)")
     return 0
 

@@ -26,7 +26,6 @@ else ``pixel_size * (distance - f) / f`` with ``pixel_size`` = ``camera.pixel_si
 """
 from __future__ import annotations
 
-import difflib
 import json
 import math
 import os
@@ -40,6 +39,8 @@ import cv2
 import numpy as np
 import yaml
 
+from airr._config import unknown_key
+from airr._stats import standard_error
 from airr.data.camera import CAMERA_ENCODINGS, exif_focal_length_mm, pixel_pitch_mm, read_camera_image
 from airr.data.manifest import MANIFEST_NAME, MANIFEST_VERSION, load_dataset
 from airr.mtf.chart import ChartMTF, ChartSquare, find_chart_square, measure_chart_square
@@ -122,11 +123,9 @@ def _err(path: Path, where: str, text: str) -> IngestError:
 
 
 def _unknown(path: Path, where: str, mapping: dict, allowed: tuple[str, ...]) -> None:
-    for key in mapping:
-        if key not in allowed:
-            near = difflib.get_close_matches(str(key), allowed, n=1)
-            hint = f" (did you mean {near[0]!r}?)" if near else ""
-            raise _err(path, where, f"unknown key {key!r}{hint}; allowed: {', '.join(allowed)}")
+    text = unknown_key(mapping, allowed)
+    if text is not None:
+        raise _err(path, where, text)
 
 
 def _num(path: Path, where: str, key: str, value: Any, *, gt: float | None = None,
@@ -471,9 +470,6 @@ def ingest(
         vals = {f: np.array([m[4].mean_mtf(f) for m in measured]) for f in (1.0, 0.6)}
         n = len(measured)
 
-        def stderr(v: np.ndarray) -> float:
-            return float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) >= 2 else float("nan")
-
         m50 = np.array([m[4].mtf50 for m in measured])
         rec = {
             "file": spec.file,
@@ -491,11 +487,11 @@ def ingest(
             "edge_angles_deg": [round(float(m[4].edge_angle_deg), 3) for m in measured],
             "edge_mean_mtf": [round(float(m[4].mean_mtf(1.0)), 5) for m in measured],
             "mean_mtf": float(vals[1.0].mean()),
-            "mean_mtf_stderr": _finite(stderr(vals[1.0])),
+            "mean_mtf_stderr": _finite(standard_error(vals[1.0])),
             "mean_mtf_f06": float(vals[0.6].mean()),
-            "mean_mtf_f06_stderr": _finite(stderr(vals[0.6])),
+            "mean_mtf_f06_stderr": _finite(standard_error(vals[0.6])),
             "mtf50_lp_mm": _finite(float(np.nanmean(m50))) if np.isfinite(m50).any() else None,
-            "mtf50_stderr": _finite(stderr(m50[np.isfinite(m50)])),
+            "mtf50_stderr": _finite(standard_error(m50[np.isfinite(m50)])),
             "rejected": [{"edge": e.edge.name, "reason": e.reason} for e in (chart_mtf.edges if chart_mtf else [])
                          if not e.accepted],
             "warnings": warnings,

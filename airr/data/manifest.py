@@ -82,7 +82,6 @@ file, e.g. ``manifest.yaml: images[3].floating_distance_mm=-50 must be > 0 (file
 """
 from __future__ import annotations
 
-import difflib
 import math
 import os
 from dataclasses import dataclass
@@ -92,6 +91,7 @@ from typing import Any, Iterable
 import torch
 import yaml
 
+from airr._config import unknown_key
 from airr.data.images import ENCODINGS, decode, read_raw
 from airr.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig, config_from_mapping
 
@@ -299,12 +299,9 @@ class _Where:
 
 
 def _unknown_keys(where: _Where, mapping: dict, allowed: Iterable[str], what: str) -> None:
-    allowed = tuple(allowed)
-    for key in mapping:
-        if key not in allowed:
-            near = difflib.get_close_matches(str(key), allowed, n=1)
-            hint = f" (did you mean {near[0]!r}?)" if near else ""
-            raise where.error(None, f"unknown {what} {key!r}{hint}; allowed: {', '.join(allowed)}")
+    text = unknown_key(mapping, allowed, what)
+    if text is not None:
+        raise where.error(None, text)
 
 
 def _number(

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from airr._stats import standard_error
 from airr.fit.data import FitData, FitDataError, Observation
 from airr.fit.losses import bin_image, bright_mask, frequency_grid, luminance_ratio
 from airr.mtf import mean_mtf, mtf_on_grid
@@ -391,7 +392,7 @@ def pool_targets(caps: list[Target]) -> Target:
         ratios = np.array([float(c.ratio) for c in caps])
         t.source, t.mask = first.source, first.mask
         t.ratio = float(ratios.mean())
-        t.ratio_stderr = float(ratios.std(ddof=1) / math.sqrt(n))
+        t.ratio_stderr = standard_error(ratios)
     return t
 
 

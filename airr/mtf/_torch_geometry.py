@@ -334,26 +334,27 @@ def _scratch(tag: str, shape: tuple[int, ...], dtype: torch.dtype, device: torch
     return hit
 
 
-def _columns(w: int, device: torch.device) -> torch.Tensor:
-    """``(w,)`` float64 column numbers ``0 .. w - 1`` (cached per length and device)."""
-    key = ("cols", w, str(device))
+def _cached_constant(key: tuple, make) -> torch.Tensor:
+    """``make()`` computed once per ``key`` (a constant tensor the fit reads, never writes; at most 32 kept)."""
     hit = _ARANGE_CACHE.get(key)
     if hit is None:
         if len(_ARANGE_CACHE) >= 32:
             _ARANGE_CACHE.pop(next(iter(_ARANGE_CACHE)))
-        hit = _ARANGE_CACHE[key] = torch.arange(w, dtype=_F64, device=device)
+        hit = _ARANGE_CACHE[key] = make()
     return hit
+
+
+def _columns(w: int, device: torch.device) -> torch.Tensor:
+    """``(w,)`` float64 column numbers ``0 .. w - 1`` (cached per length and device)."""
+    return _cached_constant(("cols", w, str(device)), lambda: torch.arange(w, dtype=_F64, device=device))
 
 
 def _moments(n: int, device: torch.device) -> torch.Tensor:
     """``(n, 2)`` float64 columns ``1`` and ``k = 0 .. n - 1`` (cached)."""
-    key = ("moments", n, str(device))
-    hit = _ARANGE_CACHE.get(key)
-    if hit is None:
-        if len(_ARANGE_CACHE) >= 32:
-            _ARANGE_CACHE.pop(next(iter(_ARANGE_CACHE)))
-        hit = _ARANGE_CACHE[key] = torch.stack([torch.ones(n, dtype=_F64), torch.arange(n, dtype=_F64)], 1).to(device)
-    return hit
+    return _cached_constant(
+        ("moments", n, str(device)),
+        lambda: torch.stack([torch.ones(n, dtype=_F64), torch.arange(n, dtype=_F64)], 1).to(device),
+    )
 
 
 def _item_offsets(bsz: int, n: int, device: torch.device) -> torch.Tensor:

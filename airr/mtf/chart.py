@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from airr._stats import standard_error
 from airr.mtf._common import MIN_ROI_PX, check_pixel_pitch, check_roi_array
 from airr.mtf.slanted_edge import MTFResult, slanted_edge_mtf
 
@@ -508,11 +509,11 @@ def measure_chart_square(
     for f in f_max:
         vals = np.array([r.mean_mtf(f) for r in ok])
         means[f] = float(vals.mean()) if len(vals) else float("nan")
-        errs[f] = float(vals.std(ddof=1) / math.sqrt(len(vals))) if len(vals) >= 2 else float("nan")
+        errs[f] = standard_error(vals)
     m50 = np.array([r.result.mtf50 for r in ok]) if ok else np.array([])
     m50 = m50[np.isfinite(m50)]
     mtf50 = float(m50.mean()) if len(m50) else float("nan")
-    mtf50_err = float(m50.std(ddof=1) / math.sqrt(len(m50))) if len(m50) >= 2 else float("nan")
+    mtf50_err = standard_error(m50)
     if len(ok) < 2:
         warnings.append(f"only {len(ok)} edge(s) accepted: the capture's uncertainty cannot be estimated "
                         "from the spread between edges")

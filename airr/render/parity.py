@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from airr._stats import standard_error
 from airr.scene import SceneConfig
 
 __all__ = ["ParityResult", "renderer_parity", "parity_statistics"]
@@ -106,7 +107,7 @@ def parity_statistics(
         )
     n = r.shape[0]
     mean = r.mean(0)
-    se = r.std(0, ddof=1) / math.sqrt(n)
+    se = standard_error(r, axis=0)
     diff = mean - m
     nu = n - 1
     chi2 = float(np.mean((diff / np.maximum(se, 1e-300)) ** 2))

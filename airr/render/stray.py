@@ -24,12 +24,12 @@ images over seeds, with the floor from the spread of two halves: it is what reso
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from airr._stats import standard_error
 from airr.mtf import band_frequencies, mean_mtf, mtf_on_grid
 from airr.render.api import render_midair, render_source
 from airr.render.luminance import DEFAULT_MARGIN_MM, bright_mask, luminance_ratio
@@ -287,12 +287,11 @@ def stray_path_effect(
 
 
 def _effect(term, grid, deltas, d_means, lums, seeds, spp, term_spp, t0) -> StrayEffect:
-    n = len(deltas)
     d = np.asarray(deltas)
-    se = d.std(axis=0, ddof=1) / math.sqrt(n)
+    se = standard_error(d, axis=0)
     return StrayEffect(
         term=term, frequencies=grid, delta=d.mean(axis=0), delta_se=se, d_mean=float(np.mean(d_means)),
-        d_mean_se=float(np.std(d_means, ddof=1) / math.sqrt(n)), luminance_change=float(np.mean(lums)),
-        luminance_change_se=float(np.std(lums, ddof=1) / math.sqrt(n)), seeds=tuple(seeds), spp=int(spp),
+        d_mean_se=standard_error(d_means), luminance_change=float(np.mean(lums)),
+        luminance_change_se=standard_error(lums), seeds=tuple(seeds), spp=int(spp),
         term_spp=int(term_spp), wall_time_s=time.perf_counter() - t0,
     )

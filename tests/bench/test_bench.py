@@ -191,6 +191,14 @@ def test_csv_round_trip(tmp_path):
     assert math.isnan(back[0]["d"])
 
 
+def test_csv_header_from_the_first_row_digits_and_nan_text(tmp_path):
+    rows = [{"x": 1.0 / 3.0, "s": "a,b", "n": math.nan, "k": 7}, {"x": 2.5, "s": "", "n": 1e-9, "k": -1}]
+    path = write_csv(tmp_path / "sub" / "t.csv", rows, digits=3, nan="nan")  # the folder is made
+    assert path.read_text().splitlines() == ["x,s,n,k", '0.333,"a,b",nan,7', "2.5,,1e-09,-1"]
+    back = read_csv(path)
+    assert back[0]["x"] == 0.333 and math.isnan(back[0]["n"]) and back[1]["k"] == -1
+
+
 def test_peak_rss_sees_an_allocation():
     with PeakRSS() as mem:
         block = bytearray(64 * 2**20)

@@ -55,10 +55,10 @@ def test_reduced_model_prints_its_timing(capsys):
     assert "forward:" in out and "forward+backward:" in out and "ms wall" in out
 
 
-def test_mtf_stability_reuses_mtf_accuracy_as_a_module():
-    from airr.bench import mtf_accuracy, mtf_stability
+def test_the_mtf_benchmarks_write_their_rows_through_one_csv_writer():
+    from airr.bench import charts, mtf_accuracy, mtf_stability, mtf_stray_paths
 
-    assert mtf_stability.write_rows is mtf_accuracy.write_rows
+    assert mtf_accuracy.write_csv is mtf_stability.write_csv is mtf_stray_paths.write_csv is charts.write_csv
 
 
 @pytest.mark.slow
