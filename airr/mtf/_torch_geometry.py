@@ -19,6 +19,7 @@ near-horizontal edge is transposed so that the edge crosses every row).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 from dataclasses import dataclass
@@ -246,9 +247,11 @@ def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor) -> torch.Tenso
     """
     b, h, w = img.shape
     sy, sx = _smoothing_matrices(h, w, img.device)
-    x = torch.mul(img, sign[:, None, None], out=_scratch("x32", (b, h, w), torch.float32, img.device))
+    # the float32 copy, then the sign in place (x sign = +-1 is exact either way; one mixed-dtype
+    # multiply into a float32 output took 3-5x longer than the copy and the multiply, measured)
+    x = _scratch("x32", (b, h, w), torch.float32, img.device).copy_(img).mul_(sign.to(torch.float32)[:, None, None])
     xs = torch.mm(x.view(b * h, w), sx, out=_scratch("xs", (b * h, w - 2), torch.float32, img.device))
-    return torch.matmul(sy, xs.view(b, h, w - 2))
+    return torch.matmul(sy, xs.view(b, h, w - 2), out=_scratch("sd", (b, h, w - 2), torch.float32, img.device))
 
 
 def _robust_polyfit(v: torch.Tensor, x: torch.Tensor, w: torch.Tensor, floor_px: float, passes: int) -> torch.Tensor:
@@ -376,11 +379,14 @@ class _Bins:
     sums: torch.Tensor  # (B, n) sum of the values in each bin
 
 
-def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor, bin_px: float) -> _Bins:
+def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor, bin_px: float,
+                 keep: bool = False) -> _Bins:
     """Bins of width ``bin_px`` of ``d = a j + b`` (``(B, h)`` rows), as the exact's ``_bin_index``.
 
     ``origin = floor(min d / bin) bin`` and ``n_b = floor((max d - origin) / bin) + 1``; every
     pixel's distance from the origin is at least 0 up to rounding, so truncation is the floor.
+    With ``keep`` (the final bins) ``flat`` is a fresh normal tensor, the plan's index;
+    otherwise it lives in a reused buffer and dies with the fit.
     """
     bsz, h = a.shape
     dev = a.device
@@ -401,8 +407,14 @@ def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor,
     # to int64 took 4x longer on this CPU (no vector instruction).
     y_flat = torch.addcmul(offset + base[:, :, None], slope, cols,
                            out=_scratch("y", (bsz, h, w), _F64, dev)).view(bsz, -1)  # (dies with the fit)
-    flat = y_flat.to(torch.int32).view(-1)
-    n_b = (y_flat.amax(1) - base[:, 0]).to(torch.int64) + 1
+    if keep:  # the final bins: the plan's index as they are, a fresh normal tensor
+        with torch.inference_mode(False):
+            flat = y_flat.to(torch.int32).view(-1)
+    else:  # (truncation, as .to(); into a reused buffer: these bins die with the fit)
+        flat = _scratch("bins", tuple(y_flat.shape), torch.int32, dev).copy_(y_flat).view(-1)
+    # n_b = floor(max y) + 1 from the int32 bins (half the bytes of y): y - b n is exact for y
+    # >= b n (both are multiples of y's ulp), so the truncation commutes with removing b n
+    n_b = (flat.view(bsz, -1).amax(1) - base[:, 0].to(torch.int32)).to(torch.int64) + 1
     counts = torch.bincount(flat, minlength=bsz * n).view(bsz, n).to(_F64)
     # (a weighted bincount sums in the same order as index_add_ and took 2/3 of its time)
     sums = torch.bincount(flat, weights=values.reshape(-1), minlength=bsz * n).view(bsz, n)
@@ -457,9 +469,11 @@ def _row_centroids(img: torch.Tensor, polarity: torch.Tensor, centre: torch.Tens
     width = min(2 * m + 1, n)
     start = torch.clamp(torch.round(centre).to(torch.int64) - 1 - m, min=0, max=max(n - 2 * m - 1, 0))
     bsz, h = start.shape
-    # each row's band, by indexing the row's sliding windows (a view): 40 % cheaper than a gather
-    windows = img.unfold(2, width + 2, 1)
-    ext = windows[torch.arange(bsz, device=img.device)[:, None], torch.arange(h, device=img.device)[None, :], start]
+    # each row's band, gathered from the row's sliding windows (a view) by one start per row (an
+    # expanded index: no index tensor of the band's size) into a reused buffer
+    windows = img.unfold(2, width + 2, 1).view(bsz * h, -1, width + 2)
+    ext = torch.gather(windows, 1, start.view(-1, 1, 1).expand(-1, 1, width + 2),
+                       out=_scratch("band", (bsz * h, 1, width + 2), _F64, img.device)).view(bsz, h, width + 2)
     diff = torch.sub(ext[:, :, 2:], ext[:, :, :-2], out=_scratch("diff", (bsz, h, width), _F64, img.device))
     first = start.to(_F64) + 1.0  # the column of the band's first derivative sample
     step = (math.pi / half)[:, None, None]
@@ -595,7 +609,7 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
 
     # Final bins, their fill and phase corrections, the ESF.
     bin_px = 1.0 / oversampling
-    fb = _linear_bins(*_row_lines(coef, polarity, t, row_scale), w, values, bin_px)
+    fb = _linear_bins(*_row_lines(coef, polarity, t, row_scale), w, values, bin_px, keep=True)
     nn, n_b, cnt = fb.n, fb.n_b, fb.counts
     ar = torch.arange(nn, device=dev)
     centres = fb.origin[:, None] + (ar.to(_F64) + 0.5) * bin_px
@@ -669,6 +683,12 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
     either orientation may be mixed. Inputs are assumed checked (finite, not constant, at
     least 16 px a side, ``oversampling``, ``fit_order`` and ``window`` valid).
 
+    The fit runs in ``torch.inference_mode``: it is detached anyway, and its ~800 small torch
+    calls each skip the autograd dispatch there (about 7 % of the fit's time on a 2-core CPU,
+    measured). The plan's tensors, which the spectrum's autograd graph saves, are cloned out
+    of it as normal tensors; the per-item geometry tensors of the result are inference
+    tensors (read them; do not feed them to autograd).
+
     Args:
         image: ``(B, H, W)`` floating tensor (read detached).
         oversampling: ESF bins per pixel along the normal.
@@ -676,18 +696,34 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
         window: ``"auto"``, ``"none"`` or ``"hann"`` (see :func:`airr.slanted_edge_mtf`).
 
     Returns:
-        :class:`EdgeFit` with the batch's :class:`SpectralPlan`.
+        :class:`EdgeFit` with the batch's :class:`SpectralPlan` (normal tensors).
 
     Raises:
         ValueError: when an item's per-row edge locations carry no weight (no edge).
     """
+    with torch.inference_mode():
+        fit = _fit_edge_plan(image, oversampling, fit_order, window)
+    plan = fit.plan
+    return dataclasses.replace(fit, plan=SpectralPlan(
+        plan.n_bins, plan.bin_px, *(_normal(getattr(plan, k)) for k in (
+            "index", "counts", "left", "right", "weight_left", "shift", "window", "box_px", "item_bins"))))
+
+
+def _normal(t: torch.Tensor) -> torch.Tensor:
+    """``t`` as a normal tensor (a copy only of an inference tensor; the large index usually is one already)."""
+    return t.clone() if t.is_inference() else t
+
+
+def _fit_edge_plan(image: torch.Tensor, oversampling: int, fit_order: int, window: str) -> EdgeFit:
+    """:func:`fit_edge_plan`'s work (called in inference mode)."""
     x = _scratch("image", tuple(image.shape), _F64, image.device).copy_(image.detach())  # (dies with the fit)
     bsz, h, w = x.shape
     dev = x.device
     # orientation: the gradient energies along the columns and the rows (forward differences)
     dx = torch.sub(x[:, :, 1:], x[:, :, :-1], out=_scratch("dx", (bsz, h, w - 1), _F64, dev))
     energy_x = torch.linalg.vector_norm(dx, dim=(1, 2))
-    dy = torch.sub(x[:, 1:, :], x[:, :-1, :], out=_scratch("dy", (bsz, h - 1, w), _F64, dev))
+    # (dy reuses dx's buffer: the same number of elements, and the norm of dx is already taken)
+    dy = torch.sub(x[:, 1:, :], x[:, :-1, :], out=_scratch("dx", (bsz, h, w - 1), _F64, dev).view(bsz, h - 1, w))
     transposed = torch.linalg.vector_norm(dy, dim=(1, 2)) > energy_x
     n_t = int(transposed.sum())
     groups = []
