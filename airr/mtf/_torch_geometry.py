@@ -627,11 +627,14 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
     esf = torch.cat([e[:, :1], e[:, 1:-1] + shift * (e[:, 2:] - e[:, :-2]), e[:, -1:]], dim=1)
 
     # Noise: robust spread of every fourth pixel about the interpolated ESF.
+    # (in place where a temporary dies: the same operations, four fewer large allocations)
     pos = fb.y_flat[:, ::4] - (fb.base + 0.5)
-    i32 = torch.minimum(pos.to(torch.int32), (n_b - 2).to(torch.int32)[:, None])  # truncation: floor clipped at 0
+    i32 = pos.to(torch.int32)  # truncation: floor clipped at 0
+    torch.minimum(i32, (n_b - 2).to(torch.int32)[:, None], out=i32)
     ii = i32.long()
     e0 = _take(esf, ii)
-    resid = (values[:, ::4] - torch.addcmul(e0, pos - i32, _take(esf, ii + 1) - e0)).abs_()
+    e1 = _take(esf, ii.add_(1)).sub_(e0)
+    resid = torch.sub(values[:, ::4], e0.addcmul_(pos.sub_(i32), e1), out=e1).abs_()
     m = resid.shape[1]  # the upper median (np.partition at m // 2): the least of the m - m // 2 largest
     noise = 1.4826 * torch.topk(resid, m - m // 2, dim=1, sorted=False).values.amin(1)
 
