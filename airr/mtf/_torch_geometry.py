@@ -723,10 +723,11 @@ def _fit_edge_plan(image: torch.Tensor, oversampling: int, fit_order: int, windo
     bsz, h, w = x.shape
     dev = x.device
     # orientation: the gradient energies along the columns and the rows (forward differences)
-    dx = torch.sub(x[:, :, 1:], x[:, :, :-1], out=_scratch("dx", (bsz, h, w - 1), _F64, dev))
+    # (one buffer for both: the norm of dx is taken before dy overwrites it)
+    diffs = _scratch("diffs", (bsz * max(h * (w - 1), (h - 1) * w),), _F64, dev)
+    dx = torch.sub(x[:, :, 1:], x[:, :, :-1], out=diffs[: bsz * h * (w - 1)].view(bsz, h, w - 1))
     energy_x = torch.linalg.vector_norm(dx, dim=(1, 2))
-    # (dy reuses dx's buffer: the same number of elements, and the norm of dx is already taken)
-    dy = torch.sub(x[:, 1:, :], x[:, :-1, :], out=_scratch("dx", (bsz, h, w - 1), _F64, dev).view(bsz, h - 1, w))
+    dy = torch.sub(x[:, 1:, :], x[:, :-1, :], out=diffs[: bsz * (h - 1) * w].view(bsz, h - 1, w))
     transposed = torch.linalg.vector_norm(dy, dim=(1, 2)) > energy_x
     n_t = int(transposed.sum())
     groups = []
