@@ -14,6 +14,11 @@ Run from the repository root: ``python -m airr.bench.mtf_speed``. Prints and wri
   "after" is the surrogate's own batched torch fit. Both run in this process, interleaved,
   so they see the same machine load.
 
+``--against REV`` also times the surrogate's own fit as it is at git revision ``REV`` (its
+``airr/mtf/_torch_geometry.py`` and ``airr/mtf/surrogate.py``, loaded beside this tree's),
+interleaved with this tree's in the same blocks, and prints how far the two MTFs and
+gradients differ: a speed change measured under the same load.
+
 The machine's load average is printed too: other processes on a shared 2-core CPU inflate
 wall-time medians; the minimum and the process CPU time show the uncontended cost. On an
 oversubscribed machine torch's OpenMP threads spin-wait (CPU time = wall time, 20-50x the
@@ -24,9 +29,14 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib.util
 import os
 import pathlib
+import subprocess
+import sys
+import tempfile
 import time
+from types import ModuleType
 
 import numpy as np
 import torch
@@ -49,11 +59,37 @@ def _times(fn, repeats: int, warmup: int = 3) -> tuple[np.ndarray, np.ndarray]:
     return wall * 1e3, cpu * 1e3
 
 
+def _surrogate_at(rev: str) -> ModuleType:
+    """``airr.mtf.surrogate`` as it is at git revision ``rev``, with that revision's torch fit."""
+    root = pathlib.Path(__file__).resolve().parents[2]
+    mods = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, rel in (("tg", "airr/mtf/_torch_geometry.py"), ("su", "airr/mtf/surrogate.py")):
+            try:
+                text = subprocess.run(["git", "-C", str(root), "show", f"{rev}:{rel}"], check=True,
+                                      capture_output=True, text=True).stdout
+            except (OSError, subprocess.CalledProcessError) as e:
+                detail = getattr(e, "stderr", "") or str(e)
+                raise SystemExit(f"{PROG}: --against {rev!r}: cannot read {rel} there ({' '.join(detail.split())})")
+            path = pathlib.Path(tmp) / f"{name}.py"
+            path.write_text(text)
+            spec = importlib.util.spec_from_file_location(f"_airr_at_{name}", path)
+            mod = importlib.util.module_from_spec(spec)
+            sys.modules[spec.name] = mod
+            spec.loader.exec_module(mod)
+            mods[name] = mod
+    mods["su"].fit_edge_plan = mods["tg"].fit_edge_plan
+    return mods["su"]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=200)
     ap.add_argument("--out", default="data/benchmarks", help="folder for mtf_speed.csv (default: data/benchmarks)")
+    ap.add_argument("--against", metavar="REV", default=None,
+                    help="also time the surrogate's own fit at git revision REV, interleaved with this tree's")
     args = ap.parse_args(argv)
+    old = _surrogate_at(args.against) if args.against else None
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(0)
@@ -68,10 +104,11 @@ def main(argv: list[str] | None = None) -> int:
     batch = torch.as_tensor(np.stack([rois[i % len(rois)] for i in range(16)]), dtype=torch.float32)
     geom = surrogate_mtf(batch).geometry
 
-    def fwd_bwd(geometry):
+    def fwd_bwd(geometry, estimator=surrogate_mtf):
         x = batch.clone().requires_grad_(True)
-        out_ = surrogate_mtf(x, pixel_pitch=0.1, geometry=geometry)
+        out_ = estimator(x, pixel_pitch=0.1, geometry=geometry)
         out_.mean_mtf(1.0).sum().backward()
+        return out_.mtf.detach(), x.grad
 
     def fwd_bwd_numpy_fit():  # the fit path before the surrogate had its own: NumPy fit per item
         x = batch.clone().requires_grad_(True)
@@ -87,14 +124,24 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((f"surrogate B=16 fwd+bwd, geometry given, {nt} thr", np.median(w), w.min(), np.median(c), 50.0))
         n_fit = max(10, n_sur // 2)
         before, after = [], []
-        for _ in range(4):  # interleaved blocks: both see the same load
+        at_rev = []
+        for _ in range(4):  # interleaved blocks: all see the same load
             before.append(_times(fwd_bwd_numpy_fit, n_fit // 4 + 1))
             after.append(_times(lambda: fwd_bwd(None), n_fit // 4 + 1))
-        for label, runs, target in (("before: NumPy fit per item", before, None), ("after: own torch fit", after, 20.0)):
+            if old is not None:
+                at_rev.append(_times(lambda: fwd_bwd(None, old.surrogate_mtf), n_fit // 4 + 1))
+        cases = [("before: NumPy fit per item", before, None), ("after: own torch fit", after, 20.0)]
+        if old is not None:
+            cases.append((f"own torch fit at {args.against}", at_rev, None))
+        for label, runs, target in cases:
             w, c = np.concatenate([r[0] for r in runs]), np.concatenate([r[1] for r in runs])
             rows.append((f"surrogate B=16 fwd+bwd, {label}, {nt} thr", np.median(w), w.min(), np.median(c), target))
     torch.set_num_threads(threads)
     load1 = os.getloadavg()[0]
+    if old is not None:
+        (m_new, g_new), (m_old, g_old) = fwd_bwd(None), fwd_bwd(None, old.surrogate_mtf)
+        print(f"mtf_speed: this tree against {args.against}: max |MTF difference| {float((m_new - m_old).abs().max()):.3g}, "
+              f"max |gradient difference| {float((g_new - g_old).abs().max()):.3g}")
 
     print(f"mtf_speed: torch {torch.__version__}, {torch.get_num_threads()} threads, {os.cpu_count()} CPUs, "
           f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')}, load average {load0:.2f} -> {load1:.2f} "

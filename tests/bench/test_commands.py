@@ -46,6 +46,16 @@ def test_mtf_speed_writes_its_csv_where_asked(tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
+def test_mtf_speed_against_a_revision_that_does_not_exist_is_one_line(tmp_path):
+    from airr.bench.mtf_speed import main
+
+    with pytest.raises(SystemExit) as err:  # refused before anything is timed or written
+        main(["--against", "no-such-revision", "--out", str(tmp_path / "b")])
+    msg = str(err.value)
+    assert msg.startswith("python -m airr.bench.mtf_speed: --against 'no-such-revision': cannot read ")
+    assert "\n" not in msg and not (tmp_path / "b" / "mtf_speed.csv").exists()
+
+
 @pytest.mark.slow
 def test_reduced_model_prints_its_timing(capsys):
     from airr.bench.reduced_model import main
