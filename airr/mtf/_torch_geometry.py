@@ -233,7 +233,7 @@ def _smoothing_matrices(h: int, w: int, device: torch.device) -> tuple[torch.Ten
     return hit
 
 
-def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor) -> torch.Tensor:
+def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor, img32: torch.Tensor | None = None) -> torch.Tensor:
     """``(B, h, w - 2)`` row derivative (columns 1 .. w - 2) of ``sign`` times the image smoothed as the exact fit does.
 
     The exact fit blurs with OpenCV's Gaussian (sigma 1.5 px, 13 taps, replicate border) and
@@ -247,9 +247,12 @@ def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor) -> torch.Tenso
     """
     b, h, w = img.shape
     sy, sx = _smoothing_matrices(h, w, img.device)
-    # the float32 copy, then the sign in place (x sign = +-1 is exact either way; one mixed-dtype
-    # multiply into a float32 output took 3-5x longer than the copy and the multiply, measured)
-    x = _scratch("x32", (b, h, w), torch.float32, img.device).copy_(img).mul_(sign.to(torch.float32)[:, None, None])
+    # float32 times the sign (+-1: exact); from ``img32``, the caller's float32 pixels where it has
+    # them (the same values: float32 -> float64 -> float32 is exact), else the float32 copy and
+    # then the sign in place (one mixed-dtype multiply into float32 took 3-5x longer, measured)
+    x = _scratch("x32", (b, h, w), torch.float32, img.device)
+    sign32 = sign.to(torch.float32)[:, None, None]
+    x = torch.mul(img32, sign32, out=x) if img32 is not None else x.copy_(img).mul_(sign32)
     xs = torch.mm(x.view(b * h, w), sx, out=_scratch("xs", (b * h, w - 2), torch.float32, img.device))
     return torch.matmul(sy, xs.view(b, h, w - 2), out=_scratch("sd", (b, h, w - 2), torch.float32, img.device))
 
@@ -563,8 +566,10 @@ def _window_weights(positions: torch.Tensor, centre: torch.Tensor, flat: torch.T
 # ---------------------------------------------------------------------------------------------
 
 
-def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str) -> dict:
-    """Fit a batch of analysed-frame ROIs ``(B, h, w)`` (float64, one orientation)."""
+def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str,
+               img32: torch.Tensor | None = None) -> dict:
+    """Fit a batch of analysed-frame ROIs ``(B, h, w)`` (float64, one orientation; ``img32``: the
+    same pixels as the caller's float32 tensor, if it has one)."""
     bsz, h, w = img.shape
     dev = img.device
     rows = torch.arange(h, dtype=_F64, device=dev)
@@ -573,7 +578,7 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
     polarity = torch.where(0.5 * tele.sum(1) >= 0, 1.0, -1.0).to(_F64)
 
     # Pass 0: coarse per-row edge at the peak of the smoothed derivative.
-    sd = _smooth_row_derivative(img, polarity)
+    sd = _smooth_row_derivative(img, polarity, img32)
     sd[:, :, :2] = -torch.inf
     sd[:, :, -2:] = -torch.inf
     n = sd.shape[-1]
@@ -738,7 +743,10 @@ def _fit_edge_plan(image: torch.Tensor, oversampling: int, fit_order: int, windo
         sel = torch.nonzero(transposed)[:, 0] if n_t < bsz else None
         xt = (x if sel is None else x[sel]).transpose(1, 2).contiguous()
         groups.append((True, sel, xt))
-    fits = [(tr, sel, _fit_group(xi, oversampling, fit_order, window)) for tr, sel, xi in groups]
+    # the caller's float32 pixels serve the coarse smoothing as they are (one group, not transposed)
+    img32 = image.detach() if image.dtype == torch.float32 and groups[0][1] is None and not groups[0][0] else None
+    fits = [(tr, sel, _fit_group(xi, oversampling, fit_order, window, img32 if i == 0 else None))
+            for i, (tr, sel, xi) in enumerate(groups)]
     nn = max(f["nn"] for _, _, f in fits)
 
     def merge(key, pad=None, fill=0.0):

@@ -292,16 +292,12 @@ def surrogate_mtf(
             raise ValueError(f"{_API}: the geometries mix oversampling factors {sorted(osamp)}; use one.")
         plan = _plan_for(geoms, dev)
     elif plan is None:
-        flat = x.detach().reshape(b, -1)
-        lo, hi = torch.aminmax(flat, dim=1)  # (one pass)
-        const = hi == lo
-        if bool(const.any()):
-            i = int(torch.nonzero(const)[0, 0])
-            which = f"image {i} of the batch" if batched else "image"
-            raise ValueError(f"{_API}: {which} is constant (every pixel = {float(flat[i, 0])!r}); it has no edge.")
         try:
             fit = fit_edge_plan(x, oversampling=oversampling, fit_order=int(fit_order), window=window)
         except ValueError as e:
+            # a constant item always ends here (its centroid rows carry no weight), so the pass
+            # that names it is paid only on this path, not on every call
+            _refuse_constant(x, batched)
             raise ValueError(f"{_API}: {e}") from None
         plan = fit.plan
     bin_px = plan.bin_px
@@ -332,6 +328,17 @@ def surrogate_mtf(
     else:  # the plan of a previous result, reused
         known, lazy = None, (lambda: _per_item(geometry.geometry, b, batched))
     return SurrogateMTF(frequencies=f_out, mtf=mtf, _geometry=known, _lazy=lazy, _plan=plan, _shape=(h, w))
+
+
+def _refuse_constant(x: torch.Tensor, batched: bool) -> None:
+    """One error line naming the first constant item of ``x`` ``(B, H, W)``, if there is one."""
+    flat = x.detach().reshape(x.shape[0], -1)
+    lo, hi = torch.aminmax(flat, dim=1)
+    const = hi == lo
+    if bool(const.any()):
+        i = int(torch.nonzero(const)[0, 0])
+        which = f"image {i} of the batch" if batched else "image"
+        raise ValueError(f"{_API}: {which} is constant (every pixel = {float(flat[i, 0])!r}); it has no edge.")
 
 
 def _per_item(geometry, batch: int, batched: bool):
