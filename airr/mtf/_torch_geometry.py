@@ -692,8 +692,8 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
     least 16 px a side, ``oversampling``, ``fit_order`` and ``window`` valid).
 
     The fit runs in ``torch.inference_mode``: it is detached anyway, and its ~800 small torch
-    calls each skip the autograd dispatch there (about 7 % of the fit's time on a 2-core CPU,
-    measured). The plan's tensors, which the spectrum's autograd graph saves, are cloned out
+    calls each skip the autograd dispatch there (the fit alone: 24.5 -> 22.6 ms of CPU for
+    16 128 x 128 ROIs on a loaded 2-core CPU, one interleaved run). The plan's tensors, which the spectrum's autograd graph saves, are cloned out
     of it as normal tensors; the per-item geometry tensors of the result are inference
     tensors (read them; do not feed them to autograd).
 
