@@ -19,6 +19,7 @@ near-horizontal edge is transposed so that the edge crosses every row).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 from dataclasses import dataclass
@@ -232,7 +233,7 @@ def _smoothing_matrices(h: int, w: int, device: torch.device) -> tuple[torch.Ten
     return hit
 
 
-def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor) -> torch.Tensor:
+def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor, img32: torch.Tensor | None = None) -> torch.Tensor:
     """``(B, h, w - 2)`` row derivative (columns 1 .. w - 2) of ``sign`` times the image smoothed as the exact fit does.
 
     The exact fit blurs with OpenCV's Gaussian (sigma 1.5 px, 13 taps, replicate border) and
@@ -246,9 +247,14 @@ def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor) -> torch.Tenso
     """
     b, h, w = img.shape
     sy, sx = _smoothing_matrices(h, w, img.device)
-    x = torch.mul(img, sign[:, None, None], out=_scratch("x32", (b, h, w), torch.float32, img.device))
+    # float32 times the sign (+-1: exact); from ``img32``, the caller's float32 pixels where it has
+    # them (the same values: float32 -> float64 -> float32 is exact), else the float32 copy and
+    # then the sign in place (one mixed-dtype multiply into float32 took 3-5x longer, measured)
+    x = _scratch("x32", (b, h, w), torch.float32, img.device)
+    sign32 = sign.to(torch.float32)[:, None, None]
+    x = torch.mul(img32, sign32, out=x) if img32 is not None else x.copy_(img).mul_(sign32)
     xs = torch.mm(x.view(b * h, w), sx, out=_scratch("xs", (b * h, w - 2), torch.float32, img.device))
-    return torch.matmul(sy, xs.view(b, h, w - 2))
+    return torch.matmul(sy, xs.view(b, h, w - 2), out=_scratch("sd", (b, h, w - 2), torch.float32, img.device))
 
 
 def _robust_polyfit(v: torch.Tensor, x: torch.Tensor, w: torch.Tensor, floor_px: float, passes: int) -> torch.Tensor:
@@ -334,26 +340,27 @@ def _scratch(tag: str, shape: tuple[int, ...], dtype: torch.dtype, device: torch
     return hit
 
 
-def _columns(w: int, device: torch.device) -> torch.Tensor:
-    """``(w,)`` float64 column numbers ``0 .. w - 1`` (cached per length and device)."""
-    key = ("cols", w, str(device))
+def _cached_constant(key: tuple, make) -> torch.Tensor:
+    """``make()`` computed once per ``key`` (a constant tensor the fit reads, never writes; at most 32 kept)."""
     hit = _ARANGE_CACHE.get(key)
     if hit is None:
         if len(_ARANGE_CACHE) >= 32:
             _ARANGE_CACHE.pop(next(iter(_ARANGE_CACHE)))
-        hit = _ARANGE_CACHE[key] = torch.arange(w, dtype=_F64, device=device)
+        hit = _ARANGE_CACHE[key] = make()
     return hit
+
+
+def _columns(w: int, device: torch.device) -> torch.Tensor:
+    """``(w,)`` float64 column numbers ``0 .. w - 1`` (cached per length and device)."""
+    return _cached_constant(("cols", w, str(device)), lambda: torch.arange(w, dtype=_F64, device=device))
 
 
 def _moments(n: int, device: torch.device) -> torch.Tensor:
     """``(n, 2)`` float64 columns ``1`` and ``k = 0 .. n - 1`` (cached)."""
-    key = ("moments", n, str(device))
-    hit = _ARANGE_CACHE.get(key)
-    if hit is None:
-        if len(_ARANGE_CACHE) >= 32:
-            _ARANGE_CACHE.pop(next(iter(_ARANGE_CACHE)))
-        hit = _ARANGE_CACHE[key] = torch.stack([torch.ones(n, dtype=_F64), torch.arange(n, dtype=_F64)], 1).to(device)
-    return hit
+    return _cached_constant(
+        ("moments", n, str(device)),
+        lambda: torch.stack([torch.ones(n, dtype=_F64), torch.arange(n, dtype=_F64)], 1).to(device),
+    )
 
 
 def _item_offsets(bsz: int, n: int, device: torch.device) -> torch.Tensor:
@@ -375,11 +382,14 @@ class _Bins:
     sums: torch.Tensor  # (B, n) sum of the values in each bin
 
 
-def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor, bin_px: float) -> _Bins:
+def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor, bin_px: float,
+                 keep: bool = False) -> _Bins:
     """Bins of width ``bin_px`` of ``d = a j + b`` (``(B, h)`` rows), as the exact's ``_bin_index``.
 
     ``origin = floor(min d / bin) bin`` and ``n_b = floor((max d - origin) / bin) + 1``; every
     pixel's distance from the origin is at least 0 up to rounding, so truncation is the floor.
+    With ``keep`` (the final bins) ``flat`` is a fresh normal tensor, the plan's index;
+    otherwise it lives in a reused buffer and dies with the fit.
     """
     bsz, h = a.shape
     dev = a.device
@@ -400,8 +410,14 @@ def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor,
     # to int64 took 4x longer on this CPU (no vector instruction).
     y_flat = torch.addcmul(offset + base[:, :, None], slope, cols,
                            out=_scratch("y", (bsz, h, w), _F64, dev)).view(bsz, -1)  # (dies with the fit)
-    flat = y_flat.to(torch.int32).view(-1)
-    n_b = (y_flat.amax(1) - base[:, 0]).to(torch.int64) + 1
+    if keep:  # the final bins: the plan's index as they are, a fresh normal tensor
+        with torch.inference_mode(False):
+            flat = y_flat.to(torch.int32).view(-1)
+    else:  # (truncation, as .to(); into a reused buffer: these bins die with the fit)
+        flat = _scratch("bins", tuple(y_flat.shape), torch.int32, dev).copy_(y_flat).view(-1)
+    # n_b = floor(max y) + 1 from the int32 bins (half the bytes of y): y - b n is exact for y
+    # >= b n (both are multiples of y's ulp), so the truncation commutes with removing b n
+    n_b = (flat.view(bsz, -1).amax(1) - base[:, 0].to(torch.int32)).to(torch.int64) + 1
     counts = torch.bincount(flat, minlength=bsz * n).view(bsz, n).to(_F64)
     # (a weighted bincount sums in the same order as index_add_ and took 2/3 of its time)
     sums = torch.bincount(flat, weights=values.reshape(-1), minlength=bsz * n).view(bsz, n)
@@ -456,9 +472,11 @@ def _row_centroids(img: torch.Tensor, polarity: torch.Tensor, centre: torch.Tens
     width = min(2 * m + 1, n)
     start = torch.clamp(torch.round(centre).to(torch.int64) - 1 - m, min=0, max=max(n - 2 * m - 1, 0))
     bsz, h = start.shape
-    # each row's band, by indexing the row's sliding windows (a view): 40 % cheaper than a gather
-    windows = img.unfold(2, width + 2, 1)
-    ext = windows[torch.arange(bsz, device=img.device)[:, None], torch.arange(h, device=img.device)[None, :], start]
+    # each row's band, gathered from the row's sliding windows (a view) by one start per row (an
+    # expanded index: no index tensor of the band's size) into a reused buffer
+    windows = img.unfold(2, width + 2, 1).view(bsz * h, -1, width + 2)
+    ext = torch.gather(windows, 1, start.view(-1, 1, 1).expand(-1, 1, width + 2),
+                       out=_scratch("band", (bsz * h, 1, width + 2), _F64, img.device)).view(bsz, h, width + 2)
     diff = torch.sub(ext[:, :, 2:], ext[:, :, :-2], out=_scratch("diff", (bsz, h, width), _F64, img.device))
     first = start.to(_F64) + 1.0  # the column of the band's first derivative sample
     step = (math.pi / half)[:, None, None]
@@ -548,8 +566,10 @@ def _window_weights(positions: torch.Tensor, centre: torch.Tensor, flat: torch.T
 # ---------------------------------------------------------------------------------------------
 
 
-def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str) -> dict:
-    """Fit a batch of analysed-frame ROIs ``(B, h, w)`` (float64, one orientation)."""
+def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str,
+               img32: torch.Tensor | None = None) -> dict:
+    """Fit a batch of analysed-frame ROIs ``(B, h, w)`` (float64, one orientation; ``img32``: the
+    same pixels as the caller's float32 tensor, if it has one)."""
     bsz, h, w = img.shape
     dev = img.device
     rows = torch.arange(h, dtype=_F64, device=dev)
@@ -558,7 +578,7 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
     polarity = torch.where(0.5 * tele.sum(1) >= 0, 1.0, -1.0).to(_F64)
 
     # Pass 0: coarse per-row edge at the peak of the smoothed derivative.
-    sd = _smooth_row_derivative(img, polarity)
+    sd = _smooth_row_derivative(img, polarity, img32)
     sd[:, :, :2] = -torch.inf
     sd[:, :, -2:] = -torch.inf
     n = sd.shape[-1]
@@ -594,7 +614,7 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
 
     # Final bins, their fill and phase corrections, the ESF.
     bin_px = 1.0 / oversampling
-    fb = _linear_bins(*_row_lines(coef, polarity, t, row_scale), w, values, bin_px)
+    fb = _linear_bins(*_row_lines(coef, polarity, t, row_scale), w, values, bin_px, keep=True)
     nn, n_b, cnt = fb.n, fb.n_b, fb.counts
     ar = torch.arange(nn, device=dev)
     centres = fb.origin[:, None] + (ar.to(_F64) + 0.5) * bin_px
@@ -612,11 +632,14 @@ def _fit_group(img: torch.Tensor, oversampling: int, fit_order: int, window: str
     esf = torch.cat([e[:, :1], e[:, 1:-1] + shift * (e[:, 2:] - e[:, :-2]), e[:, -1:]], dim=1)
 
     # Noise: robust spread of every fourth pixel about the interpolated ESF.
+    # (in place where a temporary dies: the same operations, four fewer large allocations)
     pos = fb.y_flat[:, ::4] - (fb.base + 0.5)
-    i32 = torch.minimum(pos.to(torch.int32), (n_b - 2).to(torch.int32)[:, None])  # truncation: floor clipped at 0
+    i32 = pos.to(torch.int32)  # truncation: floor clipped at 0
+    torch.minimum(i32, (n_b - 2).to(torch.int32)[:, None], out=i32)
     ii = i32.long()
     e0 = _take(esf, ii)
-    resid = (values[:, ::4] - torch.addcmul(e0, pos - i32, _take(esf, ii + 1) - e0)).abs_()
+    e1 = _take(esf, ii.add_(1)).sub_(e0)
+    resid = torch.sub(values[:, ::4], e0.addcmul_(pos.sub_(i32), e1), out=e1).abs_()
     m = resid.shape[1]  # the upper median (np.partition at m // 2): the least of the m - m // 2 largest
     noise = 1.4826 * torch.topk(resid, m - m // 2, dim=1, sorted=False).values.amin(1)
 
@@ -668,6 +691,12 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
     either orientation may be mixed. Inputs are assumed checked (finite, not constant, at
     least 16 px a side, ``oversampling``, ``fit_order`` and ``window`` valid).
 
+    The fit runs in ``torch.inference_mode``: it is detached anyway, and its ~800 small torch
+    calls each skip the autograd dispatch there (the fit alone: 24.5 -> 22.6 ms of CPU for
+    16 128 x 128 ROIs on a loaded 2-core CPU, one interleaved run). The plan's tensors, which the spectrum's autograd graph saves, are cloned out
+    of it as normal tensors; the per-item geometry tensors of the result are inference
+    tensors (read them; do not feed them to autograd).
+
     Args:
         image: ``(B, H, W)`` floating tensor (read detached).
         oversampling: ESF bins per pixel along the normal.
@@ -675,18 +704,35 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
         window: ``"auto"``, ``"none"`` or ``"hann"`` (see :func:`airr.slanted_edge_mtf`).
 
     Returns:
-        :class:`EdgeFit` with the batch's :class:`SpectralPlan`.
+        :class:`EdgeFit` with the batch's :class:`SpectralPlan` (normal tensors).
 
     Raises:
         ValueError: when an item's per-row edge locations carry no weight (no edge).
     """
+    with torch.inference_mode():
+        fit = _fit_edge_plan(image, oversampling, fit_order, window)
+    plan = fit.plan
+    return dataclasses.replace(fit, plan=SpectralPlan(
+        plan.n_bins, plan.bin_px, *(_normal(getattr(plan, k)) for k in (
+            "index", "counts", "left", "right", "weight_left", "shift", "window", "box_px", "item_bins"))))
+
+
+def _normal(t: torch.Tensor) -> torch.Tensor:
+    """``t`` as a normal tensor (a copy only of an inference tensor; the large index usually is one already)."""
+    return t.clone() if t.is_inference() else t
+
+
+def _fit_edge_plan(image: torch.Tensor, oversampling: int, fit_order: int, window: str) -> EdgeFit:
+    """:func:`fit_edge_plan`'s work (called in inference mode)."""
     x = _scratch("image", tuple(image.shape), _F64, image.device).copy_(image.detach())  # (dies with the fit)
     bsz, h, w = x.shape
     dev = x.device
     # orientation: the gradient energies along the columns and the rows (forward differences)
-    dx = torch.sub(x[:, :, 1:], x[:, :, :-1], out=_scratch("dx", (bsz, h, w - 1), _F64, dev))
+    # (one buffer for both: the norm of dx is taken before dy overwrites it)
+    diffs = _scratch("diffs", (bsz * max(h * (w - 1), (h - 1) * w),), _F64, dev)
+    dx = torch.sub(x[:, :, 1:], x[:, :, :-1], out=diffs[: bsz * h * (w - 1)].view(bsz, h, w - 1))
     energy_x = torch.linalg.vector_norm(dx, dim=(1, 2))
-    dy = torch.sub(x[:, 1:, :], x[:, :-1, :], out=_scratch("dy", (bsz, h - 1, w), _F64, dev))
+    dy = torch.sub(x[:, 1:, :], x[:, :-1, :], out=diffs[: bsz * (h - 1) * w].view(bsz, h - 1, w))
     transposed = torch.linalg.vector_norm(dy, dim=(1, 2)) > energy_x
     n_t = int(transposed.sum())
     groups = []
@@ -697,7 +743,10 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
         sel = torch.nonzero(transposed)[:, 0] if n_t < bsz else None
         xt = (x if sel is None else x[sel]).transpose(1, 2).contiguous()
         groups.append((True, sel, xt))
-    fits = [(tr, sel, _fit_group(xi, oversampling, fit_order, window)) for tr, sel, xi in groups]
+    # the caller's float32 pixels serve the coarse smoothing as they are (one group, not transposed)
+    img32 = image.detach() if image.dtype == torch.float32 and groups[0][1] is None and not groups[0][0] else None
+    fits = [(tr, sel, _fit_group(xi, oversampling, fit_order, window, img32 if i == 0 else None))
+            for i, (tr, sel, xi) in enumerate(groups)]
     nn = max(f["nn"] for _, _, f in fits)
 
     def merge(key, pad=None, fill=0.0):

@@ -46,6 +46,16 @@ def test_mtf_speed_writes_its_csv_where_asked(tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
+def test_mtf_speed_against_a_revision_that_does_not_exist_is_one_line(tmp_path):
+    from airr.bench.mtf_speed import main
+
+    with pytest.raises(SystemExit) as err:  # refused before anything is timed or written
+        main(["--against", "no-such-revision", "--out", str(tmp_path / "b")])
+    msg = str(err.value)
+    assert msg.startswith("python -m airr.bench.mtf_speed: --against 'no-such-revision': cannot read ")
+    assert "\n" not in msg and not (tmp_path / "b" / "mtf_speed.csv").exists()
+
+
 @pytest.mark.slow
 def test_reduced_model_prints_its_timing(capsys):
     from airr.bench.reduced_model import main
@@ -55,10 +65,10 @@ def test_reduced_model_prints_its_timing(capsys):
     assert "forward:" in out and "forward+backward:" in out and "ms wall" in out
 
 
-def test_mtf_stability_reuses_mtf_accuracy_as_a_module():
-    from airr.bench import mtf_accuracy, mtf_stability
+def test_the_mtf_benchmarks_write_their_rows_through_one_csv_writer():
+    from airr.bench import charts, mtf_accuracy, mtf_stability, mtf_stray_paths
 
-    assert mtf_stability.write_rows is mtf_accuracy.write_rows
+    assert mtf_accuracy.write_csv is mtf_stability.write_csv is mtf_stray_paths.write_csv is charts.write_csv
 
 
 @pytest.mark.slow
