@@ -128,16 +128,26 @@ def _wrapped_source(compiled, a, c_mm, mu, tex, spp, seed):
     return compiled._render_dr(a, c_mm, mu, tex, spp, seed)
 
 
-class _SceneCache:
-    """Loaded scenes by config (loading costs ~0.1 s and compiles nothing by itself)."""
+def _load_key(cfg: SceneConfig) -> tuple:
+    """The config fields a loaded scene depends on: all but ``spp`` and ``seed``, which every
+    render passes to the integrator (its sampler is forked with them), so a fit's fit-spp,
+    reference-spp and other-seed renders of one capture share one loaded scene."""
+    return cfg.replace(spp=1, seed=0).key()
 
-    def __init__(self, size: int = 16) -> None:
+
+class _SceneCache:
+    """Loaded scenes by config (:func:`_load_key`). Loading compiles nothing by itself but
+    builds the source texture (shared, :func:`airr.render.mitsuba_scene.source_array`) and
+    copies it into the scene; the size holds a whole fit's scenes (every 0-degree distance,
+    every oblique angle and their direct views) so none is loaded twice."""
+
+    def __init__(self, size: int = 24) -> None:
         self.size = size
         self._items: OrderedDict = OrderedDict()
         self._lock = threading.Lock()
 
     def get(self, cfg: SceneConfig, *, direct_view: bool = False, source_shape=None) -> CompiledScene:
-        key = (cfg.key(), direct_view, source_shape)
+        key = (_load_key(cfg), direct_view, source_shape)
         with self._lock:
             if key in self._items:
                 self._items.move_to_end(key)

@@ -37,10 +37,35 @@ def load_source_image(path: str | pathlib.Path) -> np.ndarray:
 
 
 def source_array(cfg: SceneConfig) -> np.ndarray:
-    """The source pattern the scene shows: the configured image file, else the slanted edge."""
+    """The source pattern the scene shows: the configured image file, else the slanted edge.
+
+    The slanted edge is cached (read-only) by the fields it depends on: a fit's scenes
+    (every distance and angle, mid-air and direct views) share one display, whose enlarged
+    texture (4096^2 texels for the bundled fit) took a second to build per scene.
+    """
     if cfg.source_image:
         return load_source_image(cfg.source_image)
-    return edge_source_image(cfg)
+    key = _edge_source_key(cfg)
+    img = _EDGE_SOURCES.get(key)
+    if img is None:
+        img = edge_source_image(cfg)
+        img.setflags(write=False)
+        while len(_EDGE_SOURCES) >= 4:
+            _EDGE_SOURCES.pop(next(iter(_EDGE_SOURCES)))
+        _EDGE_SOURCES[key] = img
+    return img
+
+
+#: Slanted-edge textures by :func:`_edge_source_key` (a few at most: 64 MB each at 4096^2).
+_EDGE_SOURCES: dict[tuple, np.ndarray] = {}
+
+
+def _edge_source_key(cfg: SceneConfig) -> tuple:
+    """The fields :func:`airr.scene.edge_source_image` reads (texel grid, edge, levels)."""
+    return (
+        float(cfg.display_size_mm), int(cfg.source_texture_resolution), float(cfg.edge_angle_deg),
+        float(cfg.edge_blur_mm), float(cfg.dark_level), float(cfg.bright_level),
+    )
 
 
 def bitmap_from_source(source: np.ndarray) -> mi.Bitmap:
