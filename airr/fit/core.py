@@ -26,6 +26,7 @@ to the image centre along the line of sight at the shortest distance,
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import logging
@@ -34,7 +35,7 @@ import pathlib
 import time
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import torch
@@ -251,13 +252,33 @@ def fit(
             unknown config field, ...): one line starting with ``airr.fit.fit():``.
     """
     try:
-        return _fit(dataset, cfg, checkpoint, progress)
+        with torch_threads(FIT_TORCH_THREADS):
+            return _fit(dataset, cfg, checkpoint, progress)
     except FitDataError as err:
         msg = " ".join(str(err).split())
         for prefix in ("airr-fit: ", f"{API}: "):
             if msg.startswith(prefix):
                 msg = msg[len(prefix):]
         raise FitDataError(f"{API}: {msg}") from None
+
+
+#: torch's intra-op threads during a fit. The fit's torch work is small (64^2 images, 20
+#: frequencies) while Dr.Jit's own thread pool renders; with torch's default pool as well the
+#: OpenMP threads spin against Dr.Jit's and the other processes on a shared machine (measured
+#: on 2 cores at load 8: a surrogate MTF 56 ms at 2 threads, 0.5 ms at 1; a fit render's curve
+#: 79 -> 38 ms of CPU). docs/benchmarks.md, "The default fit's time".
+FIT_TORCH_THREADS = 1
+
+
+@contextlib.contextmanager
+def torch_threads(n: int) -> Iterator[None]:
+    """Runs the block with ``n`` torch intra-op threads and puts the caller's number back."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def _check_start(cfg: FitConfig) -> None:

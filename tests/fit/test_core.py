@@ -173,3 +173,26 @@ def test_fit_equals_airr_fits_results_json(tmp_path):
             continue  # the app's has the run folder's hydra keys resolved the same; compared below
         assert res[key] == app[key], key
     assert res["config"]["fit"] == app["config"]["fit"] and res["config"]["model"] == app["config"]["model"]
+
+
+def test_the_fit_runs_on_its_torch_threads_and_gives_the_callers_back(small, monkeypatch):
+    import torch
+
+    import airr.fit.core as core
+
+    seen = []
+
+    def fake_fit(*args):
+        seen.append(torch.get_num_threads())
+        raise FitDataError("airr.fit.fit(): stop here")
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        monkeypatch.setattr(core, "_fit", fake_fit)
+        with pytest.raises(FitDataError, match=r"^airr\.fit\.fit\(\): stop here$"):
+            fit(small)
+        assert seen == [core.FIT_TORCH_THREADS]
+        assert torch.get_num_threads() == 2  # restored after an error too
+    finally:
+        torch.set_num_threads(before)
