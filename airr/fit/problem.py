@@ -15,6 +15,7 @@ import dataclasses
 import logging
 import math
 import warnings
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -116,6 +117,12 @@ class FitProblem:
     notes: list[str] = field(default_factory=list)
     #: the scene the fit assumes for the captures (:func:`scene_assumptions`; results.json)
     assumptions: dict[str, Any] = field(default_factory=dict)
+    #: detached fit renders by (capture, float32 a, c_mm, mu, spp, seed), most recent last
+    #: (:func:`airr.fit.rendering.render`): the stages and the intervals ask for the same
+    #: image several times (a correction's fit-spp render is the render variance's first
+    #: curve and the next round's first residuals; a stage's last loss is the curvature's
+    #: centre and the plots' curve), and a render is the fit's unit of cost
+    renders: "OrderedDict[tuple, torch.Tensor]" = field(default_factory=OrderedDict, repr=False)
 
     @property
     def shortest_mm(self) -> float:

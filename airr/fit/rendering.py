@@ -38,7 +38,46 @@ def render(
 ) -> torch.Tensor:
     """The mid-air image of the capture at (angle, distance) by its model (``problem.models``);
     ``spp`` replaces a rendered model's samples (the control variate's reference renders),
-    ``seed`` the scene's seed (the Monte Carlo variance of :func:`render_variance`)."""
+    ``seed`` the scene's seed (the Monte Carlo variance of :func:`render_variance`).
+
+    A render with nothing attached (no parameter requires grad, or grad mode off) is kept in
+    ``problem.renders`` (:data:`RENDER_MEMO_SIZE` of them) and returned again for the same
+    capture, spp, seed and float32 parameters (the renderer's inputs: the same values give
+    the same image bit for bit). A render that carries gradients is always made anew.
+    """
+    attached = torch.is_grad_enabled() and any(isinstance(v, torch.Tensor) and v.requires_grad for v in (a, c_mm, mu))
+    key = None
+    if not attached:
+        setting = problem.setting_for(angle, distance)
+        spp_k = int(spp) if spp is not None else int(problem.scene.spp if setting is None else setting.spp)
+        seed_k = int(problem.scene.seed if seed is None else seed)
+        key = (_key(angle), _key(distance), _f32(a), _f32(c_mm), _f32(mu), spp_k, seed_k)
+        hit = problem.renders.get(key)
+        if hit is not None:
+            problem.renders.move_to_end(key)
+            return hit.clone()
+    img = _render(problem, angle, distance, a, c_mm, mu, spp, seed)
+    if key is not None:
+        problem.renders[key] = img.detach().clone()
+        while len(problem.renders) > RENDER_MEMO_SIZE:
+            problem.renders.popitem(last=False)
+    return img
+
+
+#: Detached renders a problem keeps (:func:`render`): 64^2 float32 images are 16 kB each.
+RENDER_MEMO_SIZE = 256
+
+
+def _f32(v: Any) -> float:
+    """The float32 value the renderer receives for a scalar parameter (a float or a tensor)."""
+    if isinstance(v, torch.Tensor):
+        return float(v.detach().reshape(()).to(torch.float32))
+    return float(np.float32(float(v)))
+
+
+def _render(
+    problem: FitProblem, angle: float, distance: float, a: Any, c_mm: Any, mu: Any, spp: int | None, seed: int | None
+) -> torch.Tensor:
     setting = problem.setting_for(angle, distance)
     if setting is None:
         from airr.render.api import render_midair
