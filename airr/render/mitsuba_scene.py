@@ -58,6 +58,21 @@ def source_array(cfg: SceneConfig) -> np.ndarray:
 
 #: Slanted-edge textures by :func:`_edge_source_key` (a few at most: 64 MB each at 4096^2).
 _EDGE_SOURCES: dict[tuple, np.ndarray] = {}
+#: Their emitter bitmaps (:func:`bitmap_from_source`), by the same key.
+_EDGE_BITMAPS: dict[tuple, mi.Bitmap] = {}
+
+
+def _edge_bitmap(cfg: SceneConfig) -> mi.Bitmap:
+    """The emitter bitmap of the scene's slanted edge, made once per display (loading a scene
+    copies it into the texture and leaves it as it is)."""
+    key = _edge_source_key(cfg)
+    bitmap = _EDGE_BITMAPS.get(key)
+    if bitmap is None:
+        bitmap = bitmap_from_source(source_array(cfg))
+        while len(_EDGE_BITMAPS) >= 4:
+            _EDGE_BITMAPS.pop(next(iter(_EDGE_BITMAPS)))
+        _EDGE_BITMAPS[key] = bitmap
+    return bitmap
 
 
 def _edge_source_key(cfg: SceneConfig) -> tuple:
@@ -100,7 +115,10 @@ def scene_dict(
     T = mi.ScalarTransform4f
     L = cfg.floating_distance_mm
     origin, target, up = camera_frame(cfg)
-    src = source_array(cfg) if source is None else np.asarray(source, dtype=np.float32)
+    bitmap = _edge_bitmap(cfg) if source is None and not cfg.source_image else None
+    if bitmap is None:
+        src = source_array(cfg) if source is None else np.asarray(source, dtype=np.float32)
+        bitmap = bitmap_from_source(src)
     # source: plane x = L facing -x; local x -> world +z, local y -> world +y, normal -> -x
     to_source = T([[0, 0, -1, L], [0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]]) @ T().scale(
         0.5 * cfg.display_size_mm
@@ -159,7 +177,7 @@ def scene_dict(
                 "type": "area",
                 "radiance": {
                     "type": "bitmap",
-                    "bitmap": bitmap_from_source(src),
+                    "bitmap": bitmap,
                     "raw": True,
                     "filter_type": "bilinear",
                     "wrap_mode": "clamp",
