@@ -38,7 +38,7 @@ fit:
   variance_seeds: 2          # extra render seeds: the renders' Monte Carlo variance
   profile: true              # profile-likelihood interval of c_mm (a re-minimised per point)
   profile_span: 1.5          # a side not yet risen is extended by this many curvature standard errors
-  crb: false                 # c_mm_crb by airr.fit.cramer_rao at the estimate (minutes on 2 cores; null when off)
+  crb: true                  # c_mm_crb by airr.fit.cramer_rao at the estimate (~5 s of CPU here; false: null)
 
 # The model's knobs (conf/model, airr.fit.config.ModelConfig) reach every fit render, at
 # render.spp samples on the render.resolution grid (their only place: conf/model has no spp or

@@ -306,8 +306,8 @@ class FitOptions:
     #: how far (curvature standard errors of log c_mm) the profile extends a side not yet risen
     profile_span: float = 1.5
     #: c_mm_crb from airr.fit.cramer_rao at the estimate (the reduced model on the full-size
-    #: 0-degree captures: minutes on 2 cores, so off by default; c_mm_crb is then null)
-    crb: bool = False
+    #: 0-degree captures: about 5 s of CPU for the bundled dataset; false: c_mm_crb is null)
+    crb: bool = True
 
 
 @dataclass

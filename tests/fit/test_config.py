@@ -38,6 +38,12 @@ def test_default_config_composes_with_the_documented_defaults():
     assert OmegaConf.is_missing(cfg, "run_name") is False
 
 
+def test_the_default_fit_reports_the_cramer_rao_bound_and_the_schema_agrees():
+    from airr.fit.config import FitOptions
+
+    assert _compose().fit.crb is True and FitOptions().crb is True
+
+
 @pytest.mark.parametrize("name", sorted(p.stem for p in (CONF_DIR / "optim").glob("*.yaml")))
 def test_every_optimiser_instantiates_as_a_partial(name):
     cfg = _compose([f"optim={name}"])

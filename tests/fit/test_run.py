@@ -167,3 +167,6 @@ def test_recovers_a_fresh_airr_synth_dataset(tmp_path):
     for entry, (a, mu) in zip(res["angles"], [(1450, 0.84), (1320, 0.78)]):
         assert entry["a"] == pytest.approx(a, rel=0.03), entry
         assert entry["mu"] == pytest.approx(mu, abs=0.01), entry
+    # the default fit reports the Cramer-Rao bound of its 0-degree captures (fit.crb)
+    assert res["uncertainty"]["crb_note"].startswith("airr.fit.cramer_rao at the estimate"), res["uncertainty"]
+    assert 0 < res["c_mm_crb"] < 0.1 * res["c_mm"]
