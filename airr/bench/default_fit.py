@@ -10,8 +10,9 @@
     python -m airr.bench.default_fit --record out.json    # also write the figures as JSON
 
 Each fit runs as the user would (``python -m airr.fit``, a fresh process, no checkpoint to
-resume; the child imports the same airr as this process). Prints the wall time, the load average (the machine may be shared: timings are
-noisy then) and per-parameter errors against the ground truth with the acceptance
+resume; the child imports the same airr as this process). Prints the wall time, the child's CPU time (every thread: on a quiet machine the wall time
+cannot exceed it, so it bounds the quiet wall time from a loaded machine), the load average
+(the machine may be shared: wall times are noisy then) and per-parameter errors against the ground truth with the acceptance
 tolerances (a within 3 %, c_mm within 5 %, mu within 0.01).
 """
 from __future__ import annotations
@@ -20,6 +21,7 @@ import argparse
 import json
 import os
 import pathlib
+import resource
 import subprocess
 import sys
 import tempfile
@@ -63,16 +65,36 @@ def _env() -> dict:
     return env
 
 
+def _children_cpu_s() -> float:
+    """CPU seconds (user + system, every thread) of this process's finished children."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def fit(root: pathlib.Path | None, out: pathlib.Path, extra: list[str]) -> tuple[float, dict]:
+    """Runs airr-fit; returns its wall time and results.json, with the child's CPU seconds
+    (every thread; on a quiet machine the wall time cannot exceed them) as ``cpu_s``."""
     args = [sys.executable, "-m", "airr.fit", f"hydra.run.dir={out}", "resume=false", "progress=false", *extra]
     if root is not None:
         args.append(f"data.root={root}")
+    cpu0 = _children_cpu_s()
     t0 = time.perf_counter()
     proc = subprocess.run(args, cwd=out.parent, env=_env(), capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         sys.exit(f"{PROG}: airr-fit failed ({proc.returncode}): {proc.stderr.strip().splitlines()[-1:]}")
-    return wall, json.loads((out / "results.json").read_text())
+    res = json.loads((out / "results.json").read_text())
+    res["cpu_s"] = _children_cpu_s() - cpu0
+    return wall, res
+
+
+def intervals(res: dict) -> dict:
+    """The uncertainty results.json reports (to compare two runs against their widths)."""
+    return {
+        "c_mm_interval": res.get("c_mm_interval"), "c_mm_stderr": res.get("c_mm_stderr"), "c_mm_crb": res.get("c_mm_crb"),
+        "a_interval": {f"{e['observation_angle_deg']:g}": e.get("a_interval") for e in res["angles"]},
+        "mu_interval": {f"{e['observation_angle_deg']:g}": e.get("mu_interval") for e in res["angles"]},
+    }
 
 
 def compare(res: dict, truth: dict) -> dict:
@@ -91,8 +113,9 @@ def compare(res: dict, truth: dict) -> dict:
 
 
 def report(name: str, wall: float, cmp: dict, res: dict) -> None:
-    print(f"\n== {name}: wall {wall:.1f} s (fit stages {res['timings_s']['total_this_process']:.1f} s in-process), "
-          f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"\n== {name}: wall {wall:.1f} s, CPU {res['cpu_s']:.1f} s (fit stages "
+          f"{res['timings_s']['total_this_process']:.1f} s in-process), load average {os.getloadavg()[0]:.2f} on "
+          f"{os.cpu_count()} cores")
     print(f"c_mm {cmp['c_mm']:.4f} (truth {cmp['c_true']:.4f}, {100 * cmp['c_rel_err']:+.2f} %)")
     for r in cmp["angles"]:
         print(f"  {r['observation_angle_deg']:5.1f} deg  a {r['a']:8.1f} (truth {r['a_true']:7.1f}, "
@@ -127,7 +150,8 @@ def main(argv: list[str] | None = None) -> None:
         wall, res = fit(None, tmp / "bundled", extra)
         cmp = compare(res, truth)
         report("bundled data/synthetic", wall, cmp, res)
-        figures["runs"]["bundled"] = {"wall_s": wall, "load_average_before": load0, **cmp}
+        figures["runs"]["bundled"] = {"wall_s": wall, "cpu_s": res["cpu_s"], "load_average_before": load0,
+                                      "load_average_after": os.getloadavg()[0], "timings_s": res["timings_s"], **intervals(res), **cmp}
         truths = [("fresh_synth", OTHER_TRUTH)] if ns.synth else []
         if ns.synth and ns.weak:
             truths.append(("weak_synth", WEAK_TRUTH))
@@ -144,7 +168,8 @@ def main(argv: list[str] | None = None) -> None:
             wall, res = fit(tmp / name, tmp / f"{name}_fit", extra)
             cmp = compare(res, yaml.safe_load(text))
             report(f"{name.replace('_', ' ')} (fresh airr-synth dataset)", wall, cmp, res)
-            figures["runs"][name] = {"wall_s": wall, "load_average_before": load0, **cmp}
+            figures["runs"][name] = {"wall_s": wall, "cpu_s": res["cpu_s"], "load_average_before": load0,
+                                     "load_average_after": os.getloadavg()[0], "timings_s": res["timings_s"], **intervals(res), **cmp}
     if ns.record:
         pathlib.Path(ns.record).write_text(json.dumps(figures, indent=2) + "\n")
         print(f"recorded {ns.record}")
