@@ -40,11 +40,12 @@ see the README's "Reduced model") and the oblique captures (the reduced model ho
 """
 from __future__ import annotations
 
+import functools
 import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import torch
@@ -468,6 +469,24 @@ def capture_model(
     return CaptureModel(scene, image, jac, mc, ratio)
 
 
+def _on_fit_threads(fn: Callable[..., CramerRaoBound]) -> Callable[..., CramerRaoBound]:
+    """Runs ``fn`` on the fit's torch threads (:data:`airr.fit.core.FIT_TORCH_THREADS`), the
+    caller's count restored. The bound is torch work on grids of a few hundred cells a side,
+    where torch's OpenMP threads spin against the other processes of a shared machine
+    (measured on 2 cores at load 9-10: a 3-distance plan 30-40 s wall and 15-20 s of CPU at
+    two threads, 5.5-6 s and 3 s at one; the bundled dataset's bound 23-53 s of CPU against
+    5.2 s). The bound is the same to the last digits (1e-15, the sums' order)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> CramerRaoBound:
+        from airr.fit.core import FIT_TORCH_THREADS, torch_threads
+
+        with torch_threads(FIT_TORCH_THREADS):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
 def _zero_deg_scene(api: str, scene: SceneConfig, distance: float) -> SceneConfig:
     try:
         return scene.replace(floating_distance_mm=float(distance), observation_angle_deg=0.0).validate()
@@ -475,6 +494,7 @@ def _zero_deg_scene(api: str, scene: SceneConfig, distance: float) -> SceneConfi
         raise ValueError(f"{api}: scene at floating_distance_mm={distance!r}: {exc}") from None
 
 
+@_on_fit_threads
 def cramer_rao(
     dataset: Any,
     a: float,
@@ -550,6 +570,7 @@ def cramer_rao(
     return bound_from_fisher(fisher, {"a": a_v, "c_mm": c_v, "mu": mu_v}, infos, model.origin)
 
 
+@_on_fit_threads
 def cramer_rao_plan(
     scene: SceneConfig,
     distances_mm: Sequence[float],

@@ -291,3 +291,28 @@ def test_monte_carlo_variance_matches_the_renderer():
     edge = pred > 0.2 * pred.max()
     assert edge.sum() > 100
     assert var[edge].mean() / pred[edge].mean() == pytest.approx(1.0, abs=0.1)
+
+
+def test_the_bound_runs_on_the_fits_torch_threads_and_gives_the_callers_back(monkeypatch):
+    import airr.fit.information as info
+    from airr.fit.core import FIT_TORCH_THREADS
+
+    seen = []
+    real = info.capture_model
+
+    def spy(*args, **kwargs):
+        seen.append(torch.get_num_threads())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(info, "capture_model", spy)
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        bound = cramer_rao_plan(SCENE, [50.0, 250.0], **TRUTH, oversample=OS)
+        assert seen == [FIT_TORCH_THREADS, FIT_TORCH_THREADS] and torch.get_num_threads() == 2
+        with pytest.raises(ValueError, match=r"^airr\.fit\.cramer_rao_plan\(\): distances_mm=\[\] is empty"):
+            cramer_rao_plan(SCENE, [], **TRUTH)
+        assert torch.get_num_threads() == 2  # restored after an error too
+    finally:
+        torch.set_num_threads(before)
+    assert bound.sigma["c_mm"] > 0
