@@ -37,10 +37,50 @@ def load_source_image(path: str | pathlib.Path) -> np.ndarray:
 
 
 def source_array(cfg: SceneConfig) -> np.ndarray:
-    """The source pattern the scene shows: the configured image file, else the slanted edge."""
+    """The source pattern the scene shows: the configured image file, else the slanted edge.
+
+    The slanted edge is cached (read-only) by the fields it depends on: a fit's scenes
+    (every distance and angle, mid-air and direct views) share one display, whose enlarged
+    texture (4096^2 texels for the bundled fit) took a second to build per scene.
+    """
     if cfg.source_image:
         return load_source_image(cfg.source_image)
-    return edge_source_image(cfg)
+    key = _edge_source_key(cfg)
+    img = _EDGE_SOURCES.get(key)
+    if img is None:
+        img = edge_source_image(cfg)
+        img.setflags(write=False)
+        while len(_EDGE_SOURCES) >= 4:
+            _EDGE_SOURCES.pop(next(iter(_EDGE_SOURCES)))
+        _EDGE_SOURCES[key] = img
+    return img
+
+
+#: Slanted-edge textures by :func:`_edge_source_key` (a few at most: 64 MB each at 4096^2).
+_EDGE_SOURCES: dict[tuple, np.ndarray] = {}
+#: Their emitter bitmaps (:func:`bitmap_from_source`), by the same key.
+_EDGE_BITMAPS: dict[tuple, mi.Bitmap] = {}
+
+
+def _edge_bitmap(cfg: SceneConfig) -> mi.Bitmap:
+    """The emitter bitmap of the scene's slanted edge, made once per display (loading a scene
+    copies it into the texture and leaves it as it is)."""
+    key = _edge_source_key(cfg)
+    bitmap = _EDGE_BITMAPS.get(key)
+    if bitmap is None:
+        bitmap = bitmap_from_source(source_array(cfg))
+        while len(_EDGE_BITMAPS) >= 4:
+            _EDGE_BITMAPS.pop(next(iter(_EDGE_BITMAPS)))
+        _EDGE_BITMAPS[key] = bitmap
+    return bitmap
+
+
+def _edge_source_key(cfg: SceneConfig) -> tuple:
+    """The fields :func:`airr.scene.edge_source_image` reads (texel grid, edge, levels)."""
+    return (
+        float(cfg.display_size_mm), int(cfg.source_texture_resolution), float(cfg.edge_angle_deg),
+        float(cfg.edge_blur_mm), float(cfg.dark_level), float(cfg.bright_level),
+    )
 
 
 def bitmap_from_source(source: np.ndarray) -> mi.Bitmap:
@@ -75,7 +115,10 @@ def scene_dict(
     T = mi.ScalarTransform4f
     L = cfg.floating_distance_mm
     origin, target, up = camera_frame(cfg)
-    src = source_array(cfg) if source is None else np.asarray(source, dtype=np.float32)
+    bitmap = _edge_bitmap(cfg) if source is None and not cfg.source_image else None
+    if bitmap is None:
+        src = source_array(cfg) if source is None else np.asarray(source, dtype=np.float32)
+        bitmap = bitmap_from_source(src)
     # source: plane x = L facing -x; local x -> world +z, local y -> world +y, normal -> -x
     to_source = T([[0, 0, -1, L], [0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]]) @ T().scale(
         0.5 * cfg.display_size_mm
@@ -134,7 +177,7 @@ def scene_dict(
                 "type": "area",
                 "radiance": {
                     "type": "bitmap",
-                    "bitmap": bitmap_from_source(src),
+                    "bitmap": bitmap,
                     "raw": True,
                     "filter_type": "bilinear",
                     "wrap_mode": "clamp",
