@@ -143,7 +143,7 @@ def assemble(
     if bool(opts.crb):
         crb, crb_note = _crb(data, a0, c_mm, refl, problem)
     else:
-        crb, crb_note = None, ("fit.crb=false: the Cramer-Rao bound (airr.fit.cramer_rao, minutes on 2 cores) was not "
+        crb, crb_note = None, ("fit.crb=false: the Cramer-Rao bound (airr.fit.cramer_rao, about 5 s) was not "
                                "computed; set fit.crb=true for c_mm_crb")
     unc["crb_note"] = crb_note
 
