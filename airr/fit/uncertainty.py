@@ -17,7 +17,8 @@ chi^2 of the whitened MTF residuals (:mod:`airr.fit.likelihood`) at the estimate
   re-minimised (a Gauss-Newton step with the estimate's Jacobian, started on the valley's
   line), and the interval is where the profile chi^2 stays within ``s x chi2_1(level)`` of
   its minimum (2.706 s at 90 %): a quadratic rise from the minimum to the next point, linear
-  beyond; a side whose profile has not risen enough is extended outwards by
+  beyond, a bracket across which the profile rose more than twice the limit being halved first
+  (up to four times); a side whose profile has not risen enough is extended outwards by
   ``fit.profile_span`` curvature standard errors (up to three times), and stops
   (``touches_bound``) at the stage's bound on c_mm.
 * **a at 0 degrees** shares the valley with c_mm: its interval is the curvature's, widened
@@ -139,6 +140,7 @@ def profile_log_c(
     span: float = 2.5,
     steps: int = 1,
     max_extend: int = 3,
+    max_refine: int = 4,
 ) -> Profile:
     """Profile of log c_mm around ``cur.x`` = (log a, log c_mm) (module docstring).
 
@@ -151,6 +153,8 @@ def profile_log_c(
             the profile has not risen enough, and the farthest the vertex point may lie.
         steps: Gauss-Newton steps in log a per point (each one more evaluation).
         max_extend: how many times a side may be extended outwards.
+        max_refine: how many times a side's bracket may be halved where the profile rose
+            more than twice the threshold across it (one evaluation each).
     """
     ja, jc = cur.jacobian[:, 0], cur.jacobian[:, 1]
     jaa = float(ja @ ja)
@@ -202,17 +206,29 @@ def profile_log_c(
         it ended: ``""`` (crossed), ``"bound"`` (reached the bound first) or ``"open"`` (not
         reached within the extended grid)."""
         ext = 0
+        refined = 0
         while True:
             allpts = {xc: chi2_hat, **cache}
             l_min = min(allpts, key=allpts.get)
             limit = allpts[l_min] + prof.threshold
             pts = sorted(((lc, c2) for lc, c2 in allpts.items() if (lc - l_min) * direction >= 0),
                          key=lambda p: abs(p[0] - l_min))
+            bracket = None
             for k, ((l0, c0), (l1, c1)) in enumerate(zip(pts, pts[1:])):
                 if c0 <= limit < c1:
-                    if k == 0:  # from the minimum: the quadratic rise, exact for a parabola
-                        return l0 + (l1 - l0) * math.sqrt((limit - c0) / (c1 - c0)), ""
-                    return l0 + (limit - c0) / (c1 - c0) * (l1 - l0), ""
+                    bracket = (k, l0, c0, l1, c1)
+                    break
+            if bracket is not None:
+                k, l0, c0, l1, c1 = bracket
+                # a bracket whose far end rose far beyond the limit (a steep wall, e.g. a weak c_mm
+                # next to a wide curvature step) says little about where it is crossed: halve it
+                if c1 - c0 > 2.0 * prof.threshold and refined < max_refine and abs(l1 - l0) > 1e-3:
+                    refined += 1
+                    point(0.5 * (l0 + l1))
+                    continue
+                if k == 0:  # from the minimum: the quadratic rise, exact for a parabola
+                    return l0 + (l1 - l0) * math.sqrt((limit - c0) / (c1 - c0)), ""
+                return l0 + (limit - c0) / (c1 - c0) * (l1 - l0), ""
             far = pts[-1][0]
             bound = hi_b if direction > 0 else lo_b
             if abs(far - bound) < 1e-12:

@@ -80,3 +80,21 @@ def test_the_profile_finds_a_minimum_away_from_the_estimate():
     prof = profile_log_c(r, cur, 0.9, (math.log(0.05), math.log(2.0)))
     assert prof.interval[0] < 0.5 < prof.interval[1]
     assert prof.minimum < cur.chi2
+
+
+def test_a_steep_side_is_refined_to_where_the_profile_crosses():
+    """chi^2 = (exp(4 dlc) - 1)^2 in log c: the curvature's step overshoots far up the wall; the
+    crossing is found by halving the bracket, not read off a straight line across it."""
+    l0 = math.log(0.1)
+
+    def r(x: np.ndarray) -> torch.Tensor:
+        la, lc = float(x[0]), float(x[1])
+        return torch.tensor([10.0 * (la - 7.0), math.exp(4.0 * (lc - l0)) - 1.0], dtype=torch.float64)
+
+    cur = curvature(r, np.array([7.0, l0]))
+    prof = profile_log_c(r, cur, 0.9, (math.log(0.05), math.log(2.0)))
+    exact_hi = 0.1 * math.exp(math.log(1.0 + math.sqrt(prof.threshold)) / 4.0)
+    assert prof.interval[1] == pytest.approx(exact_hi, rel=0.02)
+    assert prof.touches_bound and prof.interval[0] == pytest.approx(0.05)
+    no_refine = profile_log_c(r, cur, 0.9, (math.log(0.05), math.log(2.0)), max_refine=0)
+    assert no_refine.interval[1] < 0.1 * math.exp(0.8 * (math.log(exact_hi) - l0))  # what it was: short
