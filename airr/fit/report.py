@@ -17,7 +17,7 @@ from airr.fit.likelihood import angle_residuals_weighted, joint_residuals_weight
 from airr.fit.losses import mean_mtf
 from airr.fit.problem import FitProblem, blur_mtf
 from airr.fit.rendering import rendered_curve
-from airr.fit.uncertainty import curvature, normal_quantile, profile_log_c
+from airr.fit.uncertainty import COUPLING_STEP, JACOBIAN_STEP, curvature, normal_quantile, profile_log_c
 
 log = logging.getLogger("airr.fit")
 
@@ -164,7 +164,7 @@ def assemble(
             def r_angle(x: np.ndarray, angle: float = angle) -> torch.Tensor:
                 return angle_residuals_weighted(problem, angle, math.exp(x[0]), math.exp(x[1]))
 
-            cu = curvature(r_angle, np.array([math.log(a), math.log(c_mm)]))
+            cu = curvature(r_angle, np.array([math.log(a), math.log(c_mm)]), step=(JACOBIAN_STEP, COUPLING_STEP))
             ja, jc = cu.jacobian[:, 0], cu.jacobian[:, 1]
             jaa = float(ja @ ja)
             scale2 = max(1.0, cu.chi2 / max(cu.dof + 1, 1))  # one parameter (a) fitted here

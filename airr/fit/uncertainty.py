@@ -54,6 +54,10 @@ __all__ = [
 
 #: Central-difference step of the curvature's Jacobian (log-parameter): the fit's own fd_step.
 JACOBIAN_STEP = 0.02
+#: Step in log c_mm of an oblique angle's a-c coupling (c_mm is fixed there, so only the
+#: slope d log a / d log c is taken from it): a 2 % step on 32-spp renders left the slope at
+#: the level of the renders' rounding (at 40 deg it read -0.43 or -0.04 between two runs).
+COUPLING_STEP = 0.1
 
 Residuals = Callable[[np.ndarray], torch.Tensor]
 
@@ -88,20 +92,22 @@ class Curvature:
         return np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
 
 
-def curvature(residuals: Residuals, x: np.ndarray, step: float = JACOBIAN_STEP) -> Curvature:
+def curvature(residuals: Residuals, x: np.ndarray, step: float | tuple[float, ...] = JACOBIAN_STEP) -> Curvature:
     """:class:`Curvature` of ``sum residuals(x)^2`` at ``x``.
 
     Forward common-random-number differences (n + 1 evaluations), the same the fit's own
     metric uses: the renders' Monte Carlo error is common to both ends and cancels.
+    ``step`` is one step for every parameter or one per parameter.
     """
     x = np.asarray(x, dtype=np.float64)
+    steps = np.broadcast_to(np.asarray(step, dtype=np.float64), x.shape)
     with torch.no_grad():
         r0 = residuals(x).double()
         cols = []
         for i in range(x.size):
             xp = x.copy()
-            xp[i] += step
-            cols.append(((residuals(xp).double() - r0) / step).numpy())
+            xp[i] += steps[i]
+            cols.append(((residuals(xp).double() - r0) / steps[i]).numpy())
     jac = np.stack(cols, axis=1)
     chi2, dof = chi2_dof(r0, x.size)
     scale = max(1.0, chi2 / dof)
