@@ -417,7 +417,7 @@ def ingest(
         if spec.rois is None:
             try:
                 square = find_chart_square(img, roi_size_px=roi_size_px)
-                if spec.observation_angle_deg != 0:
+                if spec.observation_angle_deg != 0 and not square.cut:
                     from airr.mtf.rectify import rectify_chart
 
                     rectified = rectify_chart(img, square)
@@ -427,13 +427,16 @@ def ingest(
                     work, square_r = img, square
             except ValueError as exc:
                 raise _err(cf.path, where, str(exc).split(": ", 1)[-1]) from None
-            side_px = float(np.mean(square_r.side_lengths_px))
+            side_px = square_r.side_px
         else:
             work, square_r, side_px = img, None, float("nan")
         # pitch: from the square's size when given, checked against the camera's
         if cf.square_side_mm is not None:
             if square_r is None:
                 raise _err(cf.path, where, "chart.square_side_mm needs the square, but roi is given")
+            if not math.isfinite(side_px):
+                raise _err(cf.path, where, "chart.square_side_mm needs the square's full side, but the mask cuts "
+                           "the square on both sides of every side; leave chart.square_side_mm out")
             pitch, pitch_from = cf.square_side_mm / side_px, f"chart.square_side_mm / {side_px:.1f} px"
             if cam_pitch is not None and abs(pitch / cam_pitch - 1) > PITCH_AGREEMENT:
                 raise _err(cf.path, where,
@@ -446,7 +449,14 @@ def ingest(
         measured: list[tuple[str, tuple[int, int, int, int], list[int], np.ndarray, Any]] = []
         chart_mtf: ChartMTF | None = None
         if square_r is not None:
-            chart_mtf = measure_chart_square(work, square_r, pitch)
+            oblique_cut = square_r.cut and spec.observation_angle_deg != 0
+            chart_mtf = measure_chart_square(
+                work, square_r, pitch,
+                horizontal_pitch_mm=pitch / math.cos(math.radians(spec.observation_angle_deg)) if oblique_cut else None,
+            )
+            if oblique_cut:
+                warnings.append("the mask cuts the chart square: not rectified (its shape is not the square's); "
+                                "near-vertical edges use the horizontal pitch pitch / cos(angle)")
             warnings.extend(chart_mtf.warnings)
             for em in chart_mtf.edges:
                 roi_photo = list(em.edge.roi) if rectified is None else rectified.roi_to_photo(em.edge.roi)

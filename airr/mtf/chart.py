@@ -72,6 +72,8 @@ _WORK_PX = 1500  # long side of the reduced image the square is searched in
 _MIN_SOLIDITY = 0.95
 _MAX_SIDE_RATIO = 1.5
 _MAX_CORNER_DEV_DEG = 25.0
+#: a cut square's side is lit if the chart lies this far (fraction of the side) outside it
+_CUT_PROBE = 0.08
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,8 @@ class SquareEdge:
             their fitted line (px).
         roi: ``(x, y, w, h)`` of the square ROI around the side's midpoint (x = column).
         inside: whether the ROI lies inside the image.
+        cut: the side borders the unlit surround, not the lit chart (the square is cut by a
+            mask there): the side is the mask's edge, never measured.
     """
 
     name: str
@@ -99,6 +103,7 @@ class SquareEdge:
     straightness_px: float
     roi: tuple[int, int, int, int]
     inside: bool
+    cut: bool = False
 
     def crop(self, image: np.ndarray) -> np.ndarray:
         """The ROI of ``image``, rotated by 90 degrees for a horizontal side (so the edge is
@@ -135,6 +140,20 @@ class ChartSquare:
     @property
     def rois(self) -> list[tuple[int, int, int, int]]:
         return [e.roi for e in self.edges]
+
+    @property
+    def cut(self) -> bool:
+        """Whether a mask cuts the square (a side borders the unlit surround)."""
+        return any(e.cut for e in self.edges)
+
+    @property
+    def side_px(self) -> float:
+        """The square's side (px): the mean of its four sides; for a cut square the mean of
+        the sides that are neither cut nor next to a cut side (those are shortened by the
+        cut), NaN if there is none."""
+        cut = [e.cut for e in self.edges]
+        full = [e.length_px for k, e in enumerate(self.edges) if not (cut[k] or cut[k - 1] or cut[(k + 1) % 4])]
+        return float(np.mean(full)) if full else float("nan")
 
 
 @dataclass
@@ -221,8 +240,50 @@ def _order_corners(q: np.ndarray) -> np.ndarray:
     return np.roll(q, -start, axis=0)
 
 
-def _coarse_square(img: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """Corners (full-resolution px) of the best square hole of the lit chart, and the scale."""
+def _quad_of(contour: np.ndarray, min_area: float) -> tuple[float, np.ndarray] | None:
+    """(area, 4 corners) of a contour that passes the square tests of step 2, else None."""
+    area = cv2.contourArea(contour)
+    if area < min_area:
+        return None
+    hull = cv2.convexHull(contour)
+    if area / max(cv2.contourArea(hull), 1e-9) < _MIN_SOLIDITY:
+        return None
+    quad = cv2.approxPolyDP(hull, 0.03 * cv2.arcLength(hull, True), True).reshape(-1, 2).astype(float)
+    if len(quad) != 4:
+        return None
+    sides = np.linalg.norm(quad - np.roll(quad, -1, axis=0), axis=1)
+    if sides.max() > _MAX_SIDE_RATIO * sides.min():
+        return None
+    if np.any(np.abs(_corner_angles_deg(quad) - 90.0) > _MAX_CORNER_DEV_DEG):
+        return None
+    return area, quad
+
+
+def _lit_sides(lit: np.ndarray, quad: np.ndarray) -> np.ndarray:
+    """``(4,)`` bool: whether lit chart lies just outside each side of ``quad`` (ordered
+    corners, side k from corner k to k + 1), sampled along the side's middle 70 %."""
+    h, w = lit.shape
+    centre = quad.mean(axis=0)
+    side = float(np.mean(np.linalg.norm(quad - np.roll(quad, -1, axis=0), axis=1)))
+    out = []
+    for k in range(4):
+        p0, p1 = quad[k], quad[(k + 1) % 4]
+        d = (p1 - p0) / np.linalg.norm(p1 - p0)
+        nrm = np.array([-d[1], d[0]])
+        if np.dot(0.5 * (p0 + p1) - centre, nrm) < 0:
+            nrm = -nrm
+        t = np.linspace(0.15, 0.85, 32)
+        pts = p0[None] + t[:, None] * (p1 - p0)[None] + _CUT_PROBE * side * nrm[None]
+        x, y = np.rint(pts[:, 0]).astype(int), np.rint(pts[:, 1]).astype(int)
+        ok = (x >= 0) & (x < w) & (y >= 0) & (y < h)
+        frac = float(np.mean(lit[y[ok], x[ok]] > 0)) if ok.any() else 0.0
+        out.append(ok.mean() > 0.5 and frac >= 0.5)
+    return np.array(out)
+
+
+def _coarse_square(img: np.ndarray) -> tuple[np.ndarray, float, np.ndarray] | None:
+    """Corners (full-resolution px) of the best square of the lit chart, the reduction scale
+    and ``(4,)`` bool flags of the sides cut by the mask (side k runs from corner k to k + 1)."""
     h, w = img.shape
     scale = min(1.0, _WORK_PX / max(h, w))
     small = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA) if scale < 1 else img
@@ -242,27 +303,56 @@ def _coarse_square(img: np.ndarray) -> tuple[np.ndarray, float] | None:
     for i, c in enumerate(contours):
         if hierarchy[0, i, 3] < 0:  # an outer boundary, not a hole
             continue
-        area = cv2.contourArea(c)
-        if area < min_area:
-            continue
-        hull = cv2.convexHull(c)
-        if area / max(cv2.contourArea(hull), 1e-9) < _MIN_SOLIDITY:
-            continue
-        quad = cv2.approxPolyDP(hull, 0.03 * cv2.arcLength(hull, True), True).reshape(-1, 2).astype(float)
-        if len(quad) != 4:
-            continue
-        sides = np.linalg.norm(quad - np.roll(quad, -1, axis=0), axis=1)
-        if sides.max() > _MAX_SIDE_RATIO * sides.min():
-            continue
-        if np.any(np.abs(_corner_angles_deg(quad) - 90.0) > _MAX_CORNER_DEV_DEG):
-            continue
-        if best is None or area > best[0]:
-            best = (area, quad)
-    if best is None:
+        found = _quad_of(c, min_area)
+        if found is not None and (best is None or found[0] > best[0]):
+            best = found
+    if best is not None:
+        # hole contours run along the lit pixels around the hole; the hull is about half a
+        # reduced pixel outside the dark region, which the refinement removes
+        return _order_corners((best[1] + 0.5) / scale - 0.5), scale, np.zeros(4, bool)
+    cut = _cut_square(chart_mask, min_area)
+    if cut is None:
         return None
-    # hole contours run along the lit pixels around the hole; the hull is about half a
-    # reduced pixel outside the dark region, which the refinement removes
-    return _order_corners((best[1] + 0.5) / scale - 0.5), scale
+    corners = _order_corners((cut + 0.5) / scale - 0.5)
+    return corners, scale, ~_lit_sides(chart_mask, corners * scale)
+
+
+def _cut_square(chart_mask: np.ndarray, min_area: float) -> np.ndarray | None:
+    """A square cut by the mask (step 2's fallback): 4 corners in reduced px, or None.
+
+    Where the mask cuts the square, the square's dark region runs into the unlit surround and
+    is no hole, but it is still a bay of the lit chart: inside the chart's convex hull, with
+    lit chart on three sides. Each bay (hull minus chart) is opened with a disc of a fifth of
+    its own inscribed radius, which cuts off the thin slivers a torn mask edge leaves along
+    the hull; the largest part that passes the square tests of step 2 and has lit chart
+    outside at least three of its sides is the square.
+    """
+    outer, _ = cv2.findContours(chart_mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not outer:
+        return None
+    hull = np.zeros_like(chart_mask)
+    cv2.fillPoly(hull, [cv2.convexHull(max(outer, key=cv2.contourArea))], 255)
+    bays = ((hull > 0) & (chart_mask == 0)).astype(np.uint8) * 255
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(bays)
+    best: tuple[float, np.ndarray] | None = None
+    for i in range(1, n):
+        if stats[i, cv2.CC_STAT_AREA] < min_area:
+            continue
+        bay = (labels == i).astype(np.uint8) * 255
+        radius = float(cv2.distanceTransform(bay, cv2.DIST_L2, 5).max())
+        k = 2 * max(1, int(round(0.2 * radius))) + 1
+        bay = cv2.morphologyEx(bay, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+        contours, _ = cv2.findContours(bay, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        for c in contours:
+            found = _quad_of(c, min_area)
+            if found is None:
+                continue
+            quad = _order_corners(found[1])
+            if int(_lit_sides(chart_mask, quad).sum()) < 3:
+                continue
+            if best is None or found[0] > best[0]:
+                best = (found[0], quad)
+    return None if best is None else best[1]
 
 
 def _bilinear(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -336,7 +426,7 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSqua
             "region enclosed by lit chart on every side (solidity >= 0.95, sides within 1.5x, "
             "corners 90 +- 25 deg); a square cut by the mask or the frame is not one, give an roi"
         )
-    corners, scale = found
+    corners, scale, cut = found
     dark, lit = _levels(img, corners)
     smooth = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 1.0)
     mid = 0.5 * (dark + lit)
@@ -356,6 +446,10 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSqua
         s = np.linspace(-reach, reach, int(4 * reach) + 1)
         xs = base[:, 0:1] + s[None, :] * nrm[0]
         ys = base[:, 1:2] + s[None, :] * nrm[1]
+        if cut[k]:  # the mask's edge, not a chart edge: the coarse outline's side is kept
+            lines.append(_fit_line(base))
+            side_pts.append(base)
+            continue
         prof = _bilinear(smooth, xs, ys)
         pts = []
         for j in range(n_pts):
@@ -392,6 +486,11 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSqua
         ang = math.degrees(math.atan2(dx, dy) if vertical else math.atan2(dy, dx))
         ang = (ang + 90.0) % 180.0 - 90.0
         m = 0.5 * (p0 + p1)
+        if not cut[k] and (cut[k - 1] or cut[(k + 1) % 4]):
+            # next to the cut: a quarter ROI away from the cut end (the mask's blurred edge
+            # bends the side there), keeping 0.2 ROI from the uncut corner
+            away = (p1 - p0) / sides[k] * (1.0 if cut[k - 1] else -1.0)
+            m = m + max(0.0, min(0.25 * size, 0.5 * sides[k] - 0.7 * size)) * away
         x, y = int(round(m[0] - size / 2)), int(round(m[1] - size / 2))
         # straightness over the span the ROI sees (a gentle bow of the whole side is not a
         # torn edge, and the estimator fits a line per ROI)
@@ -409,6 +508,7 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSqua
                 straightness_px=float(rms),
                 roi=(x, y, size, size),
                 inside=x >= 0 and y >= 0 and x + size <= w and y + size <= h,
+                cut=bool(cut[k]),
             )
         )
     return ChartSquare(corners=corners, edges=tuple(edges), dark_level=dark, lit_level=lit, image_shape=(h, w))
@@ -429,6 +529,7 @@ def measure_chart_square(
     min_contrast: float = 2.0,
     min_angle_deg: float = 1.0,
     max_angle_deg: float = 40.0,
+    horizontal_pitch_mm: float | None = None,
 ) -> ChartMTF:
     """Measure the four sides of a chart square and combine the accepted ones.
 
@@ -445,6 +546,9 @@ def measure_chart_square(
             printed black seen through the display, which the range test cannot tell apart.
         min_contrast: smallest accepted ``bright / dark`` plateau ratio.
         min_angle_deg, max_angle_deg: accepted edge angles from the nearer axis.
+        horizontal_pitch_mm: the pitch across near-vertical sides (mm) where it differs from
+            ``pixel_pitch_mm`` (an oblique view left unrectified: ``pitch / cos(angle)``);
+            None: square pixels.
 
     Returns:
         :class:`ChartMTF`: per-side results and the combined mean MTF with its uncertainty.
@@ -454,6 +558,7 @@ def measure_chart_square(
             square was found in.
     """
     pitch = check_pixel_pitch(_MEASURE_API, pixel_pitch_mm)
+    h_pitch = pitch if horizontal_pitch_mm is None else check_pixel_pitch(_MEASURE_API, horizontal_pitch_mm)
     f_max = tuple(float(f) for f in f_max)
     if not f_max or any(not (math.isfinite(f) and f > 0) for f in f_max):
         raise ValueError(f"{_MEASURE_API}: f_max must be positive frequencies (lp/mm); got {f_max!r}.")
@@ -467,6 +572,10 @@ def measure_chart_square(
     results: list[EdgeMTF] = []
     warnings: list[str] = []
     for edge in square.edges:
+        if edge.cut:
+            results.append(EdgeMTF(edge, False, "it borders the unlit surround, not the lit chart (the mask "
+                                                "cuts the square there): the mask's edge, not the chart's"))
+            continue
         if not edge.inside:
             results.append(EdgeMTF(edge, False, f"its ROI {list(edge.roi)} is not inside the image"))
             continue
@@ -479,7 +588,7 @@ def measure_chart_square(
                                                 f"{min_angle_deg:g}..{max_angle_deg:g} deg"))
             continue
         try:
-            res = slanted_edge_mtf(edge.crop(img), pitch)
+            res = slanted_edge_mtf(edge.crop(img), h_pitch if edge.orientation == "vertical" else pitch)
         except ValueError as exc:
             results.append(EdgeMTF(edge, False, f"the estimator refused it: {exc}"))
             continue

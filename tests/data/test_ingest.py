@@ -31,7 +31,7 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 @pytest.fixture
 def small_inputs(tmp_path: Path) -> Path:
-    """Three of the bundled photos (one with hand-given ROIs) and a captures.yaml for them."""
+    """Three of the bundled photos (one whose square the torn mask cuts) and a captures.yaml for them."""
     d = tmp_path / "in"
     d.mkdir()
     doc = yaml.safe_load((INPUTS / "captures.yaml").read_text())
@@ -50,8 +50,9 @@ def test_bundled_inputs_ingest_and_load(tmp_path: Path):
     assert proc.returncode == 0, proc.stderr
     assert TONE_CURVE_WARNING in proc.stdout  # the log says the JPEG tone curve is assumed sRGB
     ds = load_dataset(out)
-    # 9 photos with the square found (4 edges each) + L30_a10 with 3 given ROIs
-    assert len(ds.captures) == 39
+    # 9 photos with 4 edges each + L30_a10, whose square the mask cuts: its left side is the
+    # mask's and its right side under 1 degree, so top and bottom are measured
+    assert len(ds.captures) == 38
     assert {c.shot for c in ds.captures} == {p.stem for p in INPUTS.glob("*.jpg")}
     assert all(c.image.shape == (128, 128) for c in ds.captures)
     assert all(c.mean_mtf_stderr is not None and c.mean_mtf_stderr > 0 for c in ds.captures)
@@ -75,9 +76,29 @@ def test_bundled_inputs_ingest_and_load(tmp_path: Path):
 @pytest.mark.slow
 def test_small_ingest_writes_loadable_dataset(small_inputs: Path, tmp_path: Path):
     res = ingest(small_inputs, tmp_path / "ds")
-    assert res.n_edges == 4 + 4 + 3
+    assert res.n_edges == 4 + 4 + 2
     ds = load_dataset(tmp_path / "ds")
-    assert len(ds.midair(angle=0)) == 4 and len(ds.midair(angle=10)) == 3
+    assert len(ds.midair(angle=0)) == 4 and len(ds.midair(angle=10)) == 2
+    rec = {r["file"]: r for r in res.images}["L30_a10.jpg"]
+    assert rec["edges"] == ["top", "bottom"] and not rec["rectified"] and rec["square_corners"] is not None
+    assert [r["edge"] for r in rec["rejected"]] == ["right", "left"]
+    assert any("the mask cuts the chart square: not rectified" in w for w in rec["warnings"])
+
+
+@pytest.mark.slow
+def test_given_rois_are_measured_as_given(small_inputs: Path, tmp_path: Path):
+    """ROIs in captures.yaml override the finder: L30_a10's top and bottom edges by hand
+    (unrectified, as the finder's cut square is) measure what the finder's ROIs measure
+    there within the edge's own variation along the side."""
+    doc = _doc(small_inputs)
+    doc["images"] = [e for e in doc["images"] if e["file"] in ("L15_a0.jpg", "L30_a10.jpg")]  # a 0 deg one too
+    doc["images"][1]["roi"] = [[380, 128, 128, 128], [385, 544, 128, 128]]
+    _write(small_inputs, doc)
+    res = ingest(small_inputs, tmp_path / "ds")
+    rec = res.images[1]
+    assert rec["edges"] == ["roi0", "roi1"] and rec["square_corners"] is None
+    assert any(w.startswith("given ROIs on an oblique capture") for w in rec["warnings"])
+    assert rec["edge_mean_mtf"] == pytest.approx([0.2806, 0.3673], abs=0.002)
 
 
 def _write(d: Path, doc: dict) -> None:

@@ -14,10 +14,13 @@ SIGMA_PX = 2.0
 
 
 def chart_image(angle_deg: float = 6.0, side: float = 300.0, n: int = 900, torn: bool = True,
-                cut_square: bool = False, squash: float = 1.0, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+                cut_square: bool = False, squash: float = 1.0, seed: int = 0,
+                square: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """A lit chart (0.6) with a slanted dark square (0.03) inside a dark surround (0.001)
     whose left border is a torn (wavy) mask edge; Gaussian blur SIGMA_PX, 4x supersampled
-    polygons, a little noise. ``squash`` < 1 compresses x (a foreshortened view)."""
+    polygons, a little noise. ``squash`` < 1 compresses x (a foreshortened view);
+    ``cut_square``: the square's left 15 px are beyond the mask (in the surround);
+    ``square=False``: no square at all."""
     ss = 4
     big = np.full((n * ss, n * ss), 0.001, np.float32)
     y = np.arange(n * ss)
@@ -35,7 +38,8 @@ def chart_image(angle_deg: float = 6.0, side: float = 300.0, n: int = 900, torn:
     a = math.radians(angle_deg)
     rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
     q = c + (np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) * side) @ rot.T
-    cv2.fillPoly(big, [np.rint(q * ss).astype(np.int32)], 0.03, lineType=cv2.LINE_8)
+    if square:
+        cv2.fillPoly(big, [np.rint(q * ss).astype(np.int32)], 0.03, lineType=cv2.LINE_8)
     # fillPoly's vertices are at supersampled pixel centres: (q ss + 0.5) / ss - 0.5 after the
     # area reduction
     q = q - 0.5 + 0.5 / ss
@@ -114,8 +118,33 @@ def test_mask_edge_in_an_roi_is_rejected():
     assert any(w.startswith("left edge rejected: its dark plateau") for w in m.warnings)
 
 
+def test_square_cut_by_the_mask_is_found_and_its_cut_side_not_measured():
+    """The square runs into the surround on its left (the mask cuts it, as in the real
+    L30_a10 photo): no hole, but a bay of the lit chart. Found, its left side flagged cut
+    and rejected, the other three measured like an uncut square's."""
+    img, q = chart_image(cut_square=True)
+    sq = find_chart_square(img, roi_size_px=96)
+    assert [e.cut for e in sq.edges] == [False, False, False, True] and sq.cut
+    # the uncut corners (top-right, bottom-right) are refined as usual
+    assert np.linalg.norm(sq.corners[1:3] - q[1:3], axis=1).max() < 0.25, (sq.corners, q)
+    # the cut side is the mask's line at x = 72 (the drawn square starts at 57), kept from the
+    # coarse outline (not refined: it is no chart edge), a few px inside after the opening
+    assert 72.0 <= 0.5 * (sq.corners[0, 0] + sq.corners[3, 0]) < 72.0 + 12.0
+    # full side from the right side alone (top and bottom are shortened by the cut)
+    assert sq.side_px == pytest.approx(sq.edges[1].length_px) and sq.side_px == pytest.approx(300.0, abs=0.5)
+    pitch = 0.05
+    m = measure_chart_square(img, sq, pitch)
+    assert [e.accepted for e in m.edges] == [True, True, True, False]
+    assert m.edges[3].reason.startswith("it borders the unlit surround, not the lit chart")
+    assert any(w.startswith("left edge rejected: it borders the unlit surround") for w in m.warnings)
+    # the ROIs next to the cut stay on the square's visible side, away from the mask
+    for e in (sq.edges[0], sq.edges[2]):
+        assert e.roi[0] > 72 + 0.2 * 96
+    assert abs(m.mean_mtf[1.0] - truth_mean_mtf(pitch, 1.0)) < max(3 * m.mean_mtf_stderr[1.0], 0.003)
+
+
 def test_no_square_is_one_clear_error():
-    img, _ = chart_image(cut_square=True)
+    img, _ = chart_image(square=False)
     with pytest.raises(ValueError, match=r"^airr\.mtf\.find_chart_square\(\): no chart square found in the 900 x 900"):
         find_chart_square(img)
     with pytest.raises(ValueError, match=r"roi_size_px must be an integer of at least 16; got 8"):
@@ -147,3 +176,35 @@ def test_rectification_restores_a_foreshortened_square():
     # photo-space ROI boxes map back inside the photo
     x, y, w, h = rec.roi_to_photo(sq2.edges[1].roi)
     assert 0 <= x and 0 <= y and x + w <= img.shape[1] and y + h <= img.shape[0]
+
+
+def test_finds_the_cut_square_in_the_real_l30_a10_photo():
+    """The bundled 10-degree photo: the torn mask cuts its square on the left, so the square
+    is no hole of the lit chart. Found anyway; the left side is the mask's (rejected), the
+    right one is under 1 degree (rejected by the angle test), top and bottom are measured."""
+    from pathlib import Path
+
+    from airr.data.camera import read_camera_image
+
+    photo = Path(__file__).resolve().parents[2] / "data/real/uec-2024-09-06/inputs/L30_a10.jpg"
+    img = read_camera_image(photo, "srgb").image.astype(np.float64)
+    sq = find_chart_square(img)
+    assert [e.cut for e in sq.edges] == [False, False, False, True]
+    # the square seen in the photo (800 px crop): right side near x = 592, top near y = 190,
+    # bottom near y = 607, the mask's edge on the left near x = 237; about 408 px high
+    assert sq.edges[1].p0[0] == pytest.approx(594, abs=6) and sq.edges[1].p1[0] == pytest.approx(590, abs=6)
+    assert sq.corners[[0, 1], 1].mean() == pytest.approx(190, abs=8)
+    assert sq.corners[[2, 3], 1].mean() == pytest.approx(607, abs=8)
+    assert sq.corners[[0, 3], 0].mean() == pytest.approx(237, abs=20)
+    assert sq.side_px == pytest.approx(408, abs=6)
+    m = measure_chart_square(img, sq, 0.0453, horizontal_pitch_mm=0.0453 / math.cos(math.radians(10)))
+    assert [e.accepted for e in m.edges] == [True, False, True, False]
+    assert "edge angle" in m.edges[1].reason and "unlit surround" in m.edges[3].reason
+    # every ROI sits on its side of the square (its centre within 3 px of the side's line)
+    for e in sq.edges:
+        x, y, w, h = e.roi
+        c = np.array([x + w / 2, y + h / 2])
+        p0, p1 = np.array(e.p0), np.array(e.p1)
+        d = (p1 - p0) / np.linalg.norm(p1 - p0)
+        assert abs(d[0] * (c - p0)[1] - d[1] * (c - p0)[0]) < 3.0
+    assert 0.2 < m.mean_mtf[1.0] < 0.45 and m.mean_mtf_stderr[1.0] > 0

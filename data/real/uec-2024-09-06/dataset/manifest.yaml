@@ -299,30 +299,22 @@ images:
   edge: left
   floating_distance_mm: 30.0
   mean_mtf_stderr: 0.013919
-- file: L30_a10_roi0.png
+- file: L30_a10_top.png
   kind: midair
   observation_angle_deg: 10.0
   pixel_pitch_mm: 0.04530213
   shot: L30_a10
-  edge: roi0
+  edge: top
   floating_distance_mm: 30.0
-  mean_mtf_stderr: 0.020885
-- file: L30_a10_roi1.png
+  mean_mtf_stderr: 0.04333
+- file: L30_a10_bottom.png
   kind: midair
   observation_angle_deg: 10.0
   pixel_pitch_mm: 0.04530213
   shot: L30_a10
-  edge: roi1
+  edge: bottom
   floating_distance_mm: 30.0
-  mean_mtf_stderr: 0.020885
-- file: L30_a10_roi2.png
-  kind: midair
-  observation_angle_deg: 10.0
-  pixel_pitch_mm: 0.04530213
-  shot: L30_a10
-  edge: roi2
-  floating_distance_mm: 30.0
-  mean_mtf_stderr: 0.020885
+  mean_mtf_stderr: 0.04333
 generator:
   program: airr-ingest
   roi_size_px: 128

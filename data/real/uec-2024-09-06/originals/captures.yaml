@@ -20,6 +20,6 @@ images:
   - {file: L40_a0.jpg, kind: midair, floating_distance_mm: 40, observation_angle_deg: 0}
   - {file: L45_a0.jpg, kind: midair, floating_distance_mm: 45, observation_angle_deg: 0}
   - {file: L30_a5.jpg, kind: midair, floating_distance_mm: 30, observation_angle_deg: 5}
-  # the square is cut by the torn mask on its left: the finder refuses it; three edges by hand
-  - {file: L30_a10.jpg, kind: midair, floating_distance_mm: 30, observation_angle_deg: 10,
-     roi: [[2786, 1676, 128, 128], [2978, 1876, 128, 128], [2786, 2068, 128, 128]]}
+  # the torn mask cuts the square on its left: found as a bay of the lit chart, its left side
+  # rejected, measured unrectified
+  - {file: L30_a10.jpg, kind: midair, floating_distance_mm: 30, observation_angle_deg: 10}
