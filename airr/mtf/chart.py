@@ -571,7 +571,10 @@ def measure_chart_square(
     span = square.lit_level - square.dark_level
     results: list[EdgeMTF] = []
     warnings: list[str] = []
-    for edge in square.edges:
+    for k, edge in enumerate(square.edges):
+        # next to a cut the side bends into the mask's blur, so its line's angle is not the
+        # angle inside its ROI: the estimator's own angle is tested instead
+        by_cut = square.edges[k - 1].cut or square.edges[(k + 1) % 4].cut
         if edge.cut:
             results.append(EdgeMTF(edge, False, "it borders the unlit surround, not the lit chart (the mask "
                                                 "cuts the square there): the mask's edge, not the chart's"))
@@ -583,7 +586,7 @@ def measure_chart_square(
             results.append(EdgeMTF(edge, False, f"straightness residual {edge.straightness_px:.2f} px > "
                                                 f"{max_straightness_px:g} px (not a straight edge)"))
             continue
-        if not min_angle_deg <= abs(edge.angle_deg) <= max_angle_deg:
+        if not by_cut and not min_angle_deg <= abs(edge.angle_deg) <= max_angle_deg:
             results.append(EdgeMTF(edge, False, f"edge angle {edge.angle_deg:.2f} deg outside "
                                                 f"{min_angle_deg:g}..{max_angle_deg:g} deg"))
             continue
@@ -591,6 +594,10 @@ def measure_chart_square(
             res = slanted_edge_mtf(edge.crop(img), h_pitch if edge.orientation == "vertical" else pitch)
         except ValueError as exc:
             results.append(EdgeMTF(edge, False, f"the estimator refused it: {exc}"))
+            continue
+        if by_cut and not min_angle_deg <= abs(res.edge_angle_deg) <= max_angle_deg:
+            results.append(EdgeMTF(edge, False, f"edge angle {res.edge_angle_deg:.2f} deg (in its ROI) outside "
+                                                f"{min_angle_deg:g}..{max_angle_deg:g} deg", res))
             continue
         lo, hi = res.levels
         reason = ""
