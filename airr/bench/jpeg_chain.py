@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import math
 import tempfile
+import time
 from pathlib import Path
 
 import cv2
@@ -33,11 +34,28 @@ import yaml
 PROG = "python -m airr.bench.jpeg_chain"
 
 
-def chart_source(n: int = 4096, display_mm: float = 120.0, chart_mm: float = 24.0, square_mm: float = 10.0) -> torch.Tensor:
-    """(n, n) source texture over the display: lit chart (side ``chart_mm``), dark square
-    (side ``square_mm``) turned by 6 deg, dark surround."""
+def chart_source(
+    n: int = 4096,
+    display_mm: float = 120.0,
+    chart_mm: float = 24.0,
+    square_mm: float = 10.0,
+    *,
+    centre_mm: tuple[float, float] = (0.0, 0.0),
+    turned: bool = False,
+) -> torch.Tensor:
+    """(n, n) source texture over the display (mid-air-image layout): lit chart (side
+    ``chart_mm``), dark square (side ``square_mm``) turned by 6 deg, dark surround.
+
+    ``centre_mm`` = (x, y) (mm, y up) of the chart point shown at the display's centre, and
+    ``turned``: the view turned as ``numpy.rot90`` turns an image (what airr-ingest does to a
+    near-horizontal edge's crop). A capture cut around (x, y) then shows what a render of
+    this source shows around the image centre: the fit renders each capture with its own.
+    """
     mm = (np.arange(n) + 0.5) / n * display_mm - display_mm / 2
-    x, y = np.meshgrid(mm, -mm)
+    xd, yd = np.meshgrid(mm, -mm)
+    # np.rot90 shows at (x', y') what was at (y', -x') (offsets from the centre, y up)
+    x, y = (yd, -xd) if turned else (xd, yd)
+    x, y = x + centre_mm[0], y + centre_mm[1]
     img = np.full((n, n), 0.01, np.float32)
     img[(np.abs(x) < chart_mm / 2) & (np.abs(y) < chart_mm / 2)] = 1.0
     a = math.radians(6.0)
@@ -121,8 +139,13 @@ def run_fit(
     quick: bool = False,
     chart_mm: float = 24.0,
     square_mm: float = 10.0,
+    own_pattern: bool = True,
 ) -> dict:
     """Renders the chart at ``distances``, ingests it as 16-bit PNG and as sRGB JPEG, fits both.
+
+    With ``own_pattern`` (the default) each ingested capture gets its own source image
+    (:func:`add_capture_sources`: the chart placed at the capture's field), so the fit renders
+    the chart as the captures show it; without, the fit renders the scene's single edge.
 
     Returns:
         ``{"linear16": FitResult, "srgb8": FitResult, "truth": TRUTH, "distances_mm": [...]}``.
@@ -135,11 +158,14 @@ def run_fit(
     from airr.scene import SceneConfig
 
     ensure_variant()
+    t0 = time.perf_counter()
     work = Path(out or tempfile.mkdtemp(prefix="jpeg_chain_fit_"))
     src = chart_source(chart_mm=chart_mm, square_mm=square_mm)
     docs = {name: {"camera": {"pixel_size_mm": 0.005, "focal_length_mm": 50.0, "distance_mm": 550.0},
                    "chart": {"square_side_mm": None}, "encoding": enc,
-                   "scene": {"retroreflector_distance_mm": 150.0}, "images": []}
+                   # render_midair traces the image-forming path only: these captures hold no
+                   # surface-reflection ghost, so the dataset says so (else the fit adds one)
+                   "scene": {"retroreflector_distance_mm": 150.0, "surface_reflection": False}, "images": []}
             for name, enc in (("linear16", "linear"), ("srgb8", "srgb"))}
     for k, dist in enumerate(distances):
         scene = SceneConfig(floating_distance_mm=float(dist), image_size_mm=0.05 * resolution, resolution=resolution,
@@ -157,15 +183,54 @@ def run_fit(
     for name, doc in docs.items():
         (work / name / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
         ingest(work / name, work / f"{name}_ds", roi_size_px=96, overwrite=True)
+        if own_pattern:
+            add_capture_sources(work / f"{name}_ds", 0.05, 0.05 * resolution, chart_mm, square_mm)
         results[name] = fit(load_dataset(work / f"{name}_ds"), fit_config(quick))
     return {**results, "truth": dict(TRUTH), "distances_mm": [float(d) for d in distances],
-            "chart_mm": chart_mm, "square_mm": square_mm}
+            "chart_mm": chart_mm, "square_mm": square_mm, "seed": seed, "seconds": time.perf_counter() - t0,
+            "own_pattern": own_pattern}
+
+
+def add_capture_sources(dataset: Path, pitch_mm: float, field_mm: float, chart_mm: float, square_mm: float) -> list[str]:
+    """Gives every capture of an ingested chart render its own ``source_image``.
+
+    For each edge capture, ``ingest.json``'s ROI (photo pixels; the render's field of
+    ``field_mm`` at ``pitch_mm``, centred on the display) fixes the chart point at the
+    capture's centre, and the edge's name whether airr-ingest turned the crop (top and
+    bottom: ``numpy.rot90``). :func:`chart_source` at that centre, turned the same way, is
+    written as a 16-bit PNG beside the captures and named in ``manifest.yaml``.
+
+    Returns:
+        The source image file names, in the manifest's order.
+    """
+    import json
+
+    records = {Path(r["file"]).stem: r for r in json.loads((dataset / "ingest.json").read_text())["images"]}
+    manifest = yaml.safe_load((dataset / "manifest.yaml").read_text())
+    names = []
+    for entry in manifest["images"]:
+        rec = records[entry["shot"]]
+        x, y, w, h = rec["rois"][rec["edges"].index(entry["edge"])]
+        centre = ((x + w / 2) * pitch_mm - field_mm / 2, field_mm / 2 - (y + h / 2) * pitch_mm)
+        turned = entry["edge"] in ("top", "bottom")
+        name = f"source_{entry['edge']}_{centre[0]:+.3f}_{centre[1]:+.3f}.png"
+        if name not in names:
+            src = chart_source(chart_mm=chart_mm, square_mm=square_mm, centre_mm=centre, turned=turned).numpy()
+            cv2.imwrite(str(dataset / name), np.rint(np.clip(src, 0, 1) * 65535).astype(np.uint16))
+        entry["source_image"] = name
+        names.append(name)
+    (dataset / "manifest.yaml").write_text(
+        "# written by airr-ingest, each capture's source_image added by python -m airr.bench.jpeg_chain\n"
+        + yaml.safe_dump(manifest, sort_keys=False, width=110)
+    )
+    return names
 
 
 def _print_fit(r: dict) -> None:
     t = r["truth"]
     print(f"truth: a = {t['a']:g} /rad, c_mm = {t['c_mm']:g} mm; distances {r['distances_mm']} mm, d_rr 150 mm; "
-          f"chart {r['chart_mm']:g} mm, square {r['square_mm']:g} mm")
+          f"chart {r['chart_mm']:g} mm, square {r['square_mm']:g} mm; seed {r['seed']}; {r['seconds']:.0f} s; "
+          f"the fit renders {'each capture' + chr(39) + 's own chart pattern' if r['own_pattern'] else 'a single edge'}")
     for k in ("linear16", "srgb8"):
         res = r[k]
         e = res.angles[0]
@@ -196,12 +261,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--square-mm", type=float, default=10.0, help="side of --fit's dark square (mm)")
     ap.add_argument("--distances", type=float, nargs="+", default=[50.0, 150.0, 250.0],
                     help="floating distances (mm) of --fit's renders")
+    ap.add_argument("--seed", type=int, default=0, help="Monte Carlo seed of the renders")
+    ap.add_argument("--single-edge", action="store_true",
+                    help="--fit renders the scene's single edge, not each capture's own chart pattern")
     args = ap.parse_args(argv)
     if args.fit:
         _print_fit(run_fit(tuple(args.distances), args.spp, args.resolution, args.quality,
-                           Path(args.out) if args.out else None, chart_mm=args.chart_mm, square_mm=args.square_mm))
+                           Path(args.out) if args.out else None, seed=args.seed, chart_mm=args.chart_mm,
+                           square_mm=args.square_mm, own_pattern=not args.single_edge))
         return 0
-    r = run(args.spp, args.resolution, args.quality, Path(args.out) if args.out else None)
+    r = run(args.spp, args.resolution, args.quality, Path(args.out) if args.out else None, seed=args.seed)
     for k in ("linear16", "srgb8"):
         x = r[k]
         print(f"{k:9s}: mean MTF (f <= 1) {x['mean_mtf']:.4f} +- {x['mean_mtf_stderr']:.4f}, "

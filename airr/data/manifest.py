@@ -70,6 +70,14 @@ Per image, for captures cut from photos (``airr-ingest`` writes them): ``shot`` 
 name), ``edge`` (which side of the chart square) and ``mean_mtf_stderr`` (>= 0, the photo's
 mean-MTF uncertainty from the spread between its edges).
 
+Per image, optional: ``source_image`` (path relative to the dataset folder): what the
+display shows for this capture, in the layout of ``scene.source_image`` (mid-air-image
+layout, covering the display), placed so that this capture's field is the display's centre
+and turned as the capture is. Where the source pattern is known (a rendered chart,
+``python -m airr.bench.jpeg_chain``), the fit renders each such capture with its own pattern
+instead of the scene's single edge: a chart square's other sides and the chart's border lie
+within the lobe's reach and change the edge's MTF.
+
 Cross checks: no two captures share (kind, floating distance, angle, shot, edge); at least one
 ``midair`` capture at 0 degrees (stage 1 fits a and c there); unless ``source_captures:
 false``, every ``midair`` capture has a
@@ -141,6 +149,7 @@ _IMAGE_KEYS = (
     "shot",
     "edge",
     "mean_mtf_stderr",
+    "source_image",
 )
 _CAMERA_KEYS = ("focal_length_mm", "sensor_pixel_um", "distance_mm")
 _PER_CAPTURE = ("floating_distance_mm", "observation_angle_deg")
@@ -169,6 +178,8 @@ class Capture:
         edge: which edge of the photo's chart square (``top``, ``right``, ...), or None.
         mean_mtf_stderr: the capture's own uncertainty of its mean MTF (f <= 1 lp/mm),
             e.g. the spread between the edges of its photo, or None if not known.
+        source_image: the display image the capture shows, placed so that its field is the
+            display's centre (the manifest's per-image ``source_image``), or None.
     """
 
     path: Path
@@ -182,6 +193,8 @@ class Capture:
     shot: str | None = None
     edge: str | None = None
     mean_mtf_stderr: float | None = None
+    #: the display image this capture shows, placed at its field (absolute path), or None
+    source_image: Path | None = None
 
     @property
     def is_midair(self) -> bool:
@@ -449,6 +462,16 @@ def _capture(
     if stderr is not None:
         stderr = _number(where, "mean_mtf_stderr", stderr, ge=0.0)
 
+    source_image: Path | None = None
+    if merged.get("source_image") is not None:
+        own = merged["source_image"]
+        if not (isinstance(own, str) and own):
+            raise where.error("source_image", f"={own!r} must be a file name (relative to the dataset folder)")
+        source_image = Path(own) if os.path.isabs(own) else root / own
+        if not source_image.is_file():
+            raise where.error("source_image", f"={own!r} does not exist")
+        source_image = source_image.resolve()
+
     path = Path(file) if os.path.isabs(file) else root / file
     if not path.is_file():
         raise DatasetError(f"{manifest}: images[{index}]: file {file!r} does not exist")
@@ -490,6 +513,7 @@ def _capture(
         shot=labels["shot"],
         edge=labels["edge"],
         mean_mtf_stderr=stderr,
+        source_image=source_image,
     )
 
 

@@ -42,6 +42,8 @@ class Observation:
         midair: ``(H, W)`` float linear luminance of the mid-air image.
         source: ``(H, W)`` direct view of the source with the same camera, or None.
         pixel_pitch_mm: pitch of both images at the mid-air image plane (mm).
+        source_image: the display image this capture shows, placed at its field (a file the
+            renderer reads as ``SceneConfig.source_image``), or None: the scene's own source.
     """
 
     floating_distance_mm: float
@@ -49,6 +51,7 @@ class Observation:
     midair: np.ndarray
     source: np.ndarray | None
     pixel_pitch_mm: float
+    source_image: str | None = None
 
 
 @dataclass
@@ -190,6 +193,7 @@ def from_dataset(ds: Any, name: str | None = None) -> FitData:
                     midair=np.asarray(cap.image, dtype=np.float64),
                     source=None if src is None else np.asarray(src.image, dtype=np.float64),
                     pixel_pitch_mm=float(cap.pixel_pitch_mm),
+                    source_image=None if cap.source_image is None else str(cap.source_image),
                 )
             )
         scene = ds.scene

@@ -77,6 +77,11 @@ class Target:
     ratio_stderr: float | None = None
     #: how many captures were pooled into this target (:func:`pool_targets`)
     n_captures: int = 1
+    #: the display image each capture shows at its field (one per pooled capture), where the
+    #: dataset gives them: the fit renders each capture with its own and averages the curves
+    source_images: tuple[str, ...] | None = None
+    #: the edge geometry of each :attr:`source_images` render (the surrogate's, fitted once)
+    geometries: list[Any] | None = None
 
 
 @dataclass
@@ -385,6 +390,7 @@ def pool_targets(caps: list[Target]) -> Target:
         geometry=None,  # the captures' edges differ: the renders get their own (_match_render_geometry)
         mtf_cov=cov,
         n_captures=n,
+        source_images=_pooled_sources(caps),
     )
     if all(c.ratio is not None for c in caps):
         ratios = np.array([float(c.ratio) for c in caps])
@@ -392,6 +398,24 @@ def pool_targets(caps: list[Target]) -> Target:
         t.ratio = float(ratios.mean())
         t.ratio_stderr = float(ratios.std(ddof=1) / math.sqrt(n))
     return t
+
+
+def _pooled_sources(caps: list[Target]) -> tuple[str, ...] | None:
+    """The pooled captures' own source images in order, or None when none has one.
+
+    Raises:
+        FitDataError: some captures of the point have one and others do not (the model
+            curve is the mean over the captures' renders, so each needs its pattern).
+    """
+    have = [c.source_images is not None for c in caps]
+    if not any(have):
+        return None
+    if not all(have):
+        raise FitDataError(
+            f"airr-fit: the captures at {caps[0].observation_angle_deg:g} deg, {caps[0].floating_distance_mm:g} mm: "
+            f"{sum(have)} of {len(caps)} have a source_image; give one to every capture of a point or to none."
+        )
+    return tuple(s for c in caps for s in c.source_images)
 
 
 def _match_render_geometry(problem: FitProblem, angle: float, dist: float, a: float, c_mm: float) -> None:
@@ -409,6 +433,17 @@ def _match_render_geometry(problem: FitProblem, angle: float, dist: float, a: fl
     from airr.mtf import slanted_edge_mtf
 
     t = problem.target(angle, dist)
+    if t.source_images is not None:  # each capture's own pattern: each render's own edge
+        t.geometries = []
+        for src in t.source_images:
+            with torch.no_grad():
+                img = render(problem, angle, dist, a, c_mm, problem.mu_render, source_image=src)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                t.geometries.append(slanted_edge_mtf(img.detach().numpy().astype(np.float64),
+                                                     problem.scene.pixel_pitch_mm,
+                                                     oversampling=problem.oversampling).geometry)
+        return
     if t.geometry is not None and t.n_captures == 1 and t.source is not None:
         # a capture with its source view (airr-synth's data): the same camera saw the fit
         # scene's edge if the source view's edge line is the capture's; no render needed
@@ -518,6 +553,11 @@ def _clear_display_edge(scene: SceneConfig, data: FitData, cfg: Any) -> SceneCon
     Keeps the source texel size (texture resolution scaled with the display) so the edge's
     ramp is the captures' one. Gradients near a display edge are biased (DisplayEdgeWarning).
     """
+    if any(o.source_image is not None for o in data.observations):
+        # the captures' own source images cover the captures' display: an enlarged display
+        # would stretch them (they are drawn with a dark surround, so its edge is far dark)
+        log.info("fit scene: the captures' own source images keep the captures' %g mm display", scene.display_size_mm)
+        return scene
     a_min = min(float(cfg.stages.joint.a_bounds[0]), float(cfg.stages.per_angle.a_bounds[0]))
     c_max = float(cfg.stages.joint.c_bounds_mm[1])
     worst, worst_excess = None, -math.inf
@@ -568,6 +608,7 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
         mean_mtf=float(mean_mtf(problem.frequencies, torch.from_numpy(curve))),
         geometry=geometry,
         mtf_cov=cov * np.outer(g, g),
+        source_images=None if o.source_image is None else (str(o.source_image),),
     )
     if o.source is not None:
         src = bin_image(o.source, factor)

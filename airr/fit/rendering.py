@@ -23,7 +23,15 @@ import torch
 
 from airr.fit.problem import FitProblem, _interp_curve, _key, _surrogate_curve
 
-__all__ = ["has_mc_noise", "render", "render_variance", "rendered_curve", "surface_ghost_image", "update_corrections"]
+__all__ = [
+    "has_mc_noise",
+    "render",
+    "render_variance",
+    "rendered_curve",
+    "source_texels",
+    "surface_ghost_image",
+    "update_corrections",
+]
 
 
 def render(
@@ -35,20 +43,46 @@ def render(
     mu: Any,
     spp: int | None = None,
     seed: int | None = None,
+    source_image: str | None = None,
 ) -> torch.Tensor:
     """The mid-air image of the capture at (angle, distance) by its model (``problem.models``);
     ``spp`` replaces a rendered model's samples (the control variate's reference renders),
-    ``seed`` the scene's seed (the Monte Carlo variance of :func:`render_variance`)."""
+    ``seed`` the scene's seed (the Monte Carlo variance of :func:`render_variance`),
+    ``source_image`` the scene's source (a capture's own pattern, :attr:`Target.source_images`)."""
     setting = problem.setting_for(angle, distance)
+    scene = problem.scene_for(angle, distance)
+    # a capture's own pattern goes in as texels (one compiled scene serves every pattern),
+    # blurred by the fit's source blur as the scene's own edge is (the targets carry its MTF)
+    source = None if source_image is None else source_texels(source_image, problem.edge_blur_mm, scene.display_size_mm)
     if setting is None:
         from airr.render.api import render_midair
 
-        return render_midair(problem.scene_for(angle, distance), a, c_mm, mu, spp=spp, seed=seed)
+        return render_midair(scene, a, c_mm, mu, spp=spp, seed=seed, source=source)
     from airr.model import render as model_render
 
     if spp is not None and setting.kind == "rendered":
         setting = setting.replace(spp=int(spp))
-    return model_render(setting, problem.scene_for(angle, distance), a, c_mm, mu, seed=seed)
+    return model_render(setting, scene, a, c_mm, mu, seed=seed, source=source)
+
+
+_SOURCES: dict[tuple[str, float, float], torch.Tensor] = {}
+
+
+def source_texels(path: str, blur_mm: float = 0.0, display_size_mm: float = 1.0) -> torch.Tensor:
+    """``(H, W)`` float32 texels of a capture's own source image, Gaussian-blurred by
+    ``blur_mm`` (sigma, mm; the image covers ``display_size_mm``); read once, cached."""
+    key = (str(path), float(blur_mm), float(display_size_mm))
+    if key not in _SOURCES:
+        import cv2
+
+        from airr.render.mitsuba_scene import load_source_image
+
+        tex = load_source_image(key[0])
+        if blur_mm > 0:
+            texel_mm = display_size_mm / tex.shape[1]
+            tex = cv2.GaussianBlur(tex, (0, 0), blur_mm / texel_mm, borderType=cv2.BORDER_REPLICATE)
+        _SOURCES[key] = torch.from_numpy(np.ascontiguousarray(tex, dtype=np.float32))
+    return _SOURCES[key]
 
 
 #: Samples per pixel of the surface ghost added to the fit's curves: the ghost is a broad veil
@@ -57,7 +91,9 @@ GHOST_SPP = 256
 _GHOSTS: dict[tuple, torch.Tensor] = {}
 
 
-def surface_ghost_image(problem: FitProblem, angle: float, distance: float) -> torch.Tensor | None:
+def surface_ghost_image(
+    problem: FitProblem, angle: float, distance: float, source_image: str | None = None
+) -> torch.Tensor | None:
     """The sheet's surface-reflection ghost at (angle, distance), or None where it is not added.
 
     Captures hold the ghost (``scene.surface_reflection``, the default, as airr-synth renders
@@ -67,7 +103,8 @@ def surface_ghost_image(problem: FitProblem, angle: float, distance: float) -> t
     (measured: a -4 % at c a/(pi R) = 1.2). It does not depend on (a, c_mm, mu) (the stray
     render at mu = 0, :func:`airr.render.stray.surface_ghost`), so it is a constant of the
     fit: rendered once per scene at :data:`GHOST_SPP` and cached, with the captures' display
-    (the ghost is that display's reflection, not the fit's enlarged one's). None when the scene has no
+    (the ghost is that display's reflection, not the fit's enlarged one's), showing
+    ``source_image`` where a capture gives its own pattern. None when the scene has no
     surface term or its model already traces the stray paths.
     """
     scene = problem.scene_for(angle, distance)
@@ -78,11 +115,18 @@ def surface_ghost_image(problem: FitProblem, angle: float, distance: float) -> t
     if problem.captured_display is not None:  # the captures' display, not the fit's enlarged one
         size, texels = problem.captured_display
         scene = scene.replace(display_size_mm=size, source_texture_resolution=texels)
-    key = scene.replace(stray_paths=False, spp=GHOST_SPP, seed=0).key()
+    key = (scene.replace(stray_paths=False, spp=GHOST_SPP, seed=0).key(), source_image)
     if key not in _GHOSTS:
         from airr.render.stray import GHOST_SEED_OFFSET, surface_ghost
 
-        _GHOSTS[key] = torch.from_numpy(surface_ghost(scene, spp=GHOST_SPP, seed=GHOST_SEED_OFFSET))
+        if source_image is None:
+            _GHOSTS[key] = torch.from_numpy(surface_ghost(scene, spp=GHOST_SPP, seed=GHOST_SEED_OFFSET))
+        else:  # surface_ghost's render (mu = 0, stray paths) with the capture's own pattern
+            from airr.render.api import render_midair
+
+            _GHOSTS[key] = render_midair(scene.replace(stray_paths=True), 600.0, 0.2, 0.0, spp=GHOST_SPP,
+                                         seed=GHOST_SEED_OFFSET,
+                                         source=source_texels(source_image, 0.0, scene.display_size_mm)).double()
     return _GHOSTS[key]
 
 
@@ -111,22 +155,36 @@ def rendered_curve(
     geometry. Exact: the ISO estimator on the detached render (its own edge fit), interpolated.
     With ``corrected`` the control-variate correction of (angle, distance), if any, is added.
     """
-    img = render(problem, angle, distance, a, c_mm, problem.mu_render, spp=spp, seed=seed)
-    ghost = surface_ghost_image(problem, angle, distance)
+    target = problem.target(angle, distance)
+    if target.source_images is None:
+        curve = _one_curve(problem, angle, distance, a, c_mm, spp, seed, None, target.geometry)
+    else:  # every pooled capture rendered with its own pattern; the mean curve, as the target's
+        geoms = target.geometries or [None] * len(target.source_images)
+        curves = [_one_curve(problem, angle, distance, a, c_mm, spp, seed, src, g)
+                  for src, g in zip(target.source_images, geoms)]
+        curve = torch.stack(curves).mean(dim=0)
+    corr = problem.corrections.get((_key(angle), _key(distance))) if corrected else None
+    return curve if corr is None else curve + corr
+
+
+def _one_curve(
+    problem: FitProblem, angle: float, distance: float, a: Any, c_mm: Any, spp: int | None, seed: int | None,
+    source_image: str | None, geometry: Any,
+) -> torch.Tensor:
+    """``(K + 1,)`` MTF of one render (with its ghost), measured as :func:`rendered_curve` says."""
+    img = render(problem, angle, distance, a, c_mm, problem.mu_render, spp=spp, seed=seed, source_image=source_image)
+    ghost = surface_ghost_image(problem, angle, distance, source_image)
     if ghost is not None:
         img = img + ghost.to(img.dtype)
     pitch = problem.scene.pixel_pitch_mm
     if problem.mtf_kind == "surrogate":
-        curve = _surrogate_curve(img, pitch, problem.frequencies, problem.target(angle, distance).geometry)
-    else:
-        from airr.mtf import slanted_edge_mtf
+        return _surrogate_curve(img, pitch, problem.frequencies, geometry)
+    from airr.mtf import slanted_edge_mtf
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            res = slanted_edge_mtf(img.detach().numpy().astype(np.float64), pitch, oversampling=problem.oversampling)
-        curve = torch.from_numpy(_interp_curve(res, problem.frequencies))
-    corr = problem.corrections.get((_key(angle), _key(distance))) if corrected else None
-    return curve if corr is None else curve + corr
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = slanted_edge_mtf(img.detach().numpy().astype(np.float64), pitch, oversampling=problem.oversampling)
+    return torch.from_numpy(_interp_curve(res, problem.frequencies))
 
 
 def update_corrections(problem: FitProblem, points: list[tuple[float, float]], a: float, c_mm: float) -> None:

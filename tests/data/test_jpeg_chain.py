@@ -1,9 +1,36 @@
-"""The 8-bit sRGB JPEG path of airr-ingest agrees with the 16-bit linear path on a render."""
+"""The 8-bit sRGB JPEG path of airr-ingest agrees with the 16-bit linear path on a render, and
+the chart chain through the fit: each capture's own source pattern."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+
+def test_capture_source_shows_the_crop_airr_ingest_cut():
+    """chart_source placed at a capture's centre (and turned as airr-ingest turns a
+    horizontal edge's crop, numpy.rot90) shows around the display centre exactly what the
+    unplaced chart shows around that point: the fit's render of it is the capture's view."""
+    from airr.bench.jpeg_chain import chart_source
+
+    n, display = 1200, 120.0  # 0.1 mm texels; centres on texel corners so the windows align
+    full = chart_source(n, display).numpy()
+    half = 40  # a 8 mm window
+
+    def window(img: np.ndarray, x_mm: float, y_mm: float) -> np.ndarray:
+        col = int(round((x_mm + display / 2) / (display / n)))
+        row = int(round((display / 2 - y_mm) / (display / n)))
+        return img[row - half : row + half, col - half : col + half]
+
+    for centre, turned in (((5.0, 0.5), False), ((-0.5, 5.0), True), ((0.0, -5.0), True)):
+        placed = chart_source(n, display, centre_mm=centre, turned=turned).numpy()
+        want = window(full, *centre)
+        want = np.rot90(want) if turned else want
+        got = window(placed, 0.0, 0.0)
+        assert np.ptp(want) > 0.5  # an edge of the square is inside the window
+        np.testing.assert_allclose(got, want, atol=0.02)  # the texture's 0.5-texel blur
 
 
 @pytest.mark.slow
@@ -21,18 +48,14 @@ def test_jpeg_path_matches_16bit_within_uncertainty(tmp_path: Path):
 
 @pytest.mark.slow
 def test_jpeg_and_16bit_fits_agree(tmp_path: Path):
-    """The chain through the fit: the JPEG dataset's a and c_mm are the 16-bit one's.
-
-    Shrunk (400 px, 16 spp renders; the fit's samples and steps cut): measured here
-    a -4.5 % and c_mm -14 % from the truth for both encodings (at the full settings
-    +3.6 % and +2.6 %, docs/real-captures.md), so the truth is checked loosely and the two
-    encodings tightly (1.0 and 0.4 combined sigma measured).
-    """
-    import math
-
+    """The chain through the fit, each capture rendered with its own chart pattern: the JPEG
+    dataset's a and c_mm are the 16-bit one's. Shrunk (400 px, 16 spp renders; the fit's
+    samples and steps cut), so the truth is checked loosely (the full settings' figures are
+    in docs/real-captures.md) and the two encodings against their combined errors."""
     from airr.bench.jpeg_chain import TRUTH, run_fit
 
     r = run_fit(spp=16, resolution=400, out=tmp_path, quick=True)
+    assert r["own_pattern"]
     a, b = r["linear16"], r["srgb8"]
     for res in (a, b):
         assert res.angles[0].a == pytest.approx(TRUTH["a"], rel=0.10)

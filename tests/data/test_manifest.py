@@ -269,3 +269,22 @@ def test_pixel_pitch_rtol(tmp_path):
     assert ds.captures[1].pixel_pitch_mm == pytest.approx(0.103)
     with pytest.raises(DatasetError, match=r"pixel_pitch_rtol=0.9 must be <= 0.5"):
         load_dataset(write_dataset(tmp_path / "3", entries, extra={**extra, "pixel_pitch_rtol": 0.9}))
+
+
+def test_per_capture_source_image(tmp_path):
+    """A capture's own source_image (the display as it shows at that capture's field) is
+    resolved against the dataset folder; a missing file or a wrong type is one clear error."""
+    entries = _edge_entries()
+    entries[0]["source_image"] = "src_a_top.png"
+    root = tmp_path / "ok"
+    root.mkdir()
+    write_png(root / "src_a_top.png", edge_codes())
+    ds = load_dataset(write_dataset(root, entries, extra={"source_captures": False}))
+    assert ds.captures[0].source_image == (root / "src_a_top.png").resolve()
+    assert ds.captures[1].source_image is None
+    with pytest.raises(DatasetError, match=r"images\[0\]\.source_image='nope.png' does not exist \(file 'a_top.png'\)"):
+        entries[0]["source_image"] = "nope.png"
+        load_dataset(write_dataset(tmp_path / "1", entries, extra={"source_captures": False}))
+    with pytest.raises(DatasetError, match=r"images\[0\]\.source_image=5 must be a file name"):
+        entries[0]["source_image"] = 5
+        load_dataset(write_dataset(tmp_path / "2", entries, extra={"source_captures": False}))

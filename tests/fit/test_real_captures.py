@@ -95,3 +95,20 @@ def test_pool_targets_mean_and_spread():
     np.testing.assert_allclose(t.mtf, curves.mean(axis=0))
     np.testing.assert_allclose(np.diag(t.mtf_cov)[1:], curves[:, 1:].var(axis=0, ddof=1) / 4)
     assert t.mtf_cov[0].tolist() == [0.0] * 6 and t.ratio is None
+
+
+def test_pool_targets_keeps_each_captures_source_image():
+    """Captures with their own source image (a rendered chart at each capture's field) pool
+    into one target that keeps every capture's in order (the fit renders each and averages
+    the curves); a point where only some captures have one is one clear error."""
+    from airr.fit.data import FitDataError
+    from airr.fit.problem import Target
+
+    curves = np.ones((3, 4))
+    caps = [Target(30.0, 0.0, np.zeros((4, 4)), c, 1.0, source_images=(f"s{i}.png",)) for i, c in enumerate(curves)]
+    assert pool_targets(caps).source_images == ("s0.png", "s1.png", "s2.png")
+    caps[1].source_images = None
+    with pytest.raises(FitDataError, match=r"^airr-fit: the captures at 0 deg, 30 mm: 2 of 3 have a source_image"):
+        pool_targets(caps)
+    caps = [Target(30.0, 0.0, np.zeros((4, 4)), c, 1.0) for c in curves]
+    assert pool_targets(caps).source_images is None
