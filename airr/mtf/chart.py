@@ -17,21 +17,31 @@ How the square is found (:func:`find_chart_square`, OpenCV):
    hull simplifies to 4 vertices, their solidity (area / hull area) is at least 0.95, the
    ratio of the longest to the shortest side is at most 1.5 (oblique views up to about 45
    degrees) and every corner is 90 +- 25 degrees. The largest survivor wins.
+   Only if no hole qualifies: a square **cut by the mask** runs into the unlit surround and is
+   no hole, but it is a bay of the chart (inside its convex hull, lit chart outside three of
+   its sides). Each bay is opened with a disc of a fifth of its inscribed radius (removing
+   the slivers a torn edge leaves along the hull), and a part that passes the same tests
+   with lit chart outside at least three sides is the square; its side without lit chart
+   beyond it is marked ``cut``.
 3. Each side is refined at full resolution: along its middle 70 %, profiles across the side
    (bilinear samples of the lightly smoothed image) give the sub-pixel position where the
    profile crosses the middle between the square's level and the lit level; a line is fitted
    to those points (total least squares) and the corners are the intersections of adjacent
    lines. The RMS distance of the points inside the ROI's span from their own line is the
-   side's straightness residual.
+   side's straightness residual. A cut side keeps the coarse outline's line (it is the
+   mask's edge).
 
 Which edges are measured (:func:`measure_chart_square`): one square ROI per side, centred on
-the side's midpoint, at most 60 % of the side long (so no corner enters it); near-horizontal
-sides are rotated by 90 degrees for the estimator. A side is rejected, with the reason
-recorded, when
+the side's midpoint, at most 60 % of the side long (so no corner enters it; next to a cut,
+a quarter ROI further from the cut, where the side bends into the mask's blur);
+near-horizontal sides are rotated by 90 degrees for the estimator. A side is rejected, with
+the reason recorded, when
 
+* it is cut (it borders the unlit surround: the mask's edge, not the chart's);
 * its ROI is not inside the image;
 * its straightness residual exceeds ``max_straightness_px`` (a torn or wavy edge);
-* its edge angle is outside 1 to 40 degrees from the nearer axis (the estimator's range);
+* its edge angle is outside 1 to 40 degrees from the nearer axis (the estimator's range;
+  next to a cut, the estimator's angle inside the ROI);
 * the ESF's plateaus are not the square's dark level on one side and the lit chart's level on
   the other (each within ``level_tolerance`` of the lit-dark range): something else than
   the square and the lit chart is inside the ROI;
@@ -412,8 +422,9 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSqua
 
     Raises:
         ValueError: for a bad image (as :func:`airr.mtf.slanted_edge_mtf`), ``roi_size_px``
-            under 16, or when no dark square enclosed by lit chart is found (the message says
-            what was looked for), or when the square is too small for a 16 px ROI.
+            under 16, or when no dark square enclosed by lit chart (nor one cut by the mask)
+            is found (the message says what was looked for), or when the square is too small
+            for a 16 px ROI.
     """
     img = check_roi_array(_API, image)
     if isinstance(roi_size_px, bool) or int(roi_size_px) != roi_size_px or roi_size_px < MIN_ROI_PX:
@@ -423,8 +434,8 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128) -> ChartSqua
     if found is None:
         raise ValueError(
             f"{_API}: no chart square found in the {w} x {h} image: looked for a dark 4-sided "
-            "region enclosed by lit chart on every side (solidity >= 0.95, sides within 1.5x, "
-            "corners 90 +- 25 deg); a square cut by the mask or the frame is not one, give an roi"
+            "region enclosed by lit chart on every side, or on three sides where a mask cuts it "
+            "(solidity >= 0.95, sides within 1.5x, corners 90 +- 25 deg); give an roi"
         )
     corners, scale, cut = found
     dark, lit = _levels(img, corners)
