@@ -280,6 +280,10 @@ def build_problem(data: FitData, cfg: Any, known_models: Any = None) -> FitProbl
     problem.model_requested = requested.kind
     problem.assumptions = scene_assumptions(problem, data, pitches)
     problem.notes.insert(0, problem.assumptions["statement"])
+    if any(t.source_images is not None for t in problem.targets.values()):
+        problem.notes.append("each capture is rendered with its own source_image (the display as it shows at "
+                             "that capture's field, from the dataset) and a point's curves are averaged over them")
+        log.info("%s", problem.notes[-1])
     if problem.mtf_kind == "surrogate":
         for angle, dist in points:
             _match_render_geometry(problem, angle, dist, float(init.a), float(init.c_mm))
