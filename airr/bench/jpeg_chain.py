@@ -2,7 +2,7 @@
 against the same render as 16-bit linear PNG, both through airr-ingest.
 
     python -m airr.bench.jpeg_chain [--spp 32] [--resolution 600] [--quality 95] [--out DIR]
-    python -m airr.bench.jpeg_chain --fit [--distances 50 150 250] [--spp 32] [--out DIR]
+    python -m airr.bench.jpeg_chain --fit [--distances 50 150 250] [--spp 32] [--seed 0] [--single-edge] [--out DIR]
 
 The source display shows a lit chart (24 mm, level 1) with a 10 mm dark square (level 0.05)
 turned by 6 deg, on a dark surround (0.01). ``airr.render_midair`` renders the mid-air image
@@ -14,7 +14,10 @@ what it measured; the figures are in docs/real-captures.md.
 
 ``--fit`` (:func:`run_fit`) goes on to the parameters: the chart is rendered at each of
 ``--distances`` (0 deg, same truth), both encodings are ingested into one dataset each (four
-edge captures per distance, as a real photo gives) and ``airr.fit.fit`` fits each; it prints
+edge captures per distance, as a real photo gives), every capture gets its own source image
+(:func:`add_capture_sources`: the chart as it shows at that capture's field, which the fit
+renders instead of a single edge; ``--single-edge`` leaves them out) and ``airr.fit.fit``
+fits each; it prints
 a and c_mm with their intervals for both, against the truth and against each other. ``--out`` (relative to the current
 folder) keeps the PNG, JPEG and ingested datasets; without it they go to a temporary folder.
 """
