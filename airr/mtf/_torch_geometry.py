@@ -19,10 +19,12 @@ near-horizontal edge is transposed so that the edge crosses every row).
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import threading
 from dataclasses import dataclass
+from typing import Iterator
 
 import kornia
 import torch
@@ -709,12 +711,33 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
     Raises:
         ValueError: when an item's per-row edge locations carry no weight (no edge).
     """
-    with torch.inference_mode():
+    with torch.inference_mode(), _cpu_threads(image.device, FIT_THREADS):
         fit = _fit_edge_plan(image, oversampling, fit_order, window)
     plan = fit.plan
     return dataclasses.replace(fit, plan=SpectralPlan(
         plan.n_bins, plan.bin_px, *(_normal(getattr(plan, k)) for k in (
             "index", "counts", "left", "right", "weight_left", "shift", "window", "box_px", "item_bins"))))
+
+
+#: torch intra-op threads of the edge fit on a CPU: its ~800 calls on small tensors pay more
+#: for a second thread's hand-off than they gain (16 128 x 128 ROIs, fit + spectrum forward and
+#: backward, a quiet 2-core CPU: 22.7 ms at 2 threads, 15.5 ms at 1); the caller's count is
+#: put back after the fit, and the spectrum runs at it.
+FIT_THREADS = 1
+
+
+@contextlib.contextmanager
+def _cpu_threads(device: torch.device, n: int) -> Iterator[None]:
+    """Runs the block with ``n`` torch intra-op threads on a CPU device (else as it is)."""
+    before = torch.get_num_threads()
+    if device.type != "cpu" or before <= n:
+        yield
+        return
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def _normal(t: torch.Tensor) -> torch.Tensor:
