@@ -26,7 +26,6 @@ to the image centre along the line of sight at the shortest distance,
 """
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import logging
@@ -35,11 +34,12 @@ import pathlib
 import time
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 import numpy as np
 import torch
 
+from airr._threads import torch_threads
 from airr.fit.config import FitConfig
 from airr.fit.data import FitData, FitDataError, from_dataset
 from airr.fit.outputs import _json_default  # results.json's one encoder of NumPy values
@@ -268,17 +268,6 @@ def fit(
 #: on 2 cores at load 8: a surrogate MTF 56 ms at 2 threads, 0.5 ms at 1; a fit render's curve
 #: 79 -> 38 ms of CPU). docs/benchmarks.md, "The default fit's time".
 FIT_TORCH_THREADS = 1
-
-
-@contextlib.contextmanager
-def torch_threads(n: int) -> Iterator[None]:
-    """Runs the block with ``n`` torch intra-op threads and puts the caller's number back."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(int(n))
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
 
 
 def _check_start(cfg: FitConfig) -> None:

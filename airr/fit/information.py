@@ -479,7 +479,8 @@ def _on_fit_threads(fn: Callable[..., CramerRaoBound]) -> Callable[..., CramerRa
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> CramerRaoBound:
-        from airr.fit.core import FIT_TORCH_THREADS, torch_threads
+        from airr._threads import torch_threads
+        from airr.fit.core import FIT_TORCH_THREADS
 
         with torch_threads(FIT_TORCH_THREADS):
             return fn(*args, **kwargs)

@@ -24,12 +24,12 @@ import dataclasses
 import math
 import threading
 from dataclasses import dataclass
-from typing import Iterator
 
 import kornia
 import torch
 import torch.nn.functional as F
 
+from airr._threads import torch_threads
 from airr.mtf.geometry import EdgeGeometry
 
 __all__ = ["SpectralPlan", "EdgeFit", "fit_edge_plan", "plan_from_arrays"]
@@ -711,7 +711,8 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
     Raises:
         ValueError: when an item's per-row edge locations carry no weight (no edge).
     """
-    with torch.inference_mode(), _cpu_threads(image.device, FIT_THREADS):
+    threads = torch_threads(FIT_THREADS) if image.device.type == "cpu" else contextlib.nullcontext()
+    with torch.inference_mode(), threads:
         fit = _fit_edge_plan(image, oversampling, fit_order, window)
     plan = fit.plan
     return dataclasses.replace(fit, plan=SpectralPlan(
@@ -724,20 +725,6 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
 #: backward, a quiet 2-core CPU: 22.7 ms at 2 threads, 15.5 ms at 1); the caller's count is
 #: put back after the fit, and the spectrum runs at it.
 FIT_THREADS = 1
-
-
-@contextlib.contextmanager
-def _cpu_threads(device: torch.device, n: int) -> Iterator[None]:
-    """Runs the block with ``n`` torch intra-op threads on a CPU device (else as it is)."""
-    before = torch.get_num_threads()
-    if device.type != "cpu" or before <= n:
-        yield
-        return
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
 
 
 def _normal(t: torch.Tensor) -> torch.Tensor:
