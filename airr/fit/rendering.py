@@ -25,6 +25,7 @@ from airr.fit.problem import FitProblem, _key
 from airr.mtf import mtf_on_grid
 
 __all__ = [
+    "adds_surface_ghost",
     "has_mc_noise",
     "render",
     "render_variance",
@@ -148,11 +149,9 @@ def surface_ghost_image(
     ``source_image`` where a capture gives its own pattern. None when the scene has no
     surface term or its model already traces the stray paths.
     """
-    scene = problem.scene_for(angle, distance)
-    setting = problem.setting_for(angle, distance)
-    stray = scene.stray_paths if setting is None else bool(getattr(setting, "stray_paths", scene.stray_paths))
-    if not scene.surface_reflection or stray:
+    if not adds_surface_ghost(problem, angle, distance):
         return None
+    scene = problem.scene_for(angle, distance)
     if problem.captured_display is not None:  # the captures' display, not the fit's enlarged one
         size, texels = problem.captured_display
         scene = scene.replace(display_size_mm=size, source_texture_resolution=texels)
@@ -160,15 +159,18 @@ def surface_ghost_image(
     if key not in _GHOSTS:
         from airr.render.stray import GHOST_SEED_OFFSET, surface_ghost
 
-        if source_image is None:
-            _GHOSTS[key] = torch.from_numpy(surface_ghost(scene, spp=GHOST_SPP, seed=GHOST_SEED_OFFSET))
-        else:  # surface_ghost's render (mu = 0, stray paths) with the capture's own pattern
-            from airr.render.api import render_midair
-
-            _GHOSTS[key] = render_midair(scene.replace(stray_paths=True), 600.0, 0.2, 0.0, spp=GHOST_SPP,
-                                         seed=GHOST_SEED_OFFSET,
-                                         source=source_texels(source_image, 0.0, scene.display_size_mm)).double()
+        source = None if source_image is None else source_texels(source_image, 0.0, scene.display_size_mm)
+        _GHOSTS[key] = torch.from_numpy(surface_ghost(scene, spp=GHOST_SPP, seed=GHOST_SEED_OFFSET, source=source))
     return _GHOSTS[key]
+
+
+def adds_surface_ghost(problem: FitProblem, angle: float, distance: float) -> bool:
+    """Whether the fit adds the sheet's surface ghost at (angle, distance): the scene has the
+    surface term and the capture's model does not already trace the stray paths."""
+    scene = problem.scene_for(angle, distance)
+    setting = problem.setting_for(angle, distance)
+    stray = scene.stray_paths if setting is None else bool(getattr(setting, "stray_paths", scene.stray_paths))
+    return bool(scene.surface_reflection and not stray)
 
 
 def has_mc_noise(problem: FitProblem, angle: float, distance: float) -> bool:

@@ -39,7 +39,7 @@ from airr.fit.likelihood import angle_residuals_weighted, joint_residuals_weight
 from airr.fit.losses import SLOPE_UNIT_MM, fitted_slope, luminance_ratio, mean_mtf, mtf_curve_loss, reflectance_loss
 from airr.fit.optimiser import Progress, ResidualFn, SolverSettings, bounds_log, minimise
 from airr.fit.problem import FitProblem
-from airr.fit.rendering import render, rendered_curve, update_corrections
+from airr.fit.rendering import adds_surface_ghost, render, rendered_curve, update_corrections
 
 __all__ = [
     "LOSSES",
@@ -385,14 +385,11 @@ def rendered_ratio(problem: FitProblem, angle: float, a: Any, c_mm: Any, mu: Any
 
 def _surface_ghost(problem: FitProblem, angle: float, source_view: torch.Tensor) -> Any:
     """The surface ghost's ratio that :func:`rendered_ratio` adds (0 when the render traces it)."""
-    target = problem.target(angle, problem.shortest_at(angle))
-    scene = problem.scene_for(angle, problem.shortest_at(angle))
-    setting = problem.setting_for(angle, problem.shortest_at(angle))
-    stray = scene.stray_paths if setting is None else bool(getattr(setting, "stray_paths", scene.stray_paths))
-    if scene.surface_reflection and not stray:
+    dist = problem.shortest_at(angle)
+    if adds_surface_ghost(problem, angle, dist):
         from airr.render.stray import surface_ghost_ratio
 
-        return surface_ghost_ratio(scene, source_view, target.mask)
+        return surface_ghost_ratio(problem.scene_for(angle, dist), source_view, problem.target(angle, dist).mask)
     return 0.0
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +54,7 @@ GHOST_SEED_OFFSET = 100_000
 SURFACE_GHOST_SPP = 64
 
 
-def surface_ghost(scene: SceneConfig, *, spp: int, seed: int) -> np.ndarray:
+def surface_ghost(scene: SceneConfig, *, spp: int, seed: int, source: Any = None) -> np.ndarray:
     """G, the sheet's surface-reflection ghost alone (the stray-path render at mu = 0).
 
     f_R does not depend on (a, c_mm, mu), and at mu = 0 the sheet samples only its surface,
@@ -64,13 +65,14 @@ def surface_ghost(scene: SceneConfig, *, spp: int, seed: int) -> np.ndarray:
         spp: samples per pixel (>= 1).
         seed: Monte Carlo seed (>= 0); pass seed + :data:`GHOST_SEED_OFFSET` to keep it apart
             from an image-forming render's samples.
+        source: texels the display shows instead of the scene's source (``render_midair``'s
+            ``source``), or None.
 
     Returns:
         (resolution, resolution) float64 image, the layout and units of ``render_midair``.
     """
-    return render_midair(scene.replace(stray_paths=True), 600.0, 0.2, 0.0, spp=spp, seed=seed).numpy().astype(
-        np.float64
-    )
+    return render_midair(scene.replace(stray_paths=True), 600.0, 0.2, 0.0, spp=spp, seed=seed,
+                         source=source).numpy().astype(np.float64)
 
 
 _GHOST_RATIOS: dict[tuple, float] = {}
