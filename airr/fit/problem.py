@@ -453,20 +453,11 @@ def _match_render_geometry(problem: FitProblem, angle: float, dist: float, a: fl
     edge lines differ by more than half a pixel at either end of the crop. A single capture
     whose source view shows its edge line is kept as it is, without the render.
     """
-    from airr.fit.rendering import render
     from airr.mtf import slanted_edge_mtf
 
     t = problem.target(angle, dist)
     if t.source_images is not None:  # each capture's own pattern: each render's own edge
-        t.geometries = []
-        for src in t.source_images:
-            with torch.no_grad():
-                img = render(problem, angle, dist, a, c_mm, problem.mu_render, source_image=src)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                t.geometries.append(slanted_edge_mtf(img.detach().numpy().astype(np.float64),
-                                                     problem.scene.pixel_pitch_mm,
-                                                     oversampling=problem.oversampling).geometry)
+        t.geometries = [_render_geometry(problem, angle, dist, a, c_mm, src) for src in t.source_images]
         return
     if t.geometry is not None and t.n_captures == 1 and t.source is not None:
         # a capture with its source view (airr-synth's data): the same camera saw the fit
@@ -479,13 +470,24 @@ def _match_render_geometry(problem: FitProblem, angle: float, dist: float, a: fl
                 src = None
         if src is not None and _same_edge(t.geometry, src):
             return
-    with torch.no_grad():
-        img = render(problem, angle, dist, a, c_mm, problem.mu_render).detach().numpy().astype(np.float64)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        own = slanted_edge_mtf(img, problem.scene.pixel_pitch_mm, oversampling=problem.oversampling).geometry
+    own = _render_geometry(problem, angle, dist, a, c_mm)
     if t.geometry is None or not _same_edge(t.geometry, own):
         t.geometry = own
+
+
+def _render_geometry(
+    problem: FitProblem, angle: float, dist: float, a: float, c_mm: float, source_image: str | None = None
+) -> Any:
+    """The exact estimator's edge geometry of one detached fit render at (a, c_mm)."""
+    from airr.fit.rendering import render
+    from airr.mtf import slanted_edge_mtf
+
+    with torch.no_grad():
+        img = render(problem, angle, dist, a, c_mm, problem.mu_render, source_image=source_image)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return slanted_edge_mtf(img.detach().numpy().astype(np.float64), problem.scene.pixel_pitch_mm,
+                                oversampling=problem.oversampling).geometry
 
 
 def _same_edge(g1: Any, g2: Any) -> bool:

@@ -38,7 +38,7 @@ from airr.fit.data import FitDataError
 from airr.fit.likelihood import angle_residuals_weighted, joint_residuals_weighted, update_weights
 from airr.fit.losses import SLOPE_UNIT_MM, fitted_slope, luminance_ratio, mean_mtf, mtf_curve_loss, reflectance_loss
 from airr.fit.optimiser import Progress, ResidualFn, SolverSettings, bounds_log, minimise
-from airr.fit.problem import FitProblem
+from airr.fit.problem import FitProblem, _key
 from airr.fit.rendering import adds_surface_ghost, render, rendered_curve, update_corrections
 
 __all__ = [
@@ -102,7 +102,7 @@ def save_state(problem: FitProblem, points: list[tuple[float, float]]) -> dict[s
 
     out: dict[str, dict[str, list[float]]] = {"corrections": {}, "render_var": {}}
     for p in points:
-        k = (round(float(p[0]), 6), round(float(p[1]), 6))
+        k = (_key(p[0]), _key(p[1]))
         if k in problem.corrections:
             out["corrections"][point_key(k)] = problem.corrections[k].tolist()
         if k in problem.render_var:
@@ -116,7 +116,7 @@ def restore_state(problem: FitProblem, state: dict[str, dict[str, list[float]]])
 
     for name, values in (state or {}).items():
         for key, v in values.items():
-            angle, dist = (round(float(x), 6) for x in key.split("|"))
+            angle, dist = (_key(x) for x in key.split("|"))
             if name == "corrections":
                 problem.corrections[(angle, dist)] = torch.tensor(v, dtype=torch.float64)
             else:
