@@ -35,6 +35,14 @@ def _log_interval(value: float, sigma_log: float, z: float) -> list[float]:
     return [value * math.exp(-z * sigma_log), value * math.exp(z * sigma_log)]
 
 
+def _valley_interval(value: float, shifts_log: list[float], z_sigma_cond: float) -> list[float]:
+    """``[lo, hi]`` of a parameter that follows c_mm's interval along the a-c valley: on each
+    side the largest valley shift in log (``shifts_log``, at c_mm's two ends) combined with its
+    own spread at fixed c_mm, ``hypot(shift, z sigma_a|c)`` (uncertainty module docstring)."""
+    lo, hi = min(*shifts_log, 0.0), max(*shifts_log, 0.0)
+    return [value * math.exp(-math.hypot(lo, z_sigma_cond)), value * math.exp(math.hypot(hi, z_sigma_cond))]
+
+
 def assemble(
     problem: FitProblem,
     data: FitData,
@@ -108,10 +116,8 @@ def assemble(
         order = np.argsort(lc_pts)
         lc_s, la_s = np.asarray(lc_pts)[order], np.asarray(la_pts)[order]
         ends = [float(np.interp(math.log(c), lc_s, la_s)) - math.log(a0) for c in c_interval]
-        lo_d = min(ends[0], ends[1], 0.0)
-        hi_d = max(ends[0], ends[1], 0.0)
-        a0_interval = [min(a0_interval[0], a0 * math.exp(-math.hypot(lo_d, z * sig_la_cond))),
-                       max(a0_interval[1], a0 * math.exp(math.hypot(hi_d, z * sig_la_cond)))]
+        valley = _valley_interval(a0, ends, z * sig_la_cond)
+        a0_interval = [min(a0_interval[0], valley[0]), max(a0_interval[1], valley[1])]
     stage1["a_interval_0deg"] = a0_interval
     stage1["sigma_log_a_given_c"] = sig_la_cond
     unc["stage1"] = stage1
@@ -172,9 +178,7 @@ def assemble(
             slope = -float(ja @ jc) / jaa if jaa > 0 else 0.0
             sig = math.sqrt(var_cond + slope * slope * var_lc)
             # c_mm's own interval (profile, asymmetric) carried through the angle's a-c coupling
-            lo_s, hi_s = sorted(slope * v for v in dlc)
-            iv = [a * math.exp(-math.hypot(min(lo_s, 0.0), z * math.sqrt(var_cond))),
-                  a * math.exp(math.hypot(max(hi_s, 0.0), z * math.sqrt(var_cond)))]
+            iv = _valley_interval(a, [slope * v for v in dlc], z * math.sqrt(var_cond))
             stage2[f"{angle:g}"] = {"chi2": cu.chi2, "dof": cu.dof + 1, "chi2_scale": scale2,
                                     "sigma_log_a_given_c": math.sqrt(var_cond), "dlog_a_dlog_c": slope}
             if scale2 > 1.0:
