@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+from typing import Any, Callable
 
 import mitsuba as mi
 import numpy as np
@@ -45,15 +46,12 @@ def source_array(cfg: SceneConfig) -> np.ndarray:
     """
     if cfg.source_image:
         return load_source_image(cfg.source_image)
-    key = _edge_source_key(cfg)
-    img = _EDGE_SOURCES.get(key)
-    if img is None:
+    def build() -> np.ndarray:
         img = edge_source_image(cfg)
         img.setflags(write=False)
-        while len(_EDGE_SOURCES) >= 4:
-            _EDGE_SOURCES.pop(next(iter(_EDGE_SOURCES)))
-        _EDGE_SOURCES[key] = img
-    return img
+        return img
+
+    return _remember(_EDGE_SOURCES, _edge_source_key(cfg), build)
 
 
 #: Slanted-edge textures by :func:`_edge_source_key` (a few at most: 64 MB each at 4096^2).
@@ -65,14 +63,23 @@ _EDGE_BITMAPS: dict[tuple, mi.Bitmap] = {}
 def _edge_bitmap(cfg: SceneConfig) -> mi.Bitmap:
     """The emitter bitmap of the scene's slanted edge, made once per display (loading a scene
     copies it into the texture and leaves it as it is)."""
-    key = _edge_source_key(cfg)
-    bitmap = _EDGE_BITMAPS.get(key)
-    if bitmap is None:
-        bitmap = bitmap_from_source(source_array(cfg))
-        while len(_EDGE_BITMAPS) >= 4:
-            _EDGE_BITMAPS.pop(next(iter(_EDGE_BITMAPS)))
-        _EDGE_BITMAPS[key] = bitmap
-    return bitmap
+    return _remember(_EDGE_BITMAPS, _edge_source_key(cfg), lambda: bitmap_from_source(source_array(cfg)))
+
+
+#: Displays each of the caches above holds (the oldest goes first).
+_EDGE_CACHE_SIZE = 4
+
+
+def _remember(cache: dict, key: tuple, build: Callable[[], Any]) -> Any:
+    """``cache[key]``, built by ``build()`` when missing, the oldest entry dropped beyond
+    :data:`_EDGE_CACHE_SIZE`."""
+    value = cache.get(key)
+    if value is None:
+        value = build()
+        while len(cache) >= _EDGE_CACHE_SIZE:
+            cache.pop(next(iter(cache)))
+        cache[key] = value
+    return value
 
 
 def _edge_source_key(cfg: SceneConfig) -> tuple:
