@@ -15,6 +15,7 @@ smooth deterministic functions of the parameters, and a stage rerun gives the sa
 """
 from __future__ import annotations
 
+import logging
 import warnings
 from typing import Any
 
@@ -23,6 +24,8 @@ import torch
 
 from airr.fit.problem import FitProblem, _key
 from airr.mtf import mtf_on_grid
+
+log = logging.getLogger("airr.fit")
 
 __all__ = [
     "adds_surface_ghost",
@@ -128,8 +131,11 @@ def source_texels(path: str, blur_mm: float = 0.0, display_size_mm: float = 1.0)
 
 
 #: Samples per pixel of the surface ghost added to the fit's curves: the ghost is a broad veil
-#: (about 1.6 % of the light at 0 deg), rendered once per capture scene and cached.
+#: (about 1.6 % of the light at 0 deg), rendered once per capture scene, smoothed
+#: (:func:`airr.render.stray.smooth_ghost`) and cached.
 GHOST_SPP = 256
+#: Ghosts kept (one per capture scene and pattern; the oldest goes first).
+GHOST_CACHE_SIZE = 64
 _GHOSTS: dict[tuple, torch.Tensor] = {}
 
 
@@ -144,7 +150,10 @@ def surface_ghost_image(
     of the captures against the model's, and the fit answers with a and c_mm biased low
     (measured: a -4 % at c a/(pi R) = 1.2). It does not depend on (a, c_mm, mu) (the stray
     render at mu = 0, :func:`airr.render.stray.surface_ghost`), so it is a constant of the
-    fit: rendered once per scene at :data:`GHOST_SPP` and cached, with the captures' display
+    fit: rendered once per scene at :data:`GHOST_SPP`, its Monte Carlo noise removed by a
+    smooth polynomial (:func:`airr.render.stray.smooth_ghost`; a noisy ghost is a fixed noise
+    pattern in every model image, which biased a and c_mm by -1 % on noise-free captures) and
+    cached, with the captures' display
     (the ghost is that display's reflection, not the fit's enlarged one's), showing
     ``source_image`` where a capture gives its own pattern. None when the scene has no
     surface term or its model already traces the stray paths.
@@ -157,10 +166,19 @@ def surface_ghost_image(
         scene = scene.replace(display_size_mm=size, source_texture_resolution=texels)
     key = (scene.replace(stray_paths=False, spp=GHOST_SPP, seed=0).key(), source_image)
     if key not in _GHOSTS:
-        from airr.render.stray import GHOST_SEED_OFFSET, surface_ghost
+        from airr.render.stray import GHOST_POLY_DEGREE, GHOST_SEED_OFFSET, smooth_ghost, surface_ghost
 
         source = None if source_image is None else source_texels(source_image, 0.0, scene.display_size_mm)
-        _GHOSTS[key] = torch.from_numpy(surface_ghost(scene, spp=GHOST_SPP, seed=GHOST_SEED_OFFSET, source=source))
+        ghost = smooth_ghost(surface_ghost(scene, spp=GHOST_SPP, seed=GHOST_SEED_OFFSET, source=source))
+        if not ghost.smoothed:
+            log.warning(
+                "fit: the surface ghost at %g deg, %g mm has structure a degree-%d polynomial does not follow "
+                "(residual %.2fx its render noise); it is added as rendered, with its Monte Carlo noise",
+                angle, distance, GHOST_POLY_DEGREE, ghost.excess,
+            )
+        if len(_GHOSTS) >= GHOST_CACHE_SIZE:
+            _GHOSTS.pop(next(iter(_GHOSTS)))
+        _GHOSTS[key] = torch.from_numpy(ghost.image)
     return _GHOSTS[key]
 
 

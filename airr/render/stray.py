@@ -24,6 +24,7 @@ images over seeds, with the floor from the spread of two halves: it is what reso
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -43,6 +44,7 @@ __all__ = [
     "stray_path_effect",
     "surface_ghost",
     "surface_ghost_ratio",
+    "smooth_ghost",
     "surface_reflection_effect",
 ]
 
@@ -73,6 +75,73 @@ def surface_ghost(scene: SceneConfig, *, spp: int, seed: int, source: Any = None
     """
     return render_midair(scene.replace(stray_paths=True), 600.0, 0.2, 0.0, spp=spp, seed=seed,
                          source=source).numpy().astype(np.float64)
+
+
+#: Degree of the 2D polynomial :func:`smooth_ghost` fits to a ghost render.
+GHOST_POLY_DEGREE = 3
+#: :func:`smooth_ghost` keeps the render as it is when the polynomial leaves more than this
+#: times the render's own noise variance (structure the polynomial cannot follow).
+GHOST_EXCESS_LIMIT = 1.1
+
+
+@dataclass(frozen=True)
+class SmoothedGhost:
+    """A ghost render with its Monte Carlo noise removed (:func:`smooth_ghost`).
+
+    Attributes:
+        image: ``(H, W)`` the smooth ghost (the polynomial), or the render where it did not fit.
+        smoothed: whether ``image`` is the polynomial.
+        excess: the polynomial's residual variance over the render's noise variance (1: the
+            residual is the noise alone).
+    """
+
+    image: np.ndarray
+    smoothed: bool
+    excess: float
+
+
+def smooth_ghost(ghost: np.ndarray, degree: int = GHOST_POLY_DEGREE) -> SmoothedGhost:
+    """The ghost as the smooth veil it is: a least-squares 2D polynomial through its render.
+
+    The surface ghost is the display's reflection in the sheet's rough surface, a broad veil
+    across the field (measured, 128² px at 0 deg: a ramp from 0.83 to 1.10 of its mean, no
+    step at the edge). A render of it is mostly Monte Carlo noise (256 spp: 27-36 % of its
+    mean per pixel), and a fit that adds the render to every model image compares the
+    captures with a fixed noise pattern its weights do not know: at c a/(pi R) = 1.2 on
+    noise-free captures that moved a by -1.4 % and c_mm by -1.0 % (chi^2/dof 2.4). The
+    polynomial keeps the veil and drops the noise (0.86-0.91 chi^2/dof, a -0.3 %).
+
+    The check: the render's noise variance is half the mean squared difference of
+    neighbouring pixels (the veil is flat at that scale); if the polynomial's residual
+    variance exceeds it by more than :data:`GHOST_EXCESS_LIMIT`, the ghost has structure the
+    polynomial cannot follow (a sharp reflection) and the render is returned as it is.
+
+    Args:
+        ghost: ``(H, W)`` a ghost render (:func:`surface_ghost`).
+        degree: the polynomial's total degree (>= 0).
+
+    Returns:
+        :class:`SmoothedGhost`.
+    """
+    g = np.asarray(ghost, dtype=np.float64)
+    if g.ndim != 2 or min(g.shape) < 4:
+        raise ValueError(f"smooth_ghost: expected an (H, W) image of at least 4x4 px, got shape {g.shape}")
+    if degree < 0:
+        raise ValueError(f"smooth_ghost: degree must be >= 0, got {degree}")
+    h, w = g.shape
+    y, x = np.mgrid[0:h, 0:w]
+    x, y = 2.0 * x / (w - 1) - 1.0, 2.0 * y / (h - 1) - 1.0
+    basis = np.stack([(x**i * y**j).ravel() for i in range(degree + 1) for j in range(degree + 1 - i)], axis=1)
+    coef, *_ = np.linalg.lstsq(basis, g.ravel(), rcond=None)
+    fit = (basis @ coef).reshape(g.shape)
+    resid = float(np.mean((g - fit) ** 2)) * g.size / max(g.size - basis.shape[1], 1)
+    noise = 0.25 * (float(np.mean(np.diff(g, axis=0) ** 2)) + float(np.mean(np.diff(g, axis=1) ** 2)))
+    if noise <= 0.0:  # a noise-free (e.g. constant) ghost: nothing to remove
+        return SmoothedGhost(g, False, 1.0 if resid <= 0.0 else math.inf)
+    excess = resid / noise
+    if excess > GHOST_EXCESS_LIMIT:
+        return SmoothedGhost(g, False, excess)
+    return SmoothedGhost(fit, True, excess)
 
 
 _GHOST_RATIOS: dict[tuple, float] = {}

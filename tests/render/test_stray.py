@@ -72,3 +72,44 @@ def test_surface_ghost_is_part_of_eq8_at_0_degrees_only():
         shares[angle] = ghost / (image + ghost)
     assert 0.013 < shares[0.0] < 0.019, shares
     assert shares[20.0] < 0.001 and shares[40.0] < 0.001, shares
+
+
+def test_a_ghost_render_is_smoothed_to_its_veil():
+    """A real ghost render (64² px, 256 spp) is mostly Monte Carlo noise about a smooth veil:
+    the polynomial's residual is the render's noise (excess about 1), the smoothed ghost is as
+    close to a 16x-more-sampled render as that render's own noise allows, and two seeds'
+    smoothed ghosts agree better than that."""
+    from airr.render.stray import GHOST_EXCESS_LIMIT, GHOST_SEED_OFFSET, smooth_ghost, surface_ghost
+
+    scene = SCENE.replace(dark_level=0.02)
+    lo = surface_ghost(scene, spp=256, seed=GHOST_SEED_OFFSET)
+    hi = np.mean([surface_ghost(scene, spp=1024, seed=GHOST_SEED_OFFSET + 1 + k) for k in range(4)], axis=0)
+    s = smooth_ghost(lo)
+    assert s.smoothed and 0.8 < s.excess < GHOST_EXCESS_LIMIT, s.excess
+    assert s.image.shape == lo.shape and abs(s.image.mean() / lo.mean() - 1.0) < 1e-9  # least squares keeps the mean
+    # lo - hi holds both renders' noise, 1 + 1/16 of lo's variance; hi's own is 1/17 of it, and
+    # the smoothed ghost is that close to hi: what the polynomial leaves is within hi's noise
+    hi_noise2 = np.mean((lo - hi) ** 2) / 17.0
+    assert np.mean((s.image - hi) ** 2) < 1.5 * hi_noise2, (np.mean((s.image - hi) ** 2), hi_noise2)
+    other = smooth_ghost(surface_ghost(scene, spp=256, seed=GHOST_SEED_OFFSET + 9)).image
+    assert np.sqrt(np.mean((other - s.image) ** 2)) < np.sqrt(hi_noise2)  # two seeds' veils agree
+
+
+def test_smooth_ghost_keeps_a_ghost_with_structure_and_names_bad_input():
+    from airr.render.stray import smooth_ghost
+
+    rng = np.random.default_rng(3)
+    y, x = np.mgrid[0:48, 0:48] / 47.0
+    veil = 1.0 + 0.3 * x - 0.1 * y**2
+    noisy = veil + 0.05 * rng.standard_normal(veil.shape)
+    s = smooth_ghost(noisy)
+    assert s.smoothed and np.sqrt(np.mean((s.image - veil) ** 2)) < 0.01
+    step = noisy + 0.5 * (x > 0.5)  # a sharp reflection: no polynomial follows it
+    k = smooth_ghost(step)
+    assert not k.smoothed and k.excess > 2.0 and np.array_equal(k.image, step)
+    flat = smooth_ghost(np.full((8, 8), 2.0))  # noise-free: returned as it is
+    assert not flat.smoothed and np.all(flat.image == 2.0)
+    with pytest.raises(ValueError, match=r"smooth_ghost: expected an \(H, W\) image"):
+        smooth_ghost(np.zeros(16))
+    with pytest.raises(ValueError, match="degree must be >= 0"):
+        smooth_ghost(noisy, degree=-1)
