@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from airr._cache import remember
 from airr.fit.problem import FitProblem, _key
 from airr.mtf import mtf_on_grid
 
@@ -110,6 +111,8 @@ def _render(
     return model_render(setting, scene, a, c_mm, mu, seed=seed, source=source)
 
 
+#: Source images kept (one per capture pattern and blur; the oldest goes first).
+SOURCE_CACHE_SIZE = 64
 _SOURCES: dict[tuple[str, float, float], torch.Tensor] = {}
 
 
@@ -117,7 +120,8 @@ def source_texels(path: str, blur_mm: float = 0.0, display_size_mm: float = 1.0)
     """``(H, W)`` float32 texels of a capture's own source image, Gaussian-blurred by
     ``blur_mm`` (sigma, mm; the image covers ``display_size_mm``); read once, cached."""
     key = (str(path), float(blur_mm), float(display_size_mm))
-    if key not in _SOURCES:
+
+    def build() -> torch.Tensor:
         import cv2
 
         from airr.render.mitsuba_scene import load_source_image
@@ -126,8 +130,9 @@ def source_texels(path: str, blur_mm: float = 0.0, display_size_mm: float = 1.0)
         if blur_mm > 0:
             texel_mm = display_size_mm / tex.shape[1]
             tex = cv2.GaussianBlur(tex, (0, 0), blur_mm / texel_mm, borderType=cv2.BORDER_REPLICATE)
-        _SOURCES[key] = torch.from_numpy(np.ascontiguousarray(tex, dtype=np.float32))
-    return _SOURCES[key]
+        return torch.from_numpy(np.ascontiguousarray(tex, dtype=np.float32))
+
+    return remember(_SOURCES, key, build, SOURCE_CACHE_SIZE)
 
 
 #: Samples per pixel of the surface ghost added to the fit's curves: the ghost is a broad veil
@@ -165,7 +170,8 @@ def surface_ghost_image(
         size, texels = problem.captured_display
         scene = scene.replace(display_size_mm=size, source_texture_resolution=texels)
     key = (scene.replace(stray_paths=False, spp=GHOST_SPP, seed=0).key(), source_image)
-    if key not in _GHOSTS:
+
+    def build() -> torch.Tensor:
         from airr.render.stray import GHOST_POLY_DEGREE, GHOST_SEED_OFFSET, smooth_ghost, surface_ghost
 
         source = None if source_image is None else source_texels(source_image, 0.0, scene.display_size_mm)
@@ -176,10 +182,9 @@ def surface_ghost_image(
                 "(residual %.2fx its render noise); it is added as rendered, with its Monte Carlo noise",
                 angle, distance, GHOST_POLY_DEGREE, ghost.excess,
             )
-        if len(_GHOSTS) >= GHOST_CACHE_SIZE:
-            _GHOSTS.pop(next(iter(_GHOSTS)))
-        _GHOSTS[key] = torch.from_numpy(ghost.image)
-    return _GHOSTS[key]
+        return torch.from_numpy(ghost.image)
+
+    return remember(_GHOSTS, key, build, GHOST_CACHE_SIZE)
 
 
 def adds_surface_ghost(problem: FitProblem, angle: float, distance: float) -> bool:

@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import math
 import pathlib
-from typing import Any, Callable
+from typing import Any
 
 import mitsuba as mi
 import numpy as np
 
+from airr._cache import remember
 from airr.scene import SceneConfig, camera_fov_deg, camera_frame, edge_source_image
 from airr.render.variant import ensure_variant
 
@@ -51,7 +52,7 @@ def source_array(cfg: SceneConfig) -> np.ndarray:
         img.setflags(write=False)
         return img
 
-    return _remember(_EDGE_SOURCES, _edge_source_key(cfg), build)
+    return remember(_EDGE_SOURCES, _edge_source_key(cfg), build, _EDGE_CACHE_SIZE)
 
 
 #: Slanted-edge textures by :func:`_edge_source_key` (a few at most: 64 MB each at 4096^2).
@@ -63,23 +64,12 @@ _EDGE_BITMAPS: dict[tuple, mi.Bitmap] = {}
 def _edge_bitmap(cfg: SceneConfig) -> mi.Bitmap:
     """The emitter bitmap of the scene's slanted edge, made once per display (loading a scene
     copies it into the texture and leaves it as it is)."""
-    return _remember(_EDGE_BITMAPS, _edge_source_key(cfg), lambda: bitmap_from_source(source_array(cfg)))
+    return remember(_EDGE_BITMAPS, _edge_source_key(cfg), lambda: bitmap_from_source(source_array(cfg)),
+                    _EDGE_CACHE_SIZE)
 
 
 #: Displays each of the caches above holds (the oldest goes first).
 _EDGE_CACHE_SIZE = 4
-
-
-def _remember(cache: dict, key: tuple, build: Callable[[], Any]) -> Any:
-    """``cache[key]``, built by ``build()`` when missing, the oldest entry dropped beyond
-    :data:`_EDGE_CACHE_SIZE`."""
-    value = cache.get(key)
-    if value is None:
-        value = build()
-        while len(cache) >= _EDGE_CACHE_SIZE:
-            cache.pop(next(iter(cache)))
-        cache[key] = value
-    return value
 
 
 def _edge_source_key(cfg: SceneConfig) -> tuple:
