@@ -17,7 +17,7 @@ import math
 import warnings
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -614,24 +614,21 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
             f"usable slanted edge ({' '.join(str(err).split())})"
         ) from None
     res = exact.estimate
-    blur = capture_blur(problem, o.observation_angle_deg, res.geometry, pitch)
-    seen = blur(img)  # the capture as the fit's blurred source shows it
     if problem.mtf_kind == "surrogate":
-        curve = _surrogate_on_grid(seen, pitch, problem.frequencies, res.geometry)
+        curve = _surrogate_on_grid(img, pitch, problem.frequencies, res.geometry)
         geometry = res.geometry
     else:
-        curve = exact.at(problem.frequencies) if seen is img else _exact_on_grid(problem, seen, pitch)
+        curve = exact.at(problem.frequencies)
         geometry = None
     var = capture_noise_variance(img, pitch, res.geometry)
-    raw, power = curve, None
+    g = blur_mtf(problem, o.observation_angle_deg)
+    raw, power = curve * g, None
     if problem.noise_realizations > 0:
-        power = noise_power(img, pitch, problem.frequencies, res.geometry, problem.noise_realizations, var,
-                            transform=blur)
+        power = noise_power(img, pitch, problem.frequencies, res.geometry, problem.noise_realizations, var) * g * g
         curve = np.sqrt(np.maximum(raw * raw - power, 0.0))
     else:
         curve = raw
-    cov = capture_mtf_covariance(img, pitch, problem.frequencies, res.geometry, problem.noise_draws, variance=var,
-                                 transform=blur)
+    cov = capture_mtf_covariance(img, pitch, problem.frequencies, res.geometry, problem.noise_draws, variance=var)
     t = Target(
         floating_distance_mm=o.floating_distance_mm,
         observation_angle_deg=o.observation_angle_deg,
@@ -639,7 +636,7 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
         mtf=curve,
         mean_mtf=float(mean_mtf(problem.frequencies, torch.from_numpy(curve))),
         geometry=geometry,
-        mtf_cov=cov,
+        mtf_cov=cov * np.outer(g, g),
         mtf_raw=raw,
         noise_power=power,
         source_images=None if o.source_image is None else (str(o.source_image),),
@@ -680,7 +677,6 @@ def capture_mtf_covariance(
     draws: int,
     seed: int = 1,
     variance: np.ndarray | None = None,
-    transform: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> np.ndarray:
     """``(K + 1, K + 1)`` covariance of a capture's MTF from its own noise.
 
@@ -689,9 +685,7 @@ def capture_mtf_covariance(
     the edge's ESF); ``draws`` images with that noise added (fixed ``seed``) go through the
     surrogate estimator on the capture's edge geometry, and the sample covariance of their
     MTFs is the covariance of the capture's MTF to first order (the estimator is smooth in
-    the pixels at this noise level). ``transform`` (e.g. :func:`capture_blur`'s) is applied
-    to each noisy image before it is measured, as to the capture. Zeros when ``draws`` is 0
-    or no noise is measurable.
+    the pixels at this noise level). Zeros when ``draws`` is 0 or no noise is measurable.
     """
     k = int(freqs.numel())
     if draws <= 1:
@@ -701,8 +695,6 @@ def capture_mtf_covariance(
         return np.zeros((k, k))
     rng = np.random.default_rng(seed)
     noisy = img[None] + np.sqrt(var)[None] * rng.standard_normal((int(draws), *img.shape))
-    if transform is not None:
-        noisy = np.stack([transform(x) for x in noisy])
     m = _surrogate_on_grid(noisy, pitch, freqs, [geometry])
     cov = np.cov(m, rowvar=False)
     cov[0, :] = 0.0
@@ -713,42 +705,6 @@ def capture_mtf_covariance(
 def blur_mtf(problem: FitProblem, angle: float) -> np.ndarray:
     """``(K + 1,)`` MTF of the fit's source blur at ``angle`` (ones without blur)."""
     return edge_blur_mtf(problem.frequencies.numpy(), problem.edge_blur_mm, angle)
-
-
-def capture_blur(problem: FitProblem, angle: float, geometry: Any, pitch: float) -> Callable[[np.ndarray], np.ndarray]:
-    """The fit's source blur applied to a capture, as an image operation (identity without blur).
-
-    The fit's renders show the source edge blurred by a Gaussian of sigma
-    ``problem.edge_blur_mm`` (smooth gradients, docs/fitting.md); the mid-air image is a
-    unit-magnification image of the source, so the captures are blurred by the same Gaussian
-    in the image plane (sigma cos(angle) across the edge, as the camera foreshortens it;
-    sigma along it; ``pitch`` is the capture's, mm) and then measured like the renders. Multiplying the capture's curve by
-    the blur's MTF instead assumes the estimator multiplies MTFs, which its finite ESF window
-    does only to ~0.002: on a chart capture the fit's c moved by 2.2 % between sigma 0.1 and
-    0.3 mm that way.
-    """
-    sigma = float(problem.edge_blur_mm)
-    if sigma <= 0.0:
-        return lambda img: img
-    import cv2
-
-    across = sigma * math.cos(math.radians(float(angle))) / float(pitch)
-    along = sigma / float(pitch)
-    transposed = bool(getattr(geometry, "transposed", False))
-    sx, sy = (along, across) if transposed else (across, along)
-
-    def blur(img: np.ndarray) -> np.ndarray:
-        a = np.ascontiguousarray(img, dtype=np.float64)
-        return cv2.GaussianBlur(a, (0, 0), sigmaX=sx, sigmaY=sy, borderType=cv2.BORDER_REFLECT)
-
-    return blur
-
-
-def _exact_on_grid(problem: FitProblem, img: np.ndarray, pitch: float) -> np.ndarray:
-    """``(K + 1,)`` the exact ISO estimator's MTF of an image on the problem's frequencies."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return mtf_on_grid(img, pitch, method="exact", oversampling=problem.oversampling).at(problem.frequencies)
 
 
 def camera_noise_variance(img: np.ndarray, pitch: float, margin_mm: float = 2.0) -> np.ndarray:
@@ -841,7 +797,6 @@ def noise_power(
     geometry: Any,
     realizations: int,
     variance: np.ndarray | None = None,
-    transform: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> np.ndarray:
     """``(K + 1,)`` power a capture's own noise adds to its squared MTF, ``E|M|^2 - |M_0|^2``.
 
@@ -850,9 +805,7 @@ def noise_power(
     capture's own noise (``variance``, else :func:`capture_noise_variance`; fixed seed) and
     measuring how much the mean squared MTF grows. The fit's renders have the control
     variate's (much smaller) Monte Carlo noise, so a capture compared without it looks
-    sharper than any render, and c_mm comes out low. ``transform`` is applied to the capture
-    and to each noisy draw before they are measured (the capture's blur,
-    :func:`capture_blur`). Zeros at f = 0 and without noise.
+    sharper than any render, and c_mm comes out low. Zeros at f = 0 and without noise.
     """
     k = int(freqs.numel())
     var = capture_noise_variance(img, pitch, geometry) if variance is None else variance
@@ -861,9 +814,7 @@ def noise_power(
     rng = np.random.default_rng(0)
     sd = np.sqrt(var)
     noisy = img[None] + sd[None] * rng.standard_normal((realizations, *img.shape))
-    if transform is not None:
-        noisy = np.stack([transform(x) for x in noisy])
-    base = _surrogate_on_grid(img if transform is None else transform(img), pitch, freqs, geometry)
+    base = _surrogate_on_grid(img, pitch, freqs, geometry)
     m = _surrogate_on_grid(noisy, pitch, freqs, [geometry])
     power = np.maximum((m * m).mean(axis=0) - base * base, 0.0)
     power[0] = 0.0

@@ -72,37 +72,3 @@ def test_noise_power_matches_the_bias_of_repeated_noisy_captures():
     assert np.all(m(clean)[hi] < 0.01)
     np.testing.assert_allclose(p[hi], expected[hi], rtol=0.35)
     assert np.all(noise_power(clean, PITCH, freqs, g, 8, np.zeros_like(clean)) == 0.0)
-
-
-def _erf_edge(blur_px: float, transposed: bool = False) -> np.ndarray:
-    y, x = np.mgrid[0:N, 0:N].astype(float)
-    t = math.tan(math.radians(5.0))
-    d = (x - (N / 2 + t * (y - N / 2))) * math.cos(math.radians(5.0))
-    img = 0.1 + 0.25 * (1.0 + np.vectorize(math.erf)(d / (blur_px * math.sqrt(2.0))))
-    return img.T if transposed else img
-
-
-@pytest.mark.parametrize("angle, transposed", [(0.0, False), (40.0, False), (40.0, True)])
-def test_the_capture_blur_is_the_fit_sources_blur_in_the_image_plane(angle, transposed):
-    """A slanted edge of blur 1.5 px blurred by the fit's sigma (0.2 mm = 1 px here; cos(angle)
-    of it across the edge, as the camera foreshortens it) is the edge of the combined blur: the
-    variances add along the edge normal. A near-horizontal edge (transposed) is blurred across
-    its own normal, not across x. No blur: the image itself."""
-    from types import SimpleNamespace
-
-    from airr.fit.problem import capture_blur
-
-    img = _erf_edge(1.5, transposed)
-    g = slanted_edge_mtf(img, PITCH).geometry
-    assert g.transposed == transposed
-    problem = SimpleNamespace(edge_blur_mm=0.2)
-    out = capture_blur(problem, angle, g, PITCH)(img)
-    across, along = 0.2 * math.cos(math.radians(angle)) / PITCH, 0.2 / PITCH
-    s5, c5 = math.sin(math.radians(5.0)), math.cos(math.radians(5.0))
-    want = _erf_edge(math.sqrt(1.5**2 + (across * c5) ** 2 + (along * s5) ** 2), transposed)
-    inner = (slice(8, N - 8), slice(8, N - 8))  # away from the crop's reflected border
-    assert np.max(np.abs(out - want)[inner]) < 2e-3
-    if angle:  # the foreshortening matters: the unforeshortened blur is measurably off
-        wrong = _erf_edge(math.sqrt(1.5**2 + (along * c5) ** 2 + (along * s5) ** 2), transposed)
-        assert np.max(np.abs(out - wrong)[inner]) > 5 * np.max(np.abs(out - want)[inner])
-    assert capture_blur(SimpleNamespace(edge_blur_mm=0.0), angle, g, PITCH)(img) is img
