@@ -624,7 +624,9 @@ def _make_target(problem: FitProblem, o: Observation, factor: int, pitch: float,
     g = blur_mtf(problem, o.observation_angle_deg)
     raw, power = curve * g, None
     if problem.noise_realizations > 0:
-        power = noise_power(img, pitch, problem.frequencies, res.geometry, problem.noise_realizations, var) * g * g
+        own = curve if problem.mtf_kind == "surrogate" else None  # the surrogate's curve: noise_power's base
+        power = noise_power(img, pitch, problem.frequencies, res.geometry, problem.noise_realizations, var,
+                            base=own) * g * g
         curve = np.sqrt(np.maximum(raw * raw - power, 0.0))
     else:
         curve = raw
@@ -797,6 +799,7 @@ def noise_power(
     geometry: Any,
     realizations: int,
     variance: np.ndarray | None = None,
+    base: np.ndarray | None = None,
 ) -> np.ndarray:
     """``(K + 1,)`` power a capture's own noise adds to its squared MTF, ``E|M|^2 - |M_0|^2``.
 
@@ -806,6 +809,8 @@ def noise_power(
     measuring how much the mean squared MTF grows. The fit's renders have the control
     variate's (much smaller) Monte Carlo noise, so a capture compared without it looks
     sharper than any render, and c_mm comes out low. Zeros at f = 0 and without noise.
+    ``base`` is the capture's own surrogate curve on ``geometry`` where the caller has it
+    (measured again otherwise).
     """
     k = int(freqs.numel())
     var = capture_noise_variance(img, pitch, geometry) if variance is None else variance
@@ -814,7 +819,8 @@ def noise_power(
     rng = np.random.default_rng(0)
     sd = np.sqrt(var)
     noisy = img[None] + sd[None] * rng.standard_normal((realizations, *img.shape))
-    base = _surrogate_on_grid(img, pitch, freqs, geometry)
+    if base is None:
+        base = _surrogate_on_grid(img, pitch, freqs, geometry)
     m = _surrogate_on_grid(noisy, pitch, freqs, [geometry])
     power = np.maximum((m * m).mean(axis=0) - base * base, 0.0)
     power[0] = 0.0
