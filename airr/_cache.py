@@ -1,4 +1,5 @@
-"""A small bounded cache: the renderer's edge textures, the fit's source texels and ghosts.
+"""A small bounded cache: the renderer's edge textures, the fit's source texels and ghosts,
+the surface ghost's shares of Eq. 8.
 
 Each holds a few large arrays that are costly to build and reused across a fit's steps; a
 process that fits many datasets (a coverage study, a notebook) must not keep them all.

@@ -47,6 +47,7 @@ def source_array(cfg: SceneConfig) -> np.ndarray:
     """
     if cfg.source_image:
         return load_source_image(cfg.source_image)
+
     def build() -> np.ndarray:
         img = edge_source_image(cfg)
         img.setflags(write=False)

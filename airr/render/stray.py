@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from airr._cache import remember
 from airr._stats import standard_error
 from airr.mtf import band_frequencies, mean_mtf, mtf_on_grid
 from airr.render.api import render_midair, render_source
@@ -144,7 +145,10 @@ def smooth_ghost(ghost: np.ndarray, degree: int = GHOST_POLY_DEGREE) -> Smoothed
     return SmoothedGhost(fit, True, excess)
 
 
+#: Surface-ghost shares of Eq. 8 by scene, source view, mask, spp and seed (floats: one per
+#: fit point; bounded so that a process fitting many datasets does not grow it forever).
 _GHOST_RATIOS: dict[tuple, float] = {}
+_GHOST_RATIO_CACHE_SIZE = 256
 
 
 def surface_ghost_ratio(
@@ -176,10 +180,11 @@ def surface_ghost_ratio(
     src = np.asarray(source_view.detach().cpu().numpy() if hasattr(source_view, "detach") else source_view, np.float64)
     m = np.asarray(mask.detach().cpu().numpy() if hasattr(mask, "detach") else mask, bool)
     key = (scene.replace(stray_paths=False).key(), hash(src.tobytes()), hash(m.tobytes()), int(spp), int(seed))
-    if key not in _GHOST_RATIOS:
-        ghost = surface_ghost(scene, spp=int(spp), seed=int(seed))
-        _GHOST_RATIOS[key] = float(luminance_ratio(ghost, src, m))
-    return _GHOST_RATIOS[key]
+    return remember(
+        _GHOST_RATIOS, key,
+        lambda: float(luminance_ratio(surface_ghost(scene, spp=int(spp), seed=int(seed)), src, m)),
+        _GHOST_RATIO_CACHE_SIZE,
+    )
 
 
 @dataclass
