@@ -2,7 +2,8 @@
 against the same render as 16-bit linear PNG, both through airr-ingest.
 
     python -m airr.bench.jpeg_chain [--spp 32] [--resolution 600] [--quality 95] [--out DIR]
-    python -m airr.bench.jpeg_chain --fit [--distances 50 150 250] [--spp 32] [--seed 0] [--single-edge] [--out DIR]
+    python -m airr.bench.jpeg_chain --fit [--distances 50 150 250] [--spp 32] [--seed 0 [1 ...]] [--single-edge]
+                                    [--out DIR] [--csv FILE]
 
 The source display shows a lit chart (24 mm, level 1) with a 10 mm dark square (level 0.05)
 turned by 6 deg, on a dark surround (0.01). ``airr.render_midair`` renders the mid-air image
@@ -18,12 +19,17 @@ edge captures per distance, as a real photo gives), every capture gets its own s
 (:func:`add_capture_sources`: the chart as it shows at that capture's field, which the fit
 renders instead of a single edge; ``--single-edge`` leaves them out) and ``airr.fit.fit``
 fits each; it prints
-a and c_mm with their intervals for both, against the truth and against each other. ``--out`` (relative to the current
-folder) keeps the PNG, JPEG and ingested datasets; without it they go to a temporary folder.
+a and c_mm with their intervals for both, against the truth and against each other. Several
+``--seed`` values repeat it per seed and end with a summary (how many intervals hold the
+truth, RMS errors against the stated sigma); ``--csv`` writes one row per seed and encoding
+(:func:`fit_rows`; data/benchmarks/jpeg_chain_fit.csv). ``--out`` (relative to the current
+folder) keeps the PNG, JPEG and ingested datasets (one sub-folder per seed when there are
+several); without it they go to a temporary folder.
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import math
 import tempfile
 import time
@@ -229,6 +235,49 @@ def add_capture_sources(dataset: Path, pitch_mm: float, field_mm: float, chart_m
     return names
 
 
+#: Columns of :func:`fit_rows` (and of ``--csv``): errors and interval ends relative to the truth, in %.
+FIT_COLUMNS = (
+    "seed", "encoding", "a", "a_lo", "a_hi", "a_err_pct", "a_lo_pct", "a_hi_pct", "a_inside",
+    "c_mm", "c_lo", "c_hi", "c_err_pct", "c_lo_pct", "c_hi_pct", "c_inside", "c_identified",
+    "chi2", "dof", "seconds",
+)
+
+
+def fit_rows(r: dict) -> list[dict]:
+    """One row (:data:`FIT_COLUMNS`) per encoding of a :func:`run_fit` result."""
+    t = r["truth"]
+    rows = []
+    for k in ("linear16", "srgb8"):
+        res = r[k]
+        e = res.angles[0]
+        (a_lo, a_hi), (c_lo, c_hi) = e.a_interval, res.c_mm_interval
+        s1 = res.uncertainty.get("stage1", {})
+        pa, pc = (lambda v: 100.0 * (v / t["a"] - 1.0)), (lambda v: 100.0 * (v / t["c_mm"] - 1.0))
+        rows.append({
+            "seed": r["seed"], "encoding": k, "a": e.a, "a_lo": a_lo, "a_hi": a_hi, "a_err_pct": pa(e.a),
+            "a_lo_pct": pa(a_lo), "a_hi_pct": pa(a_hi), "a_inside": bool(a_lo <= t["a"] <= a_hi),
+            "c_mm": res.c_mm, "c_lo": c_lo, "c_hi": c_hi, "c_err_pct": pc(res.c_mm), "c_lo_pct": pc(c_lo),
+            "c_hi_pct": pc(c_hi), "c_inside": bool(c_lo <= t["c_mm"] <= c_hi), "c_identified": bool(res.c_identified),
+            "chi2": s1.get("chi2", math.nan), "dof": s1.get("dof", 0), "seconds": r["seconds"],
+        })
+    return rows
+
+
+def _print_summary(rows: list[dict]) -> None:
+    """How many intervals hold the truth, and RMS error against the stated sigma, per encoding."""
+    z = 1.6448536269514722  # the 90 % intervals' half-width in sigma
+    for enc in ("linear16", "srgb8"):
+        rs = [x for x in rows if x["encoding"] == enc]
+        inside = sum(x["a_inside"] for x in rs) + sum(x["c_inside"] for x in rs)
+        parts = []
+        for p in ("a", "c"):
+            err = np.array([x[f"{p}_err_pct"] for x in rs])
+            sigma = np.array([(x[f"{p}_hi_pct"] - x[f"{p}_lo_pct"]) / (2 * z) for x in rs])
+            parts.append(f"{p}: RMS error {np.sqrt(np.mean(err ** 2)):.2f} %, mean {err.mean():+.2f} %, "
+                         f"stated sigma {sigma.mean():.2f} %")
+        print(f"{enc:9s} over {len(rs)} seeds: {inside} of {2 * len(rs)} intervals hold the truth; " + "; ".join(parts))
+
+
 def _print_fit(r: dict) -> None:
     t = r["truth"]
     print(f"truth: a = {t['a']:g} /rad, c_mm = {t['c_mm']:g} mm; distances {r['distances_mm']} mm, d_rr 150 mm; "
@@ -264,16 +313,36 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--square-mm", type=float, default=10.0, help="side of --fit's dark square (mm)")
     ap.add_argument("--distances", type=float, nargs="+", default=[50.0, 150.0, 250.0],
                     help="floating distances (mm) of --fit's renders")
-    ap.add_argument("--seed", type=int, default=0, help="Monte Carlo seed of the renders")
+    ap.add_argument("--seed", type=int, nargs="+", default=[0],
+                    help="Monte Carlo seed(s) of the renders; several: --fit repeats per seed and summarises")
+    ap.add_argument("--csv", default=None, help="--fit: write one row per seed and encoding to this file")
     ap.add_argument("--single-edge", action="store_true",
                     help="--fit renders the scene's single edge, not each capture's own chart pattern")
     args = ap.parse_args(argv)
+    if args.csv and not args.fit:
+        ap.error("--csv needs --fit")
     if args.fit:
-        _print_fit(run_fit(tuple(args.distances), args.spp, args.resolution, args.quality,
-                           Path(args.out) if args.out else None, seed=args.seed, chart_mm=args.chart_mm,
-                           square_mm=args.square_mm, own_pattern=not args.single_edge))
+        rows = []
+        for seed in args.seed:
+            out = None if not args.out else Path(args.out) / (f"seed{seed}" if len(args.seed) > 1 else "")
+            r = run_fit(tuple(args.distances), args.spp, args.resolution, args.quality, out, seed=seed,
+                        chart_mm=args.chart_mm, square_mm=args.square_mm, own_pattern=not args.single_edge)
+            _print_fit(r)
+            rows += fit_rows(r)
+        if len(args.seed) > 1:
+            _print_summary(rows)
+        if args.csv:
+            path = Path(args.csv)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with path.open("w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=FIT_COLUMNS)
+                w.writeheader()
+                w.writerows({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in x.items()} for x in rows)
+            print(f"wrote {path}")
         return 0
-    r = run(args.spp, args.resolution, args.quality, Path(args.out) if args.out else None, seed=args.seed)
+    if len(args.seed) > 1:
+        ap.error("several --seed values need --fit")
+    r = run(args.spp, args.resolution, args.quality, Path(args.out) if args.out else None, seed=args.seed[0])
     for k in ("linear16", "srgb8"):
         x = r[k]
         print(f"{k:9s}: mean MTF (f <= 1) {x['mean_mtf']:.4f} +- {x['mean_mtf_stderr']:.4f}, "

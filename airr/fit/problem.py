@@ -38,15 +38,14 @@ __all__ = [
     "blur_mtf",
     "build_problem",
     "camera_noise_variance",
-    "pool_targets",
     "capture_mtf_covariance",
     "capture_noise_variance",
     "noise_power",
+    "pool_targets",
+    "pooled_covariance",
     "requested_model",
     "scene_changes",
 ]
-
-
 
 
 @dataclass
@@ -334,8 +333,8 @@ def scene_assumptions(problem: FitProblem, data: FitData, pitches: np.ndarray) -
         f"{sc.pixel_pitch_mm:.4g} mm over {sc.image_size_mm:.4g} mm; oblique angles fitted at "
         + ", ".join(f"{k} deg: {v:g} mm" for k, v in per_angle.items() if k != "0")
         + ("" if len(per_angle) > 1 else "none")
-        + (f"; captures per point {counts}, pooled as their mean curve with the covariance of their spread / N"
-           if pooled else "")
+        + (f"; captures per point {counts}, pooled as their mean curve (covariance: in every direction the "
+           "larger of their own noise and their spread, over N)" if pooled else "")
     )
     log.info("%s", statement)
     return {
@@ -352,8 +351,9 @@ def scene_assumptions(problem: FitProblem, data: FitData, pitches: np.ndarray) -
         "image_size_mm": float(sc.image_size_mm),
         "stage2_distance_mm": per_angle,
         "captures_per_point": counts,
-        "pooling": ("mean curve per (angle, distance), covariance = sample covariance of the captures' "
-                    "curves / N (ddof 1)") if pooled else "one capture per point",
+        "pooling": ("mean curve per (angle, distance); covariance: in every direction the larger of the "
+                    "captures' own noise / N and their sample covariance / N (ddof 1)") if pooled
+        else "one capture per point",
         "dataset_description": desc,
     }
 
@@ -381,16 +381,16 @@ PITCH_RTOL = 0.05
 
 def pool_targets(caps: list[Target]) -> Target:
     """One target from several captures at the same (angle, distance): their mean curve, and
-    the covariance of that mean from their spread.
+    the covariance of that mean from their own noise and their spread.
 
     Real data have several captures per point: one per accepted edge of a chart photo
-    (airr-ingest) and repeated photos. Their curves differ by more than camera noise (edge
-    anisotropy, focus and position between photos), so the mean's covariance is the sample
-    covariance of the curves over N (ddof 1), which holds all of it; the likelihood shrinks it
-    towards its diagonal (:func:`airr.fit.likelihood.whitener`), which keeps it invertible
-    for N below the number of frequencies. With N = 3 or 4 that variance is itself
-    uncertain (2 or 3 degrees of freedom), which the fit's chi^2 scaling of the intervals does
-    not remove: the intervals are approximate. :attr:`Target.n_captures` records N.
+    (airr-ingest) and repeated photos. Their curves may differ by more than their noise (edge
+    anisotropy, focus and position between photos), so the mean's covariance is
+    :func:`pooled_covariance`: in every direction of curve space the larger of the captures'
+    own noise (each capture's :attr:`Target.mtf_cov`) and their spread about the mean. The
+    spread alone (a sample covariance of N = 3 or 4 curves over 20 frequencies) has rank
+    N - 1, so it says nothing about the other directions; weighting by it gave the fit
+    arbitrary weights there. :attr:`Target.n_captures` records N.
 
     Args:
         caps: two or more targets on the same frequency grid.
@@ -398,9 +398,8 @@ def pool_targets(caps: list[Target]) -> Target:
     n = len(caps)
     curves = np.stack([c.mtf for c in caps])
     mean = curves.mean(axis=0)
-    cov = np.cov(curves, rowvar=False, ddof=1) / n
-    cov[0, :] = 0.0
-    cov[:, 0] = 0.0
+    noise = np.stack([np.zeros((mean.size, mean.size)) if c.mtf_cov is None else c.mtf_cov for c in caps])
+    cov = pooled_covariance(curves, noise)
     first = caps[0]
     t = Target(
         floating_distance_mm=first.floating_distance_mm,
@@ -422,6 +421,40 @@ def pool_targets(caps: list[Target]) -> Target:
         t.ratio = float(ratios.mean())
         t.ratio_stderr = standard_error(ratios)
     return t
+
+
+def pooled_covariance(curves: np.ndarray, noise: np.ndarray) -> np.ndarray:
+    """``(K + 1, K + 1)`` covariance of the mean of N curves measured with their own noise.
+
+    The mean's noise covariance is ``mean(noise) / N`` (independent captures); their spread
+    is ``S = cov(curves, ddof=1) / N``. In the noise's whitened coordinates
+    (``L L^T = mean(noise) / N``) every direction gets the larger of the two: with
+    ``L^-1 S L^-T = V diag(l) V^T`` the result is ``L V diag(max(l, 1)) V^T L^T``. Where the
+    captures differ by more than their noise (real photos: edge anisotropy, focus) the spread
+    rules in the directions it spans; elsewhere (all but N - 1 directions) the noise does.
+    With no measured noise (all zeros) it is ``S``. Entry 0 (f = 0, where every MTF is 1)
+    is zero.
+
+    Args:
+        curves: ``(N, K + 1)`` the captures' curves, N >= 2.
+        noise: ``(N, K + 1, K + 1)`` each curve's covariance from its own noise.
+    """
+    curves = np.asarray(curves, dtype=np.float64)
+    n = curves.shape[0]
+    spread = np.cov(curves[:, 1:], rowvar=False, ddof=1).reshape(curves.shape[1] - 1, -1) / n
+    floor = np.asarray(noise, dtype=np.float64).mean(axis=0)[1:, 1:] / n
+    d = np.diag(floor)
+    if np.all(d > 0):
+        chol = np.linalg.cholesky(0.5 * (floor + floor.T) + 1e-12 * float(d.mean()) * np.eye(d.size))
+        inv = np.linalg.inv(chol)
+        lam, vec = np.linalg.eigh(inv @ spread @ inv.T)
+        half = chol @ vec
+        body = (half * np.maximum(lam, 1.0)) @ half.T
+    else:
+        body = spread
+    cov = np.zeros((curves.shape[1], curves.shape[1]))
+    cov[1:, 1:] = 0.5 * (body + body.T)
+    return cov
 
 
 def _pooled_sources(caps: list[Target]) -> tuple[str, ...] | None:

@@ -66,3 +66,30 @@ def test_jpeg_and_16bit_fits_agree(tmp_path: Path):
     sc = math.hypot(a.c_mm_stderr, b.c_mm_stderr)
     assert abs(a.angles[0].a - b.angles[0].a) <= 3 * sa
     assert abs(a.c_mm - b.c_mm) <= 3 * sc
+
+
+def test_fit_rows_and_summary_judge_the_intervals_against_the_truth(capsys: pytest.CaptureFixture):
+    """The rows the bench writes (--csv) put the truth inside or outside each interval as the
+    numbers say, and the several-seed summary counts them and states RMS error against sigma."""
+    from types import SimpleNamespace
+
+    from airr.bench.jpeg_chain import FIT_COLUMNS, TRUTH, _print_summary, fit_rows
+
+    def result(a, a_iv, c, c_iv):
+        angle = SimpleNamespace(a=a, a_interval=a_iv)
+        return SimpleNamespace(angles=[angle], c_mm=c, c_mm_interval=c_iv, c_identified=True,
+                               uncertainty={"stage1": {"chi2": 12.0, "dof": 58}})
+
+    ta, tc = TRUTH["a"], TRUTH["c_mm"]
+    r = {"truth": dict(TRUTH), "seed": 7, "seconds": 1.0,
+         "linear16": result(1.01 * ta, (0.99 * ta, 1.03 * ta), 0.98 * tc, (0.985 * tc, 0.995 * tc)),
+         "srgb8": result(0.99 * ta, (0.98 * ta, 1.0 * ta), 1.0 * tc, (0.99 * tc, 1.01 * tc))}
+    rows = fit_rows(r)
+    assert [x["encoding"] for x in rows] == ["linear16", "srgb8"] and set(rows[0]) == set(FIT_COLUMNS)
+    assert rows[0]["a_inside"] and not rows[0]["c_inside"] and rows[1]["a_inside"] and rows[1]["c_inside"]
+    assert rows[0]["a_err_pct"] == pytest.approx(1.0) and rows[0]["c_lo_pct"] == pytest.approx(-1.5)
+    _print_summary(rows)
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("linear16  over 1 seeds: 1 of 2 intervals hold the truth")
+    assert "a: RMS error 1.00 %, mean +1.00 %, stated sigma 1.22 %" in out[0]
+    assert out[1].startswith("srgb8     over 1 seeds: 2 of 2 intervals hold the truth")

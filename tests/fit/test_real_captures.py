@@ -19,7 +19,7 @@ from airr.data import load_dataset
 from airr.data.ingest import ingest
 from airr.fit import fit
 from airr.fit.data import from_dataset
-from airr.fit.problem import pool_targets
+from airr.fit.problem import pool_targets, pooled_covariance
 
 REPO = Path(__file__).resolve().parents[2]
 INPUTS = REPO / "data/real/uec-2024-09-06/inputs"
@@ -95,6 +95,60 @@ def test_pool_targets_mean_and_spread():
     np.testing.assert_allclose(t.mtf, curves.mean(axis=0))
     np.testing.assert_allclose(np.diag(t.mtf_cov)[1:], curves[:, 1:].var(axis=0, ddof=1) / 4)
     assert t.mtf_cov[0].tolist() == [0.0] * 6 and t.ratio is None
+
+
+def _correlated_noise(k: int = 20) -> tuple[np.ndarray, np.ndarray]:
+    """A capture-like MTF noise covariance over k frequencies (correlated neighbours, falling
+    with frequency) padded with the f = 0 row, and its Cholesky factor."""
+    f = np.linspace(0.0, 1.0, k + 1)[1:]
+    body = 1e-4 * np.exp(-np.abs(f[:, None] - f[None]) / 0.15) * np.outer(1 - 0.5 * f, 1 - 0.5 * f)
+    cov = np.zeros((k + 1, k + 1))
+    cov[1:, 1:] = body
+    return cov, np.linalg.cholesky(body)
+
+
+def test_pooled_covariance_noise_rules_where_the_spread_is_blind():
+    """Four captures that differ by their noise alone: the spread's sample covariance has rank
+    3 in 20 frequencies, and weighting by it (shrunk to its diagonal, as the fit did) gives a
+    chi^2 of the mean's error about 10 times its 20 degrees of freedom. With the captures' own
+    noise as the floor in every direction the chi^2 is at or below its expectation, and the
+    result is never below that floor."""
+    from airr.fit.likelihood import SHRINKAGE
+
+    cov, chol = _correlated_noise()
+    rng = np.random.default_rng(5)
+    truth = 1.0 - 0.6 * np.linspace(0.0, 1.0, 21)
+    noise = np.stack([cov] * 4)
+    pooled, spread_only = [], []
+    for _ in range(400):
+        curves = truth + np.concatenate([np.zeros((4, 1)), (chol @ rng.standard_normal((20, 4))).T], axis=1)
+        err = (curves.mean(axis=0) - truth)[1:]
+        sigma = pooled_covariance(curves, noise)
+        assert sigma[0].tolist() == [0.0] * 21
+        assert np.linalg.eigvalsh(sigma[1:, 1:] - cov[1:, 1:] / 4).min() > -1e-12
+        pooled.append(err @ np.linalg.solve(sigma[1:, 1:], err))
+        s = pooled_covariance(curves, np.zeros_like(noise))[1:, 1:]
+        s = (1.0 - SHRINKAGE) * s + SHRINKAGE * np.diag(np.diag(s))
+        spread_only.append(err @ np.linalg.solve(s, err))
+    assert 14.0 < np.mean(pooled) <= 20.5
+    assert np.mean(spread_only) > 100.0
+
+
+def test_pooled_covariance_spread_rules_where_captures_differ():
+    """Captures that differ by far more than their noise along one curve shape (a focus or
+    anisotropy change between edges): along that shape the result is their spread; across
+    it, their noise."""
+    cov, _ = _correlated_noise()
+    f = np.linspace(0.0, 1.0, 21)
+    shape = np.sin(np.pi * f)  # zero at f = 0
+    curves = (1.0 - 0.6 * f)[None] + 0.05 * np.array([-1.5, -0.5, 0.5, 1.5])[:, None] * shape[None]
+    sigma = pooled_covariance(curves, np.stack([cov] * 4))
+    spread = np.cov(curves, rowvar=False, ddof=1) / 4
+    u = shape / np.linalg.norm(shape)
+    assert u @ sigma @ u == pytest.approx(u @ spread @ u, rel=1e-3)
+    w = np.zeros(21)
+    w[1:] = np.linalg.svd(np.outer(u[1:], u[1:]))[0][:, -1]  # a direction the captures do not spread in
+    assert w @ sigma @ w == pytest.approx(w @ cov @ w / 4, rel=1e-3)
 
 
 def test_pool_targets_keeps_each_captures_source_image():
