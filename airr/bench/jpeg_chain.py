@@ -149,15 +149,18 @@ def run_fit(
     chart_mm: float = 24.0,
     square_mm: float = 10.0,
     own_pattern: bool = True,
+    truth: dict | None = None,
 ) -> dict:
     """Renders the chart at ``distances``, ingests it as 16-bit PNG and as sRGB JPEG, fits both.
+
+    ``truth``: the rendered ``a``, ``c_mm`` (and ``mu``); missing keys are :data:`TRUTH`'s.
 
     With ``own_pattern`` (the default) each ingested capture gets its own source image
     (:func:`add_capture_sources`: the chart placed at the capture's field), so the fit renders
     the chart as the captures show it; without, the fit renders the scene's single edge.
 
     Returns:
-        ``{"linear16": FitResult, "srgb8": FitResult, "truth": TRUTH, "distances_mm": [...]}``.
+        ``{"linear16": FitResult, "srgb8": FitResult, "truth": the rendered truth, "distances_mm": [...]}``.
     """
     from airr.data import load_dataset
     from airr.data.ingest import ingest
@@ -166,6 +169,10 @@ def run_fit(
     from airr.render.variant import ensure_variant
     from airr.scene import SceneConfig
 
+    truth = {**TRUTH, **(truth or {})}
+    for name, v in truth.items():
+        if not (math.isfinite(float(v)) and float(v) > 0):
+            raise ValueError(f"{PROG}: truth {name}={v!r} must be a finite number > 0.")
     ensure_variant()
     t0 = time.perf_counter()
     work = Path(out or tempfile.mkdtemp(prefix="jpeg_chain_fit_"))
@@ -179,7 +186,7 @@ def run_fit(
     for k, dist in enumerate(distances):
         scene = SceneConfig(floating_distance_mm=float(dist), image_size_mm=0.05 * resolution, resolution=resolution,
                             retroreflector_distance_mm=150.0)
-        img = render_midair(scene, TRUTH["a"], TRUTH["c_mm"], TRUTH["mu"], spp=spp, seed=seed + 7919 * k,
+        img = render_midair(scene, truth["a"], truth["c_mm"], truth["mu"], spp=spp, seed=seed + 7919 * k,
                             source=src).numpy()
         v = np.clip(img / (1.25 * float(np.percentile(img, 99.9))), 0, 1)
         for name, doc in docs.items():
@@ -195,7 +202,7 @@ def run_fit(
         if own_pattern:
             add_capture_sources(work / f"{name}_ds", 0.05, 0.05 * resolution, chart_mm, square_mm)
         results[name] = fit(load_dataset(work / f"{name}_ds"), fit_config(quick))
-    return {**results, "truth": dict(TRUTH), "distances_mm": [float(d) for d in distances],
+    return {**results, "truth": truth, "distances_mm": [float(d) for d in distances],
             "chart_mm": chart_mm, "square_mm": square_mm, "seed": seed, "seconds": time.perf_counter() - t0,
             "own_pattern": own_pattern}
 
@@ -237,7 +244,7 @@ def add_capture_sources(dataset: Path, pitch_mm: float, field_mm: float, chart_m
 
 #: Columns of :func:`fit_rows` (and of ``--csv``): errors and interval ends relative to the truth, in %.
 FIT_COLUMNS = (
-    "seed", "encoding", "a", "a_lo", "a_hi", "a_err_pct", "a_lo_pct", "a_hi_pct", "a_inside",
+    "seed", "encoding", "true_a", "true_c_mm", "a", "a_lo", "a_hi", "a_err_pct", "a_lo_pct", "a_hi_pct", "a_inside",
     "c_mm", "c_lo", "c_hi", "c_err_pct", "c_lo_pct", "c_hi_pct", "c_inside", "c_identified",
     "chi2", "dof", "seconds",
 )
@@ -254,7 +261,7 @@ def fit_rows(r: dict) -> list[dict]:
         s1 = res.uncertainty.get("stage1", {})
         pa, pc = (lambda v: 100.0 * (v / t["a"] - 1.0)), (lambda v: 100.0 * (v / t["c_mm"] - 1.0))
         rows.append({
-            "seed": r["seed"], "encoding": k, "a": e.a, "a_lo": a_lo, "a_hi": a_hi, "a_err_pct": pa(e.a),
+            "seed": r["seed"], "encoding": k, "true_a": t["a"], "true_c_mm": t["c_mm"], "a": e.a, "a_lo": a_lo, "a_hi": a_hi, "a_err_pct": pa(e.a),
             "a_lo_pct": pa(a_lo), "a_hi_pct": pa(a_hi), "a_inside": bool(a_lo <= t["a"] <= a_hi),
             "c_mm": res.c_mm, "c_lo": c_lo, "c_hi": c_hi, "c_err_pct": pc(res.c_mm), "c_lo_pct": pc(c_lo),
             "c_hi_pct": pc(c_hi), "c_inside": bool(c_lo <= t["c_mm"] <= c_hi), "c_identified": bool(res.c_identified),
@@ -316,6 +323,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, nargs="+", default=[0],
                     help="Monte Carlo seed(s) of the renders; several: --fit repeats per seed and summarises")
     ap.add_argument("--csv", default=None, help="--fit: write one row per seed and encoding to this file")
+    ap.add_argument("--a", type=float, default=TRUTH["a"], help="--fit's true a (1/rad)")
+    ap.add_argument("--c-mm", type=float, default=TRUTH["c_mm"], help="--fit's true c_mm (mm)")
     ap.add_argument("--single-edge", action="store_true",
                     help="--fit renders the scene's single edge, not each capture's own chart pattern")
     args = ap.parse_args(argv)
@@ -326,7 +335,8 @@ def main(argv: list[str] | None = None) -> int:
         for seed in args.seed:
             out = None if not args.out else Path(args.out) / (f"seed{seed}" if len(args.seed) > 1 else "")
             r = run_fit(tuple(args.distances), args.spp, args.resolution, args.quality, out, seed=seed,
-                        chart_mm=args.chart_mm, square_mm=args.square_mm, own_pattern=not args.single_edge)
+                        chart_mm=args.chart_mm, square_mm=args.square_mm, own_pattern=not args.single_edge,
+                        truth={"a": args.a, "c_mm": args.c_mm})
             _print_fit(r)
             rows += fit_rows(r)
         if len(args.seed) > 1:

@@ -93,3 +93,11 @@ def test_fit_rows_and_summary_judge_the_intervals_against_the_truth(capsys: pyte
     assert out[0].startswith("linear16  over 1 seeds: 1 of 2 intervals hold the truth")
     assert "a: RMS error 1.00 %, mean +1.00 %, stated sigma 1.22 %" in out[0]
     assert out[1].startswith("srgb8     over 1 seeds: 2 of 2 intervals hold the truth")
+
+
+def test_run_fit_names_a_bad_truth_before_rendering(tmp_path: Path):
+    from airr.bench.jpeg_chain import run_fit
+
+    with pytest.raises(ValueError, match=r"jpeg_chain: truth c_mm=-0.2 must be a finite number > 0"):
+        run_fit(out=tmp_path, truth={"c_mm": -0.2})
+    assert not any(tmp_path.iterdir())  # nothing rendered or written
