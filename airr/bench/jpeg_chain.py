@@ -24,15 +24,17 @@ a and c_mm with their intervals for both, against the truth and against each oth
 truth, RMS errors against the stated sigma); ``--csv`` writes one row per seed and encoding
 (:func:`fit_rows`; data/benchmarks/jpeg_chain_fit.csv). ``--out`` (relative to the current
 folder) keeps the PNG, JPEG and ingested datasets (one sub-folder per seed when there are
-several); without it they go to a temporary folder.
+several); without it they go to a temporary folder, removed at the end.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import math
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
@@ -73,6 +75,17 @@ def chart_source(
     return torch.from_numpy(cv2.GaussianBlur(img, (0, 0), 0.5))
 
 
+@contextlib.contextmanager
+def _work_dir(out: Path | None, prefix: str) -> Iterator[Path]:
+    """``out`` (created), or a temporary folder removed when the block ends."""
+    if out is not None:
+        Path(out).mkdir(parents=True, exist_ok=True)
+        yield Path(out)
+        return
+    with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
+        yield Path(tmp)
+
+
 def run(spp: int = 32, resolution: int = 600, quality: int = 95, out: Path | None = None, seed: int = 0) -> dict:
     from airr.data.ingest import ingest
     from airr.render import render_midair
@@ -84,33 +97,32 @@ def run(spp: int = 32, resolution: int = 600, quality: int = 95, out: Path | Non
                         retroreflector_distance_mm=150.0)
     img = render_midair(scene, 1200.0, 0.5, 0.8, spp=spp, seed=seed, source=chart_source()).numpy()
     v = np.clip(img / (1.25 * float(np.percentile(img, 99.9))), 0, 1)
-    work = Path(out or tempfile.mkdtemp(prefix="jpeg_chain_"))
-    work.mkdir(parents=True, exist_ok=True)
-    results = {}
-    for name, encoding in (("linear16", "linear"), ("srgb8", "srgb")):
-        d = work / name
-        d.mkdir(exist_ok=True)
-        if encoding == "linear":
-            fname = "render.png"
-            cv2.imwrite(str(d / fname), np.rint(v * 65535).astype(np.uint16))
-        else:
-            fname = "render.jpg"
-            s = np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1 / 2.4) - 0.055)
-            cv2.imwrite(str(d / fname), np.rint(255 * s).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, quality])
-        doc = {
-            "camera": {"pixel_size_mm": 0.005, "focal_length_mm": 50.0, "distance_mm": 550.0},  # 0.05 mm
-            "chart": {"square_side_mm": None},
-            "encoding": encoding,
-            "images": [{"file": fname, "kind": "midair", "floating_distance_mm": 50, "observation_angle_deg": 0}],
-        }
-        (d / "captures.yaml").write_text(yaml.safe_dump(doc))
-        res = ingest(d, work / f"{name}_ds", roi_size_px=96, overwrite=True)
-        results[name] = res.images[0]
-    a, b = results["linear16"], results["srgb8"]
-    diff = b["mean_mtf"] - a["mean_mtf"]
-    err = math.hypot(a["mean_mtf_stderr"], b["mean_mtf_stderr"])
-    return {"linear16": a, "srgb8": b, "diff": diff, "err": err,
-            "edge_diff": np.array(b["edge_mean_mtf"]) - np.array(a["edge_mean_mtf"])}
+    with _work_dir(out, "jpeg_chain_") as work:
+        results = {}
+        for name, encoding in (("linear16", "linear"), ("srgb8", "srgb")):
+            d = work / name
+            d.mkdir(exist_ok=True)
+            if encoding == "linear":
+                fname = "render.png"
+                cv2.imwrite(str(d / fname), np.rint(v * 65535).astype(np.uint16))
+            else:
+                fname = "render.jpg"
+                s = np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1 / 2.4) - 0.055)
+                cv2.imwrite(str(d / fname), np.rint(255 * s).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, quality])
+            doc = {
+                "camera": {"pixel_size_mm": 0.005, "focal_length_mm": 50.0, "distance_mm": 550.0},  # 0.05 mm
+                "chart": {"square_side_mm": None},
+                "encoding": encoding,
+                "images": [{"file": fname, "kind": "midair", "floating_distance_mm": 50, "observation_angle_deg": 0}],
+            }
+            (d / "captures.yaml").write_text(yaml.safe_dump(doc))
+            res = ingest(d, work / f"{name}_ds", roi_size_px=96, overwrite=True)
+            results[name] = res.images[0]
+        a, b = results["linear16"], results["srgb8"]
+        diff = b["mean_mtf"] - a["mean_mtf"]
+        err = math.hypot(a["mean_mtf_stderr"], b["mean_mtf_stderr"])
+        return {"linear16": a, "srgb8": b, "diff": diff, "err": err,
+                "edge_diff": np.array(b["edge_mean_mtf"]) - np.array(a["edge_mean_mtf"])}
 
 
 #: Truth of the chain's renders (1/rad, mm, 1).
@@ -175,36 +187,36 @@ def run_fit(
             raise ValueError(f"{PROG}: truth {name}={v!r} must be a finite number > 0.")
     ensure_variant()
     t0 = time.perf_counter()
-    work = Path(out or tempfile.mkdtemp(prefix="jpeg_chain_fit_"))
-    src = chart_source(chart_mm=chart_mm, square_mm=square_mm)
-    docs = {name: {"camera": {"pixel_size_mm": 0.005, "focal_length_mm": 50.0, "distance_mm": 550.0},
-                   "chart": {"square_side_mm": None}, "encoding": enc,
-                   # render_midair traces the image-forming path only: these captures hold no
-                   # surface-reflection ghost, so the dataset says so (else the fit adds one)
-                   "scene": {"retroreflector_distance_mm": 150.0, "surface_reflection": False}, "images": []}
-            for name, enc in (("linear16", "linear"), ("srgb8", "srgb"))}
-    for k, dist in enumerate(distances):
-        scene = SceneConfig(floating_distance_mm=float(dist), image_size_mm=0.05 * resolution, resolution=resolution,
-                            retroreflector_distance_mm=150.0)
-        img = render_midair(scene, truth["a"], truth["c_mm"], truth["mu"], spp=spp, seed=seed + 7919 * k,
-                            source=src).numpy()
-        v = np.clip(img / (1.25 * float(np.percentile(img, 99.9))), 0, 1)
+    with _work_dir(out, "jpeg_chain_fit_") as work:
+        src = chart_source(chart_mm=chart_mm, square_mm=square_mm)
+        docs = {name: {"camera": {"pixel_size_mm": 0.005, "focal_length_mm": 50.0, "distance_mm": 550.0},
+                       "chart": {"square_side_mm": None}, "encoding": enc,
+                       # render_midair traces the image-forming path only: these captures hold no
+                       # surface-reflection ghost, so the dataset says so (else the fit adds one)
+                       "scene": {"retroreflector_distance_mm": 150.0, "surface_reflection": False}, "images": []}
+                for name, enc in (("linear16", "linear"), ("srgb8", "srgb"))}
+        for k, dist in enumerate(distances):
+            scene = SceneConfig(floating_distance_mm=float(dist), image_size_mm=0.05 * resolution,
+                                resolution=resolution, retroreflector_distance_mm=150.0)
+            img = render_midair(scene, truth["a"], truth["c_mm"], truth["mu"], spp=spp, seed=seed + 7919 * k,
+                                source=src).numpy()
+            v = np.clip(img / (1.25 * float(np.percentile(img, 99.9))), 0, 1)
+            for name, doc in docs.items():
+                d = work / name
+                d.mkdir(parents=True, exist_ok=True)
+                fname = _encode(v, d, f"L{dist:g}", doc["encoding"], quality)
+                doc["images"].append({"file": fname, "kind": "midair", "floating_distance_mm": float(dist),
+                                      "observation_angle_deg": 0})
+        results = {}
         for name, doc in docs.items():
-            d = work / name
-            d.mkdir(parents=True, exist_ok=True)
-            fname = _encode(v, d, f"L{dist:g}", doc["encoding"], quality)
-            doc["images"].append({"file": fname, "kind": "midair", "floating_distance_mm": float(dist),
-                                  "observation_angle_deg": 0})
-    results = {}
-    for name, doc in docs.items():
-        (work / name / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
-        ingest(work / name, work / f"{name}_ds", roi_size_px=96, overwrite=True)
-        if own_pattern:
-            add_capture_sources(work / f"{name}_ds", 0.05, 0.05 * resolution, chart_mm, square_mm)
-        results[name] = fit(load_dataset(work / f"{name}_ds"), fit_config(quick))
-    return {**results, "truth": truth, "distances_mm": [float(d) for d in distances],
-            "chart_mm": chart_mm, "square_mm": square_mm, "seed": seed, "seconds": time.perf_counter() - t0,
-            "own_pattern": own_pattern}
+            (work / name / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+            ingest(work / name, work / f"{name}_ds", roi_size_px=96, overwrite=True)
+            if own_pattern:
+                add_capture_sources(work / f"{name}_ds", 0.05, 0.05 * resolution, chart_mm, square_mm)
+            results[name] = fit(load_dataset(work / f"{name}_ds"), fit_config(quick))
+        return {**results, "truth": truth, "distances_mm": [float(d) for d in distances],
+                "chart_mm": chart_mm, "square_mm": square_mm, "seed": seed, "seconds": time.perf_counter() - t0,
+                "own_pattern": own_pattern}
 
 
 def add_capture_sources(dataset: Path, pitch_mm: float, field_mm: float, chart_mm: float, square_mm: float) -> list[str]:

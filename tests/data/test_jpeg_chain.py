@@ -101,3 +101,15 @@ def test_run_fit_names_a_bad_truth_before_rendering(tmp_path: Path):
     with pytest.raises(ValueError, match=r"jpeg_chain: truth c_mm=-0.2 must be a finite number > 0"):
         run_fit(out=tmp_path, truth={"c_mm": -0.2})
     assert not any(tmp_path.iterdir())  # nothing rendered or written
+
+
+def test_work_dir_keeps_out_and_removes_its_own_temporary_folder(tmp_path: Path):
+    from airr.bench.jpeg_chain import _work_dir
+
+    with _work_dir(tmp_path / "kept", "jpeg_chain_test_") as d:
+        (d / "x").write_text("1")
+    assert (tmp_path / "kept" / "x").read_text() == "1"
+    with _work_dir(None, "jpeg_chain_test_") as d:
+        (d / "x").write_text("1")
+        made = d
+    assert not made.exists()
