@@ -43,6 +43,7 @@ __all__ = [
     "noise_power",
     "pool_targets",
     "pooled_covariance",
+    "refresh_render_geometry",
     "requested_model",
     "scene_changes",
 ]
@@ -90,8 +91,11 @@ class Target:
     #: the display image each capture shows at its field (one per pooled capture), where the
     #: dataset gives them: the fit renders each capture with its own and averages the curves
     source_images: tuple[str, ...] | None = None
-    #: the edge geometry of each :attr:`source_images` render (the surrogate's, fitted once)
+    #: the edge geometry of each :attr:`source_images` render (the surrogate's)
     geometries: list[Any] | None = None
+    #: (a, c_mm) of the render whose own edge geometry the surrogate measures this point's
+    #: renders along (:func:`refresh_render_geometry`), or None: the capture's geometry
+    render_geometry_at: tuple[float, float] | None = None
 
 
 @dataclass
@@ -481,8 +485,8 @@ def _match_render_geometry(problem: FitProblem, angle: float, dist: float, a: fl
 
     A real capture's edge (its angle, place and polarity in the crop) is not the fit scene's
     source edge; measuring a render along the capture's edge line would be wrong. The
-    render's geometry is fitted on one render at the initial (a, c_mm) (detached, fixed for
-    the fit). It replaces the capture's when the point pools several captures or the two
+    render's geometry is fitted on one render at the initial (a, c_mm) (detached), and again
+    at the estimate with every correction (:func:`refresh_render_geometry`). It replaces the capture's when the point pools several captures or the two
     edge lines differ by more than half a pixel at either end of the crop. A single capture
     whose source view shows its edge line is kept as it is, without the render.
     """
@@ -491,6 +495,7 @@ def _match_render_geometry(problem: FitProblem, angle: float, dist: float, a: fl
     t = problem.target(angle, dist)
     if t.source_images is not None:  # each capture's own pattern: each render's own edge
         t.geometries = [_render_geometry(problem, angle, dist, a, c_mm, src) for src in t.source_images]
+        t.render_geometry_at = (float(a), float(c_mm))
         return
     if t.geometry is not None and t.n_captures == 1 and t.source is not None:
         # a capture with its source view (airr-synth's data): the same camera saw the fit
@@ -506,6 +511,28 @@ def _match_render_geometry(problem: FitProblem, angle: float, dist: float, a: fl
     own = _render_geometry(problem, angle, dist, a, c_mm)
     if t.geometry is None or not _same_edge(t.geometry, own):
         t.geometry = own
+        t.render_geometry_at = (float(a), float(c_mm))
+
+
+def refresh_render_geometry(problem: FitProblem, points: list[tuple[float, float]], a: float, c_mm: float) -> None:
+    """Fits the render's own edge geometry again at (a, c_mm), where a point uses one.
+
+    The estimator's edge fit on a render depends a little on the render's blur, so a geometry
+    fitted at the initial (a, c_mm) and kept measured the renders differently from how the
+    captures, at the true blur, were measured: on the JPEG chain at a = 1600 /rad, c = 0.35 mm
+    the fit started at 1000 /rad, 0.4 mm ended 0.4 % higher in a than one started at the truth,
+    and the whole difference went away with the geometry fitted at the truth. The stages call
+    this with every control-variate correction, at the current estimate.
+    """
+    for angle, dist in points:
+        t = problem.target(angle, dist)
+        if t.render_geometry_at is None or problem.mtf_kind != "surrogate":
+            continue
+        if t.source_images is not None:
+            t.geometries = [_render_geometry(problem, angle, dist, a, c_mm, src) for src in t.source_images]
+        else:
+            t.geometry = _render_geometry(problem, angle, dist, a, c_mm)
+        t.render_geometry_at = (float(a), float(c_mm))
 
 
 def _render_geometry(

@@ -38,7 +38,7 @@ from airr.fit.data import FitDataError
 from airr.fit.likelihood import angle_residuals_weighted, joint_residuals_weighted, update_weights
 from airr.fit.losses import SLOPE_UNIT_MM, fitted_slope, luminance_ratio, mean_mtf, mtf_curve_loss, reflectance_loss
 from airr.fit.optimiser import Progress, ResidualFn, SolverSettings, bounds_log, minimise
-from airr.fit.problem import FitProblem, _key
+from airr.fit.problem import FitProblem, _key, refresh_render_geometry
 from airr.fit.rendering import adds_surface_ghost, render, rendered_curve, update_corrections
 
 __all__ = [
@@ -97,12 +97,15 @@ class StageResult:
 
 
 def save_state(problem: FitProblem, points: list[tuple[float, float]]) -> dict[str, dict[str, list[float]]]:
-    """The corrections and render variances of ``points`` as JSON-ready lists."""
+    """The corrections, render variances and render-geometry points of ``points`` as JSON-ready lists."""
     from airr.fit.models import point_key
 
-    out: dict[str, dict[str, list[float]]] = {"corrections": {}, "render_var": {}}
+    out: dict[str, dict[str, list[float]]] = {"corrections": {}, "render_var": {}, "render_geometry_at": {}}
     for p in points:
         k = (_key(p[0]), _key(p[1]))
+        at = problem.target(*k).render_geometry_at
+        if at is not None:
+            out["render_geometry_at"][point_key(k)] = [float(at[0]), float(at[1])]
         if k in problem.corrections:
             out["corrections"][point_key(k)] = problem.corrections[k].tolist()
         if k in problem.render_var:
@@ -111,7 +114,8 @@ def save_state(problem: FitProblem, points: list[tuple[float, float]]) -> dict[s
 
 
 def restore_state(problem: FitProblem, state: dict[str, dict[str, list[float]]]) -> None:
-    """Puts :func:`save_state`'s corrections and render variances (and their whiteners) back."""
+    """Puts :func:`save_state`'s corrections, render variances (and their whiteners) and render
+    geometries back."""
     from airr.fit.likelihood import whitener
 
     for name, values in (state or {}).items():
@@ -119,6 +123,9 @@ def restore_state(problem: FitProblem, state: dict[str, dict[str, list[float]]])
             angle, dist = (_key(x) for x in key.split("|"))
             if name == "corrections":
                 problem.corrections[(angle, dist)] = torch.tensor(v, dtype=torch.float64)
+            elif name == "render_geometry_at":  # the same render, so the same geometry, again
+                if tuple(v) != problem.target(angle, dist).render_geometry_at:
+                    refresh_render_geometry(problem, [(angle, dist)], float(v[0]), float(v[1]))
             else:
                 var = np.asarray(v, dtype=np.float64)
                 problem.render_var[(angle, dist)] = var
@@ -160,6 +167,7 @@ def _rounds(
     # captures without Monte Carlo noise too (the analytic model: no correction to make).
     extra = int(solver.correction_rounds) if problem.reference_spp > 0 else 0
     for _ in range(extra):
+        refresh_render_geometry(problem, points, *to_params(x))
         update_corrections(problem, points, *to_params(x))
         if weight_seeds is not None:
             update_weights(problem, points, *to_params(x), weight_seeds)

@@ -82,6 +82,35 @@ def test_real_captures_fit_end_to_end(real_dataset: Path):
     assert "d_rr" in res.notes[0] and "read as mm" in res.notes[0]
 
 
+@pytest.mark.slow
+def test_render_geometry_follows_the_estimate_and_resumes(real_dataset: Path):
+    """Pooled real captures are measured along the render's own edge geometry. It is fitted at
+    the initial (a, c_mm), fitted again where the stages ask (each correction, at the
+    estimate), and a resumed fit's state puts the same geometry back."""
+    from airr.fit.core import merged_config, typed_config
+    from airr.fit.problem import build_problem, refresh_render_geometry
+    from airr.fit.stages import restore_state, save_state
+
+    data = from_dataset(load_dataset(real_dataset))
+    cfg = typed_config(merged_config(_small_config()))
+    point = (0.0, 30.0)
+    problem = build_problem(data, cfg)
+    t = problem.target(*point)
+    assert t.n_captures == 8 and t.render_geometry_at == (cfg.retroreflector.a, cfg.retroreflector.c_mm)
+    first = t.geometry
+    refresh_render_geometry(problem, [point], 700.0, 0.5)
+    assert t.render_geometry_at == (700.0, 0.5) and t.geometry != first
+    moved = t.geometry
+    state = save_state(problem, [point])
+    assert state["render_geometry_at"] == {"0|30": [700.0, 0.5]}
+
+    again = build_problem(data, cfg)
+    assert again.target(*point).geometry == first
+    restore_state(again, state)
+    assert again.target(*point).render_geometry_at == (700.0, 0.5)
+    assert again.target(*point).geometry == moved
+
+
 def test_pool_targets_mean_and_spread():
     """The pooled curve is the captures' mean; its covariance is their spread over N."""
     from airr.fit.problem import Target
