@@ -273,8 +273,8 @@ def fit_rows(r: dict) -> list[dict]:
         s1 = res.uncertainty.get("stage1", {})
         pa, pc = (lambda v: 100.0 * (v / t["a"] - 1.0)), (lambda v: 100.0 * (v / t["c_mm"] - 1.0))
         rows.append({
-            "seed": r["seed"], "encoding": k, "true_a": t["a"], "true_c_mm": t["c_mm"], "a": e.a, "a_lo": a_lo, "a_hi": a_hi, "a_err_pct": pa(e.a),
-            "a_lo_pct": pa(a_lo), "a_hi_pct": pa(a_hi), "a_inside": bool(a_lo <= t["a"] <= a_hi),
+            "seed": r["seed"], "encoding": k, "true_a": t["a"], "true_c_mm": t["c_mm"],
+            "a": e.a, "a_lo": a_lo, "a_hi": a_hi, "a_err_pct": pa(e.a), "a_lo_pct": pa(a_lo), "a_hi_pct": pa(a_hi), "a_inside": bool(a_lo <= t["a"] <= a_hi),
             "c_mm": res.c_mm, "c_lo": c_lo, "c_hi": c_hi, "c_err_pct": pc(res.c_mm), "c_lo_pct": pc(c_lo),
             "c_hi_pct": pc(c_hi), "c_inside": bool(c_lo <= t["c_mm"] <= c_hi), "c_identified": bool(res.c_identified),
             "chi2": s1.get("chi2", math.nan), "dof": s1.get("dof", 0), "seconds": r["seconds"],
@@ -284,7 +284,9 @@ def fit_rows(r: dict) -> list[dict]:
 
 def _print_summary(rows: list[dict]) -> None:
     """How many intervals hold the truth, and RMS error against the stated sigma, per encoding."""
-    z = 1.6448536269514722  # the 90 % intervals' half-width in sigma
+    from airr.fit.likelihood import level_quantile
+
+    z = math.sqrt(level_quantile(0.9))  # the 90 % intervals' half-width in sigma
     for enc in ("linear16", "srgb8"):
         rs = [x for x in rows if x["encoding"] == enc]
         inside = sum(x["a_inside"] for x in rs) + sum(x["c_inside"] for x in rs)
@@ -297,22 +299,20 @@ def _print_summary(rows: list[dict]) -> None:
         print(f"{enc:9s} over {len(rs)} seeds: {inside} of {2 * len(rs)} intervals hold the truth; " + "; ".join(parts))
 
 
-def _print_fit(r: dict) -> None:
+def _print_fit(r: dict, rows: list[dict]) -> None:
+    """The truth, each encoding's a and c_mm against it (``rows``: :func:`fit_rows` of ``r``)
+    and the two encodings against each other."""
     t = r["truth"]
     print(f"truth: a = {t['a']:g} /rad, c_mm = {t['c_mm']:g} mm; distances {r['distances_mm']} mm, d_rr 150 mm; "
           f"chart {r['chart_mm']:g} mm, square {r['square_mm']:g} mm; seed {r['seed']}; {r['seconds']:.0f} s; "
           f"the fit renders {'each capture' + chr(39) + 's own chart pattern' if r['own_pattern'] else 'a single edge'}")
-    for k in ("linear16", "srgb8"):
-        res = r[k]
-        e = res.angles[0]
-        c_lo, c_hi = res.c_mm_interval
-        a_lo, a_hi = e.a_interval
-        s1 = res.uncertainty.get("stage1", {})
-        print(f"{k:9s}: a = {e.a:.1f} [{a_lo:.1f}, {a_hi:.1f}] /rad (truth {'inside' if a_lo <= t['a'] <= a_hi else 'OUTSIDE'}), "
-              f"a_per_mm = {e.a_per_mm:.3f} /mm at R = {e.R_mm:g} mm; c_mm = {res.c_mm:.4f} [{c_lo:.4f}, {c_hi:.4f}] "
-              f"(truth {'inside' if c_lo <= t['c_mm'] <= c_hi else 'OUTSIDE'}; "
-              f"{'identified' if res.c_identified else 'NOT identified'}); chi^2/dof {s1.get('chi2', float('nan')):.1f}/"
-              f"{s1.get('dof', 0)}")
+    for x in rows:
+        e = r[x["encoding"]].angles[0]
+        print(f"{x['encoding']:9s}: a = {x['a']:.1f} [{x['a_lo']:.1f}, {x['a_hi']:.1f}] /rad "
+              f"(truth {'inside' if x['a_inside'] else 'OUTSIDE'}), a_per_mm = {e.a_per_mm:.3f} /mm at "
+              f"R = {e.R_mm:g} mm; c_mm = {x['c_mm']:.4f} [{x['c_lo']:.4f}, {x['c_hi']:.4f}] "
+              f"(truth {'inside' if x['c_inside'] else 'OUTSIDE'}; "
+              f"{'identified' if x['c_identified'] else 'NOT identified'}); chi^2/dof {x['chi2']:.1f}/{x['dof']}")
     a, b = r["linear16"], r["srgb8"]
     da, dc = b.angles[0].a - a.angles[0].a, b.c_mm - a.c_mm
     sa = math.hypot(a.angles[0].a_stderr, b.angles[0].a_stderr)
@@ -349,8 +349,9 @@ def main(argv: list[str] | None = None) -> int:
             r = run_fit(tuple(args.distances), args.spp, args.resolution, args.quality, out, seed=seed,
                         chart_mm=args.chart_mm, square_mm=args.square_mm, own_pattern=not args.single_edge,
                         truth={"a": args.a, "c_mm": args.c_mm})
-            _print_fit(r)
-            rows += fit_rows(r)
+            seed_rows = fit_rows(r)
+            _print_fit(r, seed_rows)
+            rows += seed_rows
         if len(args.seed) > 1:
             _print_summary(rows)
         if args.csv:

@@ -486,16 +486,16 @@ def _match_render_geometry(problem: FitProblem, angle: float, dist: float, a: fl
     A real capture's edge (its angle, place and polarity in the crop) is not the fit scene's
     source edge; measuring a render along the capture's edge line would be wrong. The
     render's geometry is fitted on one render at the initial (a, c_mm) (detached), and again
-    at the estimate with every correction (:func:`refresh_render_geometry`). It replaces the capture's when the point pools several captures or the two
-    edge lines differ by more than half a pixel at either end of the crop. A single capture
-    whose source view shows its edge line is kept as it is, without the render.
+    at the estimate with every correction (:func:`refresh_render_geometry`). It replaces the
+    capture's when the point pools several captures or the two edge lines differ by more
+    than half a pixel at either end of the crop. A single capture whose source view shows its
+    edge line is kept as it is, without the render.
     """
     from airr.mtf import slanted_edge_mtf
 
     t = problem.target(angle, dist)
     if t.source_images is not None:  # each capture's own pattern: each render's own edge
-        t.geometries = [_render_geometry(problem, angle, dist, a, c_mm, src) for src in t.source_images]
-        t.render_geometry_at = (float(a), float(c_mm))
+        _fit_render_geometry(problem, angle, dist, a, c_mm)
         return
     if t.geometry is not None and t.n_captures == 1 and t.source is not None:
         # a capture with its source view (airr-synth's data): the same camera saw the fit
@@ -525,14 +525,18 @@ def refresh_render_geometry(problem: FitProblem, points: list[tuple[float, float
     this with every control-variate correction, at the current estimate.
     """
     for angle, dist in points:
-        t = problem.target(angle, dist)
-        if t.render_geometry_at is None or problem.mtf_kind != "surrogate":
-            continue
-        if t.source_images is not None:
-            t.geometries = [_render_geometry(problem, angle, dist, a, c_mm, src) for src in t.source_images]
-        else:
-            t.geometry = _render_geometry(problem, angle, dist, a, c_mm)
-        t.render_geometry_at = (float(a), float(c_mm))
+        if problem.target(angle, dist).render_geometry_at is not None:  # set by _match_render_geometry only
+            _fit_render_geometry(problem, angle, dist, a, c_mm)
+
+
+def _fit_render_geometry(problem: FitProblem, angle: float, dist: float, a: float, c_mm: float) -> None:
+    """The point's render geometry at (a, c_mm): each own pattern's render's, else the scene's."""
+    t = problem.target(angle, dist)
+    if t.source_images is not None:
+        t.geometries = [_render_geometry(problem, angle, dist, a, c_mm, src) for src in t.source_images]
+    else:
+        t.geometry = _render_geometry(problem, angle, dist, a, c_mm)
+    t.render_geometry_at = (float(a), float(c_mm))
 
 
 def _render_geometry(

@@ -73,15 +73,16 @@ def test_fit_rows_and_summary_judge_the_intervals_against_the_truth(capsys: pyte
     numbers say, and the several-seed summary counts them and states RMS error against sigma."""
     from types import SimpleNamespace
 
-    from airr.bench.jpeg_chain import FIT_COLUMNS, TRUTH, _print_summary, fit_rows
+    from airr.bench.jpeg_chain import FIT_COLUMNS, TRUTH, _print_fit, _print_summary, fit_rows
 
     def result(a, a_iv, c, c_iv):
-        angle = SimpleNamespace(a=a, a_interval=a_iv)
-        return SimpleNamespace(angles=[angle], c_mm=c, c_mm_interval=c_iv, c_identified=True,
+        angle = SimpleNamespace(a=a, a_interval=a_iv, a_per_mm=a / 200.0, R_mm=200.0, a_stderr=10.0)
+        return SimpleNamespace(angles=[angle], c_mm=c, c_mm_interval=c_iv, c_identified=True, c_mm_stderr=0.005,
                                uncertainty={"stage1": {"chi2": 12.0, "dof": 58}})
 
     ta, tc = TRUTH["a"], TRUTH["c_mm"]
-    r = {"truth": dict(TRUTH), "seed": 7, "seconds": 1.0,
+    r = {"truth": dict(TRUTH), "seed": 7, "seconds": 1.0, "distances_mm": [50.0], "chart_mm": 24.0,
+         "square_mm": 10.0, "own_pattern": True,
          "linear16": result(1.01 * ta, (0.99 * ta, 1.03 * ta), 0.98 * tc, (0.985 * tc, 0.995 * tc)),
          "srgb8": result(0.99 * ta, (0.98 * ta, 1.0 * ta), 1.0 * tc, (0.99 * tc, 1.01 * tc))}
     rows = fit_rows(r)
@@ -93,6 +94,11 @@ def test_fit_rows_and_summary_judge_the_intervals_against_the_truth(capsys: pyte
     assert out[0].startswith("linear16  over 1 seeds: 1 of 2 intervals hold the truth")
     assert "a: RMS error 1.00 %, mean +1.00 %, stated sigma 1.22 %" in out[0]
     assert out[1].startswith("srgb8     over 1 seeds: 2 of 2 intervals hold the truth")
+    _print_fit(r, rows)
+    out = capsys.readouterr().out.splitlines()
+    assert "(truth inside)" in out[1] and "(truth OUTSIDE; identified); chi^2/dof 12.0/58" in out[1]
+    assert "(truth inside)" in out[2] and "(truth inside; identified)" in out[2]
+    assert out[3].startswith("JPEG - 16-bit: a ")
 
 
 def test_run_fit_names_a_bad_truth_before_rendering(tmp_path: Path):
