@@ -27,11 +27,11 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from airr._cli import main_with_precheck, run_reporting_errors
+from airr._resources import CONF_DIR  # the checkout's conf/, or an installed package's copy
 
 __all__ = ["CONF_DIR", "IngestConfig", "main", "run"]
 
 PROG = "airr-ingest"
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
 
 def _init(self: Any, **kwargs: Any) -> None:
