@@ -41,6 +41,7 @@ from types import ModuleType
 import numpy as np
 import torch
 
+from airr._resources import checkout_root
 from airr.mtf import edge_image, fit_edge_geometry, slanted_edge_mtf, surrogate_mtf
 
 PROG = "python -m airr.bench.mtf_speed"
@@ -61,7 +62,10 @@ def _times(fn, repeats: int, warmup: int = 3) -> tuple[np.ndarray, np.ndarray]:
 
 def _surrogate_at(rev: str) -> ModuleType:
     """``airr.mtf.surrogate`` as it is at git revision ``rev``, with that revision's torch fit."""
-    root = pathlib.Path(__file__).resolve().parents[2]
+    root = checkout_root()
+    if root is None:  # an installed package: no git history beside it
+        raise SystemExit(f"{PROG}: --against {rev!r} needs airr run from its git checkout (or an editable "
+                         "install); this airr is an installed package")
     mods = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, rel in (("tg", "airr/mtf/_torch_geometry.py"), ("su", "airr/mtf/surrogate.py")):

@@ -56,6 +56,18 @@ def test_mtf_speed_against_a_revision_that_does_not_exist_is_one_line(tmp_path):
     assert "\n" not in msg and not (tmp_path / "b" / "mtf_speed.csv").exists()
 
 
+def test_mtf_speed_against_from_an_installed_package_says_it_needs_a_checkout(tmp_path, monkeypatch):
+    import airr.bench.mtf_speed as mtf_speed
+
+    # an installed package: airr._resources finds no checkout (git must not run in site-packages)
+    monkeypatch.setattr(mtf_speed, "checkout_root", lambda: None)
+    with pytest.raises(SystemExit) as err:
+        mtf_speed.main(["--against", "HEAD", "--out", str(tmp_path / "b")])
+    assert str(err.value) == ("python -m airr.bench.mtf_speed: --against 'HEAD' needs airr run from its git checkout "
+                              "(or an editable install); this airr is an installed package")
+    assert not (tmp_path / "b").exists()
+
+
 @pytest.mark.slow
 def test_reduced_model_prints_its_timing(capsys):
     from airr.bench.reduced_model import main
