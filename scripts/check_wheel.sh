@@ -6,9 +6,16 @@
 #      site packages (torch, mitsuba and the rest need no download),
 #   4. from a folder outside the checkout: imports airr from the venv (not the checkout or an
 #      editable install), renders a 16 x 16 px, 4-spp mid-air image (the bundled ray-shift
-#      tables), reads the bundled dataset, runs airr-fit --help, and airr-synth on a 16 x 16 px,
-#      4-spp, one-distance dataset from its default truth file (conf/truth/default.yaml).
-# Usage: bash scripts/check_wheel.sh   (about a minute; CI runs it from .ci/run)
+#      tables) and reads the bundled dataset,
+#   5. runs every console script of the wheel (its entry_points.txt; one missing here fails),
+#      each for real but tiny, and checks what it wrote:
+#        airr-ingest  the wheel's copy of the real photos (data/real/uec-2024-09-06/inputs) -> a dataset,
+#        airr-plan    the bound of a two-distance plan with one candidate, 16 px -> plan.json,
+#        airr-synth   a 16 x 16 px, 4-spp, two-distance dataset from its default truth file,
+#        airr-fit     that dataset at 16 px, 4 spp, one short round, no profile/CRB -> results.json,
+#        airr-bench   bench=quick shrunk to 16 px, 4 spp, one variant -> its sweep CSV,
+#      and prints the time each took.
+# Usage: bash scripts/check_wheel.sh   (about 2.5 minutes on 2 cores; CI runs it from .ci/run)
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 work="$(mktemp -d "${TMPDIR:-/tmp}/airr-wheel.XXXXXX")"
@@ -67,9 +74,70 @@ data = load_fit_data(None)
 print(f"check_wheel: airr from {where.parent}; rendered 16^2 px at 4 spp (mean {float(img.mean()):.4f}); "
       f"bundled dataset {data_path('synthetic')} has {len(data.observations)} captures")
 EOF
-"$work/venv/bin/airr-fit" --help > "$work/fit_help.txt"
-grep -q "airr-fit" "$work/fit_help.txt" || { echo "check_wheel: airr-fit --help printed no usage"; exit 1; }
-"$work/venv/bin/airr-synth" out=ds spp=4 texture_resolution=256 scene.resolution=16 'distances_mm=[50]' \
-    'angles_deg=[0]' > "$work/synth.txt"
-test -f ds/manifest.yaml || { echo "check_wheel: airr-synth wrote no dataset"; cat "$work/synth.txt"; exit 1; }
-echo "check_wheel: airr-fit --help and a tiny airr-synth ran from $work/run; passed in $((SECONDS - t0)) s"
+# Runs an installed app from the current folder; its output goes to $work/NAME.txt (the end of
+# it is shown if it fails); prints its wall time.
+apps_run=()
+run_app() {
+    local name="$1" t
+    shift
+    t=$EPOCHREALTIME
+    if ! "$work/venv/bin/$name" "$@" > "$work/$name.txt" 2>&1; then
+        echo "check_wheel: $name $* failed:"
+        tail -n 20 "$work/$name.txt"
+        exit 1
+    fi
+    apps_run+=("$name")
+    awk -v n="$name" -v a="$t" -v b="$EPOCHREALTIME" 'BEGIN { printf "check_wheel: %-11s ran in %5.1f s\n", n, b - a }'
+}
+py="$work/venv/bin/python"
+
+photos="$("$py" -c 'from airr._resources import data_path; print(data_path("real", "uec-2024-09-06", "inputs"))')"
+run_app airr-ingest in="$photos" out=real  # the wheel's own copy of the photos
+"$py" - <<'EOF'
+import sys
+from airr.data import load_dataset
+ds = load_dataset("real")  # reads real/manifest.yaml
+n = len(ds.captures)
+if n < 10:
+    sys.exit(f"check_wheel: airr-ingest wrote a dataset of {n} captures; the ten bundled photos give more")
+print(f"check_wheel: airr-ingest wrote a dataset of {n} captures")
+EOF
+
+run_app airr-plan 'distances_mm=[50,150]' 'candidates_mm=[100]' scene.resolution=16 oversample=2 out=plan.json
+"$py" -c '
+import json, math, sys
+s = json.load(open("plan.json"))["sigma"]["c_mm"]
+if not (isinstance(s, float) and math.isfinite(s) and s > 0):
+    sys.exit(f"check_wheel: airr-plan wrote sigma c_mm = {s!r}; expected a positive number")'
+
+run_app airr-synth out=ds spp=4 texture_resolution=256 scene.resolution=16 'distances_mm=[50,250]' 'angles_deg=[0]'
+test -f ds/manifest.yaml || { echo "check_wheel: airr-synth wrote no ds/manifest.yaml"; exit 1; }
+
+# mtf.f_max_lpmm: the 16 px grid of 0.8 mm resolves up to 0.625 lp/mm
+run_app airr-fit data.root=ds hydra.run.dir=fit resume=false plots=false progress=false \
+    render.resolution=16 render.spp=4 render.reference_spp=16 render.source_spp=4 render.correction_rounds=0 \
+    mtf.f_max_lpmm=0.6 stages.joint.iterations=2 stages.reflectance.max_iterations=2 \
+    fit.crb=false fit.profile=false fit.noise_draws=16 fit.variance_seeds=1
+"$py" -c '
+import json, math, sys
+c = json.load(open("fit/results.json")).get("c_mm")
+if not (isinstance(c, float) and math.isfinite(c) and c > 0):
+    sys.exit(f"check_wheel: airr-fit wrote c_mm = {c!r} in results.json; expected a positive number")
+print(f"check_wheel: airr-fit wrote results.json with c_mm = {c:.4f}")'
+
+OMP_WAIT_POLICY=PASSIVE run_app airr-bench bench=quick out=bench 'bench.resolutions=[16]' 'bench.spps=[4]' \
+    'bench.variants=[{kind:rendered}]' 'bench.mtf_methods=[surrogate]' bench.reference_spp=16 bench.gradient=false \
+    auto_resolution=16
+test "$(wc -l < bench/quick_sweep.csv)" -ge 3 || { echo "check_wheel: airr-bench wrote no sweep rows"; exit 1; }
+
+"$py" - "$wheel" "${apps_run[@]}" <<'EOF'
+import configparser, sys, zipfile
+wheel = zipfile.ZipFile(sys.argv[1])
+entry_points = configparser.ConfigParser()
+entry_points.read_string(wheel.read(next(n for n in wheel.namelist() if n.endswith(".dist-info/entry_points.txt"))).decode())
+scripts = set(entry_points["console_scripts"])
+missing = sorted(scripts - set(sys.argv[2:]))
+if missing:
+    sys.exit(f"check_wheel: the wheel's apps {missing} were not run; add each to scripts/check_wheel.sh")
+EOF
+echo "check_wheel: ran all ${#apps_run[@]} apps (${apps_run[*]}) from $work/run; passed in $((SECONDS - t0)) s"
