@@ -39,6 +39,7 @@ __all__ = [
     "VARIANCE_FLOOR",
     "angle_residuals_weighted",
     "joint_residuals_weighted",
+    "point_whitener",
     "update_weights",
     "whitener",
 ]
@@ -49,14 +50,20 @@ SHRINKAGE = 0.2
 VARIANCE_FLOOR = 1e-8
 
 
-def whitener(capture_cov: np.ndarray, render_var: np.ndarray) -> torch.Tensor:
+def whitener(capture_cov: np.ndarray, render_var: np.ndarray, render_cov: np.ndarray | None = None) -> torch.Tensor:
     """``(K, K)`` ``W = L^-1`` with ``L L^T`` the covariance of a curve residual (module docstring).
 
     Args:
         capture_cov: ``(K, K)`` covariance of the capture's curve (frequencies above 0).
         render_var: ``(K,)`` Monte Carlo variance of the rendered curve there.
+        render_cov: ``(K, K)`` the rendered curve's full covariance where it is known (the
+            control variate's reference, :func:`airr.fit.rendering.reference_covariance`):
+            added to the capture's before the shrinkage, instead of ``render_var``.
     """
     c = np.asarray(capture_cov, dtype=np.float64)
+    if render_cov is not None:
+        c = c + np.asarray(render_cov, dtype=np.float64)
+        render_var = np.zeros(c.shape[0])
     d = np.clip(np.diag(c), 0.0, None)
     c = (1.0 - SHRINKAGE) * c + SHRINKAGE * np.diag(d)
     if np.all(d > 0):
@@ -75,11 +82,22 @@ def update_weights(
 ) -> None:
     """Recomputes the whiteners of ``points`` at (a, c_mm): the render variance is measured there."""
     for angle, dist in points:
-        t = problem.target(angle, dist)
-        cov = t.mtf_cov if t.mtf_cov is not None else np.zeros((t.mtf.size, t.mtf.size))
-        var = render_variance(problem, angle, dist, a, c_mm, seeds)
-        problem.whiteners[(_key(angle), _key(dist))] = whitener(cov[1:, 1:], var[1:])
-        problem.render_var[(_key(angle), _key(dist))] = var
+        k = (_key(angle), _key(dist))
+        ref = problem.reference_cov.get(k) if k in problem.corrections else None
+        var = np.diag(ref).copy() if ref is not None else render_variance(problem, angle, dist, a, c_mm, seeds)
+        problem.render_var[k] = var
+        problem.whiteners[k] = point_whitener(problem, k)
+
+
+def point_whitener(problem: FitProblem, point: tuple[float, float]) -> torch.Tensor:
+    """The whitener of a point from its capture's covariance and its render's (the control
+    variate reference's covariance where the point has a correction, else ``render_var``)."""
+    t = problem.target(*point)
+    cov = t.mtf_cov if t.mtf_cov is not None else np.zeros((t.mtf.size, t.mtf.size))
+    ref = problem.reference_cov.get(point) if point in problem.corrections else None
+    if ref is not None:
+        return whitener(cov[1:, 1:], np.zeros(cov.shape[0] - 1), ref[1:, 1:])
+    return whitener(cov[1:, 1:], problem.render_var[point][1:])
 
 
 def _weighted(problem: FitProblem, angle: float, dist: float, curve: torch.Tensor) -> torch.Tensor:

@@ -32,8 +32,12 @@ __all__ = [
     "adds_surface_ghost",
     "has_mc_noise",
     "render",
+    "point_seed",
+    "reference_covariance",
+    "reference_curve",
     "render_variance",
     "rendered_curve",
+    "smoothed_ghost",
     "source_texels",
     "surface_ghost_image",
     "update_corrections",
@@ -141,7 +145,7 @@ def source_texels(path: str, blur_mm: float = 0.0, display_size_mm: float = 1.0)
 GHOST_SPP = 256
 #: Ghosts kept (one per capture scene and pattern; the oldest goes first).
 GHOST_CACHE_SIZE = 64
-_GHOSTS: dict[tuple, torch.Tensor] = {}
+_GHOSTS: dict[tuple, Any] = {}
 
 
 def surface_ghost_image(
@@ -152,39 +156,63 @@ def surface_ghost_image(
     Captures hold the ghost (``scene.surface_reflection``, the default, as airr-synth renders
     them; a camera sees it too), while the image-forming render and the reduced model do not
     trace the surface term. Left out of the fit's curves, the veil lifts the low-frequency MTF
-    of the captures against the model's, and the fit answers with a and c_mm biased low
-    (measured: a -4 % at c a/(pi R) = 1.2). It does not depend on (a, c_mm, mu) (the stray
-    render at mu = 0, :func:`airr.render.stray.surface_ghost`), so it is a constant of the
-    fit: rendered once per scene at :data:`GHOST_SPP`, its Monte Carlo noise removed by a
-    smooth polynomial (:func:`airr.render.stray.smooth_ghost`; a noisy ghost is a fixed noise
-    pattern in every model image, which biased a and c_mm by -1 % on noise-free captures) and
-    cached, with the captures' display
-    (the ghost is that display's reflection, not the fit's enlarged one's), showing
-    ``source_image`` where a capture gives its own pattern. None when the scene has no
-    surface term or its model already traces the stray paths.
+    of the captures against the model's, and the fit answers with a and c_mm biased low. It
+    does not depend on (a, c_mm, mu) (the stray render at mu = 0,
+    :func:`airr.render.stray.surface_ghost`), so it is a constant of the fit: rendered once
+    per scene at :data:`GHOST_SPP`, its Monte Carlo noise removed by a smooth polynomial
+    (:func:`airr.render.stray.smooth_ghost`; a noisy ghost is a fixed noise pattern in every
+    model image) and cached, with the captures' display (the ghost is that display's
+    reflection, not the fit's enlarged one's), showing ``source_image`` where a capture gives
+    its own pattern. The polynomial keeps an error from the render's noise; each point's ghost
+    has its own seed (:func:`point_seed`), so the errors do not add up over the distances, and
+    the weights carry it (:func:`reference_covariance`). None when the scene has no surface
+    term or its model already traces the stray paths.
     """
+    ghost = smoothed_ghost(problem, angle, distance, source_image)
+    return None if ghost is None else torch.from_numpy(ghost.image)
+
+
+def smoothed_ghost(problem: FitProblem, angle: float, distance: float, source_image: str | None = None) -> Any:
+    """The :class:`airr.render.stray.SmoothedGhost` behind :func:`surface_ghost_image`, or None."""
     if not adds_surface_ghost(problem, angle, distance):
         return None
     scene = problem.scene_for(angle, distance)
     if problem.captured_display is not None:  # the captures' display, not the fit's enlarged one
         size, texels = problem.captured_display
         scene = scene.replace(display_size_mm=size, source_texture_resolution=texels)
-    key = (scene.replace(stray_paths=False, spp=GHOST_SPP, seed=0).key(), source_image)
+    from airr.render.stray import GHOST_SEED_OFFSET
 
-    def build() -> torch.Tensor:
-        from airr.render.stray import GHOST_POLY_DEGREE, GHOST_SEED_OFFSET, smooth_ghost, surface_ghost
+    seed = GHOST_SEED_OFFSET + point_seed(problem, angle, distance)
+    key = (scene.replace(stray_paths=False, spp=GHOST_SPP, seed=0).key(), source_image, seed)
+
+    def build() -> Any:
+        from airr.render.stray import GHOST_POLY_DEGREE, smooth_ghost, surface_ghost
 
         source = None if source_image is None else source_texels(source_image, 0.0, scene.display_size_mm)
-        ghost = smooth_ghost(surface_ghost(scene, spp=GHOST_SPP, seed=GHOST_SEED_OFFSET, source=source))
+        ghost = smooth_ghost(surface_ghost(scene, spp=GHOST_SPP, seed=seed, source=source))
         if not ghost.smoothed:
             log.warning(
                 "fit: the surface ghost at %g deg, %g mm has structure a degree-%d polynomial does not follow "
                 "(residual %.2fx its render noise); it is added as rendered, with its Monte Carlo noise",
                 angle, distance, GHOST_POLY_DEGREE, ghost.excess,
             )
-        return torch.from_numpy(ghost.image)
+        return ghost
 
     return remember(_GHOSTS, key, build, GHOST_CACHE_SIZE)
+
+
+#: Seeds of one point's renders that need not be common to the other points: the control
+#: variate's reference and the ghost. Common random numbers across the distances would make
+#: their errors alike at every distance, so that they add up in the fit instead of averaging.
+POINT_SEED_STRIDE = 7919
+
+
+def point_seed(problem: FitProblem, angle: float, distance: float) -> int:
+    """A seed of its own for the point (angle, distance), from the fit's ``render.seed``."""
+    keys = list(problem.targets)
+    k = (_key(angle), _key(distance))
+    index = keys.index(k) if k in keys else len(keys)
+    return int(problem.scene.seed) * 1_000_003 + POINT_SEED_STRIDE * (index + 1)
 
 
 def adds_surface_ghost(problem: FitProblem, angle: float, distance: float) -> bool:
@@ -238,10 +266,21 @@ def _one_curve(
     source_image: str | None, geometry: Any,
 ) -> torch.Tensor:
     """``(K + 1,)`` MTF of one render (with its ghost), measured as :func:`rendered_curve` says."""
+    return _measure(problem, _imaged(problem, angle, distance, a, c_mm, spp, seed, source_image), geometry)
+
+
+def _imaged(
+    problem: FitProblem, angle: float, distance: float, a: Any, c_mm: Any, spp: int | None, seed: int | None,
+    source_image: str | None,
+) -> torch.Tensor:
+    """``(n, n)`` the fit's image of the capture at (angle, distance): its render plus its ghost."""
     img = render(problem, angle, distance, a, c_mm, problem.mu_render, spp=spp, seed=seed, source_image=source_image)
     ghost = surface_ghost_image(problem, angle, distance, source_image)
-    if ghost is not None:
-        img = img + ghost.to(img.dtype)
+    return img if ghost is None else img + ghost.to(img.dtype)
+
+
+def _measure(problem: FitProblem, img: torch.Tensor, geometry: Any) -> torch.Tensor:
+    """``(K + 1,)`` MTF of a fit image on the problem's frequencies (:func:`rendered_curve`)."""
     pitch = problem.scene.pixel_pitch_mm
     if problem.mtf_kind == "surrogate":
         return mtf_on_grid(img, pitch, problem.frequencies, method="surrogate", geometry=geometry).mtf
@@ -259,6 +298,7 @@ def update_corrections(problem: FitProblem, points: list[tuple[float, float]], a
     MTF curves. The fit's cheap renders plus this (detached) difference estimate the
     reference curve near the estimate: their error is common random numbers' and changes
     slowly with the parameters, while the reference's error is that of many more samples.
+    The reference curve has its own noise's power removed (:func:`reference_curve`).
     """
     if problem.reference_spp <= 0:
         return
@@ -266,12 +306,100 @@ def update_corrections(problem: FitProblem, points: list[tuple[float, float]], a
         for angle, dist in points:
             if not has_mc_noise(problem, angle, dist):
                 continue  # analytic, or already at the reference's spp: nothing to correct
-            ref = rendered_curve(problem, angle, dist, a, c_mm, spp=problem.reference_spp, corrected=False)
+            ref = reference_curve(problem, angle, dist, a, c_mm)
             low = rendered_curve(problem, angle, dist, a, c_mm, corrected=False)
             delta = (ref - low).detach()
             delta[0] = 0.0
             problem.corrections[(_key(angle), _key(dist))] = delta
 
+
+
+def reference_curve(problem: FitProblem, angle: float, distance: float, a: float, c_mm: float) -> torch.Tensor:
+    """``(K + 1,)`` the control variate's reference curve at (angle, distance): the MTF of the
+    ``reference_spp`` render (at the point's own seed, :func:`point_seed`) with the power its
+    own Monte Carlo noise adds removed; its covariance goes to ``problem.reference_cov``.
+
+    Noise adds power to the squared MTF (:func:`airr.fit.problem.noise_power`), so a reference
+    curve taken as measured is sharper than the noise-free image where the MTF is small; the
+    captures' curves have their noise's power accounted for. The power is that of the
+    render's per-pixel noise (:func:`airr.fit.problem.noise_power`), removed in quadrature:
+    ``sqrt(max(m^2 - p, 0))``. With ``mtf.noise_realizations = 0`` the curve is as measured.
+    """
+    from airr.fit.problem import capture_noise_variance, noise_power
+
+    target = problem.target(angle, distance)
+    sources = (None,) if target.source_images is None else target.source_images
+    geoms = [target.geometry] if target.source_images is None else (target.geometries or [None] * len(sources))
+    seed = int(problem.scene.seed) + point_seed(problem, angle, distance)
+    curves, covs = [], []
+    for src, geometry in zip(sources, geoms):
+        img = _imaged(problem, angle, distance, a, c_mm, problem.reference_spp, seed, src)
+        curve = _measure(problem, img, geometry)
+        pixels = img.detach().double().numpy()
+        pitch = problem.scene.pixel_pitch_mm
+        edge = geometry if geometry is not None else _edge_geometry(pixels, pitch, problem.oversampling)
+        if edge is not None:
+            # the render's per-pixel noise, measured on it as a capture's is (its plateaus and
+            # its scatter about its ESF; docs/fitting.md checks it against repeated renders)
+            var = capture_noise_variance(pixels, pitch, edge)
+            if problem.noise_realizations > 0:
+                power = torch.from_numpy(noise_power(pixels, pitch, problem.frequencies, edge,
+                                                     problem.noise_realizations, var))
+                m = curve.double()
+                curve = torch.sqrt(torch.clamp(m * m - power, min=0.0)).to(curve.dtype)
+            covs.append(reference_covariance(problem, pixels, edge, var, smoothed_ghost(problem, angle, distance, src)))
+        curves.append(curve)
+    if len(covs) == len(curves):  # the mean of independent curves
+        problem.reference_cov[(_key(angle), _key(distance))] = sum(covs) / len(covs) ** 2
+    return torch.stack(curves).mean(dim=0)
+
+
+#: Seed of :func:`reference_covariance`'s draws.
+REFERENCE_DRAWS_SEED = 3
+
+
+def reference_covariance(
+    problem: FitProblem, pixels: np.ndarray, edge: Any, variance: np.ndarray, ghost: Any = None
+) -> np.ndarray:
+    """``(K + 1, K + 1)`` covariance of a reference curve from its render's own noise and the
+    ghost polynomial's error.
+
+    The render's per-pixel Monte Carlo ``variance`` is propagated through the estimator by
+    ``fit.noise_draws`` draws, with, where a ghost is added, draws of the ghost's error
+    (:meth:`airr.render.stray.SmoothedGhost.error_draws`). A few renders at other seeds gave
+    a per-frequency variance of two degrees of freedom, whose inverse, the weight, has no
+    finite mean: a fit on nearly noise-free captures then scattered between render seeds at
+    twice its stated error.
+    """
+    from airr.fit.problem import _surrogate_on_grid
+
+    draws = int(problem.noise_draws)
+    k = int(problem.frequencies.numel())
+    if draws <= 1:
+        return np.zeros((k, k))
+    pitch = problem.scene.pixel_pitch_mm
+    var = variance
+    rng = np.random.default_rng(REFERENCE_DRAWS_SEED)
+    noisy = pixels[None] + np.sqrt(var)[None] * rng.standard_normal((draws, *pixels.shape))
+    if ghost is not None:
+        noisy = noisy + ghost.error_draws(draws, seed=REFERENCE_DRAWS_SEED + 1)
+    m = _surrogate_on_grid(noisy, pitch, problem.frequencies, [edge])
+    cov = np.cov(m, rowvar=False)
+    cov[0, :] = 0.0
+    cov[:, 0] = 0.0
+    return cov
+
+
+def _edge_geometry(pixels: np.ndarray, pitch: float, oversampling: int) -> Any:
+    """The exact estimator's edge geometry of an image, or None where it finds no edge."""
+    from airr.mtf import slanted_edge_mtf
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            return slanted_edge_mtf(pixels, pitch, oversampling=oversampling).geometry
+        except ValueError:
+            return None
 
 
 #: Seed offset of :func:`render_variance`'s renders (away from the fit's and airr-synth's seeds).

@@ -100,7 +100,8 @@ def save_state(problem: FitProblem, points: list[tuple[float, float]]) -> dict[s
     """The corrections, render variances and render-geometry points of ``points`` as JSON-ready lists."""
     from airr.fit.models import point_key
 
-    out: dict[str, dict[str, list[float]]] = {"corrections": {}, "render_var": {}, "render_geometry_at": {}}
+    out: dict[str, dict[str, list[float]]] = {"corrections": {}, "render_var": {}, "render_geometry_at": {},
+                                               "reference_cov": {}}
     for p in points:
         k = (_key(p[0]), _key(p[1]))
         at = problem.target(*k).render_geometry_at
@@ -110,13 +111,15 @@ def save_state(problem: FitProblem, points: list[tuple[float, float]]) -> dict[s
             out["corrections"][point_key(k)] = problem.corrections[k].tolist()
         if k in problem.render_var:
             out["render_var"][point_key(k)] = np.asarray(problem.render_var[k]).tolist()
+        if k in problem.reference_cov:
+            out["reference_cov"][point_key(k)] = np.asarray(problem.reference_cov[k]).tolist()
     return out
 
 
 def restore_state(problem: FitProblem, state: dict[str, dict[str, list[float]]]) -> None:
     """Puts :func:`save_state`'s corrections, render variances (and their whiteners) and render
     geometries back."""
-    from airr.fit.likelihood import whitener
+    from airr.fit.likelihood import point_whitener
 
     for name, values in (state or {}).items():
         for key, v in values.items():
@@ -126,11 +129,13 @@ def restore_state(problem: FitProblem, state: dict[str, dict[str, list[float]]])
             elif name == "render_geometry_at":  # the same render, so the same geometry, again
                 if tuple(v) != problem.target(angle, dist).render_geometry_at:
                     refresh_render_geometry(problem, [(angle, dist)], float(v[0]), float(v[1]))
+            elif name == "reference_cov":
+                problem.reference_cov[(angle, dist)] = np.asarray(v, dtype=np.float64)
             else:
-                var = np.asarray(v, dtype=np.float64)
-                problem.render_var[(angle, dist)] = var
-                cov = problem.target(angle, dist).mtf_cov
-                problem.whiteners[(angle, dist)] = whitener(cov[1:, 1:], var[1:])
+                problem.render_var[(angle, dist)] = np.asarray(v, dtype=np.float64)
+    for point in (state or {}).get("render_var", {}):
+        k = tuple(_key(x) for x in point.split("|"))
+        problem.whiteners[k] = point_whitener(problem, k)
 
 
 def check_loss(loss: str) -> str:

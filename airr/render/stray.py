@@ -99,6 +99,34 @@ class SmoothedGhost:
     image: np.ndarray
     smoothed: bool
     excess: float
+    #: the render's per-pixel Monte Carlo noise variance (half the mean squared difference of
+    #: neighbouring pixels); the polynomial's own error is that noise projected on its basis
+    noise_variance: float = 0.0
+    degree: int = GHOST_POLY_DEGREE
+
+    def error_draws(self, draws: int, seed: int = 0) -> np.ndarray:
+        """``(draws, H, W)`` draws of the smooth ghost's error from its render's noise.
+
+        The polynomial is a linear least-squares fit, so its error is the render's noise
+        projected on the polynomial basis: white noise of :attr:`noise_variance` projected
+        the same way has the same distribution. Zeros where the render was kept as it is
+        (its noise is then a fixed pattern, not modelled here) or has no noise.
+        """
+        h, w = self.image.shape
+        if not self.smoothed or self.noise_variance <= 0.0 or draws < 1:
+            return np.zeros((max(int(draws), 0), h, w))
+        basis = _poly_basis(h, w, self.degree)
+        q, _ = np.linalg.qr(basis)
+        rng = np.random.default_rng(seed)
+        noise = rng.standard_normal((int(draws), h * w)) * math.sqrt(self.noise_variance)
+        return ((noise @ q) @ q.T).reshape(int(draws), h, w)
+
+
+def _poly_basis(h: int, w: int, degree: int) -> np.ndarray:
+    """``(h w, n)`` the 2D monomials of total degree <= ``degree`` on [-1, 1]^2 (row-major pixels)."""
+    y, x = np.mgrid[0:h, 0:w]
+    x, y = 2.0 * x / (w - 1) - 1.0, 2.0 * y / (h - 1) - 1.0
+    return np.stack([(x**i * y**j).ravel() for i in range(degree + 1) for j in range(degree + 1 - i)], axis=1)
 
 
 def smooth_ghost(ghost: np.ndarray, degree: int = GHOST_POLY_DEGREE) -> SmoothedGhost:
@@ -130,19 +158,17 @@ def smooth_ghost(ghost: np.ndarray, degree: int = GHOST_POLY_DEGREE) -> Smoothed
     if degree < 0:
         raise ValueError(f"smooth_ghost: degree must be >= 0, got {degree}")
     h, w = g.shape
-    y, x = np.mgrid[0:h, 0:w]
-    x, y = 2.0 * x / (w - 1) - 1.0, 2.0 * y / (h - 1) - 1.0
-    basis = np.stack([(x**i * y**j).ravel() for i in range(degree + 1) for j in range(degree + 1 - i)], axis=1)
+    basis = _poly_basis(h, w, degree)
     coef, *_ = np.linalg.lstsq(basis, g.ravel(), rcond=None)
     fit = (basis @ coef).reshape(g.shape)
     resid = float(np.mean((g - fit) ** 2)) * g.size / max(g.size - basis.shape[1], 1)
     noise = 0.25 * (float(np.mean(np.diff(g, axis=0) ** 2)) + float(np.mean(np.diff(g, axis=1) ** 2)))
     if noise <= 0.0:  # a noise-free (e.g. constant) ghost: nothing to remove
-        return SmoothedGhost(g, False, 1.0 if resid <= 0.0 else math.inf)
+        return SmoothedGhost(g, False, 1.0 if resid <= 0.0 else math.inf, 0.0, degree)
     excess = resid / noise
     if excess > GHOST_EXCESS_LIMIT:
-        return SmoothedGhost(g, False, excess)
-    return SmoothedGhost(fit, True, excess)
+        return SmoothedGhost(g, False, excess, noise, degree)
+    return SmoothedGhost(fit, True, excess, noise, degree)
 
 
 #: Surface-ghost shares of Eq. 8 by scene, source view, mask, spp and seed (floats: one per

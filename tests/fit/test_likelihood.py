@@ -44,6 +44,18 @@ def test_render_variance_adds_to_the_diagonal():
     np.testing.assert_allclose(np.diag(w1) ** -2, np.diag(c) + 1e-4 + VARIANCE_FLOOR, rtol=1e-9)
 
 
+def test_a_full_render_covariance_adds_to_the_captures_before_the_shrinkage():
+    """The control variate's reference has a covariance of its own (its noise through the
+    estimator): the whitener takes capture + render, shrunk together, with its correlations."""
+    k = 6
+    c, r = _random_cov(k, 2), 0.5 * _random_cov(k, 3)
+    w = whitener(c, np.full(k, 1.0), r).numpy()  # render_var is ignored when render_cov is given
+    total = c + r
+    shrunk = (1 - SHRINKAGE) * total + SHRINKAGE * np.diag(np.diag(total))
+    np.testing.assert_allclose(w @ (shrunk + VARIANCE_FLOOR * np.eye(k)) @ w.T, np.eye(k), atol=1e-9)
+    assert not np.allclose(w, whitener(c, np.diag(r)).numpy(), rtol=1e-3)  # its correlations count
+
+
 @pytest.mark.parametrize("level, dof, expected", [(0.9, 1, 2.7055), (0.95, 1, 3.8415), (0.9, 2, 4.6052)])
 def test_level_quantile(level, dof, expected):
     assert level_quantile(level, dof) == pytest.approx(expected, abs=1e-3)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
@@ -262,6 +263,10 @@ def test_the_surface_ghost_is_added_to_the_fits_curves_where_the_captures_hold_i
     ghost = surface_ghost_image(problem, 0.0, 50.0)
     assert ghost is not None and ghost.shape == (32, 32)
     assert float(ghost.mean()) > 0.0  # a veil of light, not a zero image
-    assert surface_ghost_image(problem, 0.0, 50.0) is ghost  # rendered once per scene, cached
+    from airr.fit.rendering import smoothed_ghost
+
+    kept = smoothed_ghost(problem, 0.0, 50.0)
+    assert smoothed_ghost(problem, 0.0, 50.0) is kept  # rendered once per scene, cached
+    assert np.array_equal(surface_ghost_image(problem, 0.0, 50.0).numpy(), ghost.numpy())
     off = _problem([*TINY, "scene.surface_reflection=false"])
     assert surface_ghost_image(off, 0.0, 50.0) is None

@@ -2,6 +2,7 @@
 attached ones are always made anew."""
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
@@ -82,3 +83,41 @@ def test_the_memo_is_bounded(problem, counted, monkeypatch):
         assert len(problem.renders) == 3
         rendering.render(problem, 0.0, d, 1400.0, 0.5, 0.8)  # the oldest was dropped
     assert len(counted) == 6
+
+
+def test_each_point_has_its_own_seed_that_follows_render_seed(problem):
+    seeds = {rendering.point_seed(problem, *p) for p in problem.targets}
+    assert len(seeds) == len(problem.targets)  # no common random numbers across the points
+    p = next(iter(problem.targets))
+    other = problem.scene.seed
+    try:
+        problem.scene = problem.scene.replace(seed=int(other) + 1)
+        assert rendering.point_seed(problem, *p) not in seeds  # another fit seed: other draws
+    finally:
+        problem.scene = problem.scene.replace(seed=other)
+
+
+def test_the_reference_curve_has_its_noise_power_removed_and_a_covariance():
+    """The reference's noise power and covariance come from its per-pixel noise measured on it
+    as on a capture; near the edge, where the MTF's noise comes from, that measure matches the
+    scatter of repeated reference renders (the plateaus' estimate is an upper bound)."""
+    from airr.fit.problem import capture_noise_variance
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="fit", overrides=[*TINY, "render.spp=32", "render.reference_spp=256"])
+    pb = build_problem(_load_data(cfg), cfg)
+    d, a, c = pb.shortest_mm, 1400.0, 0.5
+    with torch.no_grad():
+        den = rendering.reference_curve(pb, 0.0, d, a, c).double().numpy()
+        seed = int(pb.scene.seed) + rendering.point_seed(pb, 0.0, d)
+        raw = rendering.rendered_curve(pb, 0.0, d, a, c, spp=256, seed=seed, corrected=False).double().numpy()
+        refs = np.stack([rendering.render(pb, 0.0, d, a, c, pb.mu_render, spp=256, seed=100 + k).double().numpy()
+                         for k in range(12)])
+    assert np.all(den <= raw + 1e-12) and np.any(den < raw - 1e-7)  # power removed, never added
+    cov = pb.reference_cov[(0.0, d)]
+    assert cov.shape == (den.size, den.size) and np.all(np.diag(cov)[1:] > 0) and np.all(cov[0] == 0)
+    g = pb.target(0.0, d).geometry
+    nd = np.abs(g.normal_distances())
+    near = (nd.T if g.transposed else nd).reshape(refs.shape[1:]) < 2.0
+    measured = capture_noise_variance(refs[0], pb.scene.pixel_pitch_mm, g)[near].mean()
+    assert measured / refs.var(axis=0, ddof=1)[near].mean() == pytest.approx(1.0, abs=0.3)

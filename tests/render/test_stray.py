@@ -113,3 +113,28 @@ def test_smooth_ghost_keeps_a_ghost_with_structure_and_names_bad_input():
         smooth_ghost(np.zeros(16))
     with pytest.raises(ValueError, match="degree must be >= 0"):
         smooth_ghost(noisy, degree=-1)
+
+
+def test_smooth_ghost_error_draws_match_the_polynomials_own_error():
+    """The polynomial is linear least squares, so its error is the render's noise projected on
+    its basis; error_draws must scatter as much as smooth_ghost's result does over noise draws
+    (a draw of the wrong size, e.g. the raw noise or none, fails by far)."""
+    from airr.render.stray import smooth_ghost
+
+    rng = np.random.default_rng(11)
+    y, x = np.mgrid[0:32, 0:32] / 31.0
+    veil = 1.0 + 0.3 * x - 0.1 * y**2
+    sigma = 0.05
+    errors = np.stack([smooth_ghost(veil + sigma * rng.standard_normal(veil.shape)).image - veil for _ in range(300)])
+    s = smooth_ghost(veil + sigma * rng.standard_normal(veil.shape))
+    assert s.noise_variance == pytest.approx(sigma**2, rel=0.1)
+    draws = s.error_draws(300, seed=5)
+    assert draws.shape == (300, 32, 32)
+    sd_true, sd_draws = errors.std(axis=0), draws.std(axis=0)
+    assert np.mean(sd_draws) == pytest.approx(np.mean(sd_true), rel=0.12)
+    # the error is smooth: its x-gradient across the field (what moves an edge's MTF) scatters alike
+    slope_true = (errors[:, :, -1] - errors[:, :, 0]).mean(axis=1).std()
+    slope_draws = (draws[:, :, -1] - draws[:, :, 0]).mean(axis=1).std()
+    assert slope_draws == pytest.approx(slope_true, rel=0.2)
+    kept = smooth_ghost(veil + 0.5 * (x > 0.5) + sigma * rng.standard_normal(veil.shape))
+    assert not kept.smoothed and not np.any(kept.error_draws(4))  # a kept render: no polynomial error
