@@ -29,6 +29,8 @@ render:
                              # null: 0.2 mm with mtf=surrogate, 0 with mtf=exact
   source_spp: 64             # the direct source view (denominator of Eq. 8)
   display_size_mm: null
+  clearance_a: null          # a (1/rad) the display is cleared for: the lobe reaches no display edge above it;
+                             # null: 0.4 x retroreflector.a (the a bounds are far wider: clearing them would need a huge display)
 
 # The loss (conf/loss sets fit.loss) and the uncertainty of every result (airr/fit/config.py FitOptions).
 fit:

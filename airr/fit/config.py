@@ -166,6 +166,9 @@ class RenderConfig:
     edge_blur_mm: Optional[float] = None
     source_spp: int = 64  #: samples per pixel of the rendered source view (Eq. 8 denominator)
     display_size_mm: Optional[float] = None  #: override of the display size (None: the data's)
+    #: a (1/rad) the fit's display is cleared for (airr.fit.problem.clearance_parameters); None:
+    #: 0.4 x retroreflector.a, not below the a bounds
+    clearance_a: Optional[float] = None
 
 
 @dataclass
@@ -248,8 +251,8 @@ class JointStageConfig:
     lr: Optional[float] = None  #: learning rate on (log a, log c_mm); None: optim.lr
     slope_weight: float = 400.0  #: lambda of Eq. 7 (slope in mean-MTF per 100 mm)
     eq6_all_distances: bool = False  #: Eq. 6 over every distance (beyond the paper) instead of the shortest
-    a_bounds: List[float] = field(default_factory=lambda: [600.0, 5000.0])
-    c_bounds_mm: List[float] = field(default_factory=lambda: [0.05, 2.0])
+    a_bounds: List[float] = field(default_factory=lambda: [100.0, 20000.0])
+    c_bounds_mm: List[float] = field(default_factory=lambda: [0.01, 5.0])
 
 
 @dataclass
@@ -260,7 +263,7 @@ class AngleStageConfig:
     lr: Optional[float] = None  #: learning rate on log a; None: optim.lr
     scan_points: int = 7  #: coarse scan of log a around the start before the rounds (1: none)
     scan_step: float = 0.07  #: its spacing in log a (7 points: +-21 %)
-    a_bounds: List[float] = field(default_factory=lambda: [600.0, 5000.0])
+    a_bounds: List[float] = field(default_factory=lambda: [100.0, 20000.0])
 
 
 @dataclass

@@ -67,6 +67,8 @@ class AngleResult:
             a_per_mm: ``a / R_mm`` (1/mm), the paper's image-plane convention.
         mu: reflectance, or None without a source view (``mu_reason`` says why);
             mu_stderr, mu_interval: its uncertainty (None with mu).
+        a_identified: False when a ended within 1 % of a bound of its stage (a note names
+            the bound and the override that widens it).
     """
 
     observation_angle_deg: float
@@ -79,6 +81,7 @@ class AngleResult:
     mu_reason: str | None = None
     R_mm: float = math.nan
     a_per_mm: float = math.nan
+    a_identified: bool = True
 
 
 @dataclass

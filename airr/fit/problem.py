@@ -128,6 +128,9 @@ class FitProblem:
     whiteners: dict[tuple[float, float], torch.Tensor] = field(default_factory=dict)
     #: (angle, distance) -> ``(K + 1,)`` Monte Carlo variance of the corrected rendered curve
     render_var: dict[tuple[float, float], np.ndarray] = field(default_factory=dict)
+    #: (angle, distance) -> ``(K + 1, K + 1)`` covariance of the control variate's reference curve
+    #: from its own render noise and the ghost's error (:func:`airr.fit.rendering.reference_covariance`)
+    reference_cov: dict[tuple[float, float], np.ndarray] = field(default_factory=dict)
     #: (display_size_mm, source_texture_resolution) of the captures' own scene, before the fit
     #: enlarges its display: the surface ghost is the captures' display seen in the sheet
     captured_display: tuple[float, int] | None = None
@@ -637,8 +640,30 @@ def _bin_factor(n_cap: int, n_want: int) -> int:
     return best
 
 
+#: Unless ``render.clearance_a`` says otherwise, the fit's display is cleared for a lobe down
+#: to this fraction of the initial a and a ray shift up to :data:`CLEARANCE_C_FACTOR` times
+#: the initial c_mm (within the bounds). The bounds themselves are wide (any physical sheet):
+#: clearing the display for a = 100 /rad would take a display metres wide.
+CLEARANCE_A_FRACTION = 0.4
+CLEARANCE_C_FACTOR = 5.0
+
+
+def clearance_parameters(cfg: Any) -> tuple[float, float]:
+    """``(a, c_mm)`` the fit's display is cleared for: the blurriest lobe and the largest shift
+    it must hold without reaching the display's edge. An estimate of a below it is flagged in
+    the result's notes."""
+    a_lo = min(float(cfg.stages.joint.a_bounds[0]), float(cfg.stages.per_angle.a_bounds[0]))
+    wanted = cfg.render.clearance_a
+    a_min = CLEARANCE_A_FRACTION * float(cfg.retroreflector.a) if wanted is None else float(wanted)
+    if not (math.isfinite(a_min) and a_min > 0):
+        raise FitDataError(f"airr-fit: render.clearance_a={wanted!r} must be a finite number > 0 (1/rad) or null.")
+    c_max = min(float(cfg.stages.joint.c_bounds_mm[1]), CLEARANCE_C_FACTOR * float(cfg.retroreflector.c_mm))
+    return max(a_lo, a_min), c_max
+
+
 def _clear_display_edge(scene: SceneConfig, data: FitData, cfg: Any) -> SceneConfig:
-    """Enlarges the fit's display so the lobe never reaches its edge within the bounds on a.
+    """Enlarges the fit's display so the lobe never reaches its edge for a and c_mm within
+    :func:`clearance_parameters`.
 
     Keeps the source texel size (texture resolution scaled with the display) so the edge's
     ramp is the captures' one. Gradients near a display edge are biased (DisplayEdgeWarning).
@@ -648,8 +673,7 @@ def _clear_display_edge(scene: SceneConfig, data: FitData, cfg: Any) -> SceneCon
         # would stretch them (they are drawn with a dark surround, so its edge is far dark)
         log.info("fit scene: the captures' own source images keep the captures' %g mm display", scene.display_size_mm)
         return scene
-    a_min = min(float(cfg.stages.joint.a_bounds[0]), float(cfg.stages.per_angle.a_bounds[0]))
-    c_max = float(cfg.stages.joint.c_bounds_mm[1])
+    a_min, c_max = clearance_parameters(cfg)
     worst, worst_excess = None, -math.inf
     for o in data.observations:
         sc = scene.replace(observation_angle_deg=o.observation_angle_deg, floating_distance_mm=o.floating_distance_mm)

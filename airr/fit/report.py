@@ -122,7 +122,8 @@ def assemble(
     stage1["sigma_log_a_given_c"] = sig_la_cond
     unc["stage1"] = stage1
     half = 0.5 * (c_interval[1] - c_interval[0]) / c_mm
-    identified = bool(half <= float(opts.identified_rel_width) and not touches and not open_ended)
+    c_bound = _c_bound_note(cfg, c_mm)
+    identified = bool(half <= float(opts.identified_rel_width) and not touches and not open_ended and c_bound is None)
     if cur.scale > 1.0:
         notes.append(
             f"stage 1: chi^2/dof = {cur.chi2 / cur.dof:.3g} at the estimate (the curves scatter more than their "
@@ -138,6 +139,8 @@ def assemble(
             why.append("the interval reaches a bound of stages.joint.c_bounds_mm")
         if open_ended:
             why.append("the profile did not rise enough within the searched range (wider still)")
+        if c_bound is not None:
+            why.append(c_bound)
         blur = c_mm * a0 / (math.pi * problem.scene.replace(floating_distance_mm=problem.shortest_mm).path_length_mm)
         notes.append(
             f"c_mm is not identified: {'; '.join(why)}. The ray-shift blur against the diffraction blur is "
@@ -185,12 +188,13 @@ def assemble(
                 notes.append(f"stage 2 at {angle:g} deg: chi^2/dof = {cu.chi2 / (cu.dof + 1):.3g}; a's interval is "
                              f"widened by {math.sqrt(scale2):.3g}.")
         bound_note = _a_bound_note(cfg, angle, a)
-        if bound_note:
-            notes.append(bound_note)
+        for note in (bound_note, _clearance_note(problem, cfg, angle, a)):
+            if note:
+                notes.append(note)
         R = path_length_mm(problem, angle)
         entry = AngleResult(
             observation_angle_deg=float(angle), a=a, mu=None, a_stderr=a * sig, a_interval=iv,
-            R_mm=R, a_per_mm=a / R,
+            R_mm=R, a_per_mm=a / R, a_identified=bound_note is None,
         )
         r3 = refl.get(angle)
         if r3 is None:
@@ -236,21 +240,51 @@ def assemble(
     return res
 
 
-def _a_bound_note(cfg: FitConfig, angle: float, a: float) -> str | None:
-    """A sentence when a stage's a ended on one of its bounds (within 0.5 %), else None.
+#: An estimate within this fraction of a bound is flagged not identified: the loss may still
+#: fall beyond the bound, so the data do not pin the parameter down within the bounds.
+BOUND_RTOL = 0.01
 
-    There the loss still falls beyond the bound, so a is not pinned down by the data within
+
+def _a_bound_note(cfg: FitConfig, angle: float, a: float) -> str | None:
+    """A sentence when a stage's a ended within :data:`BOUND_RTOL` of one of its bounds, else None.
+
+    There the loss may still fall beyond the bound, so a is not pinned down by the data within
     the bounds, and the curvature interval around the bound is not a confidence interval.
     """
     key = "joint" if abs(angle) < 1e-9 else "per_angle"
     lo, hi = (float(x) for x in getattr(cfg.stages, key).a_bounds)
     for side, b in (("lower", lo), ("upper", hi)):
-        if abs(a / b - 1.0) <= 0.005:
-            return (f"a at {angle:g} deg ended at the {side} bound {b:g} /rad of stages.{key}.a_bounds [{lo:g}, {hi:g}]: "
-                    f"the data ask for a {'blurrier' if side == 'lower' else 'sharper'} lobe than the bounds allow "
-                    "(or the model does not describe these captures), so a there is not identified and its "
-                    "interval is the curvature's at the bound, not a confidence interval.")
+        if abs(a / b - 1.0) <= BOUND_RTOL:
+            wider = f"[{lo / 4:g}, {hi:g}]" if side == "lower" else f"[{lo:g}, {hi * 4:g}]"
+            return (f"a at {angle:g} deg is not identified: it ended at the {side} bound {b:g} /rad of "
+                    f"stages.{key}.a_bounds [{lo:g}, {hi:g}]; the data ask for a "
+                    f"{'blurrier' if side == 'lower' else 'sharper'} lobe than the bounds allow (or the model does "
+                    f"not describe these captures), and its interval is the curvature's at the bound, not a "
+                    f"confidence interval. Widen the bounds with stages.{key}.a_bounds={wider} to let the data decide.")
     return None
+
+
+def _c_bound_note(cfg: FitConfig, c_mm: float) -> str | None:
+    """A sentence when stage 1's c_mm ended within :data:`BOUND_RTOL` of a bound, else None."""
+    lo, hi = (float(x) for x in cfg.stages.joint.c_bounds_mm)
+    for side, b in (("lower", lo), ("upper", hi)):
+        if abs(c_mm / b - 1.0) <= BOUND_RTOL:
+            wider = f"[{lo / 4:g}, {hi:g}]" if side == "lower" else f"[{lo:g}, {hi * 4:g}]"
+            return (f"c_mm ended at the {side} bound {b:g} mm of stages.joint.c_bounds_mm [{lo:g}, {hi:g}]: the data "
+                    f"do not pin it down within the bounds; widen them with stages.joint.c_bounds_mm={wider}")
+    return None
+
+
+def _clearance_note(problem: FitProblem, cfg: FitConfig, angle: float, a: float) -> str | None:
+    """A sentence when a is below the a the fit's display was cleared for, else None."""
+    from airr.fit.problem import clearance_parameters
+
+    a_clear, _ = clearance_parameters(cfg)
+    if a >= a_clear * (1.0 - 1e-9) or problem.captured_display is None:
+        return None
+    return (f"a at {angle:g} deg = {a:.4g} /rad is below the a the fit's display was cleared for ({a_clear:.4g} /rad): "
+            f"the lobe's tail may reach the display's edge in the fit's renders; rerun with "
+            f"render.clearance_a={0.8 * a:.3g}.")
 
 
 def _k(point: tuple[float, float]) -> tuple[float, float]:
