@@ -51,7 +51,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence
 
 __all__ = [
     "NOT_REPORTED",
@@ -75,7 +75,7 @@ NOT_REPORTED = "not reported by this fit"
 INTERVAL_LEVEL = 0.90
 
 ROW_COLUMNS = (
-    "truth", "seed", "c_true_mm", "a_true", "mu_true", "c_over_blur", "shortest_mm", "distances_mm",
+    "truth", "seed", "arm", "c_true_mm", "a_true", "mu_true", "c_over_blur", "shortest_mm", "distances_mm",
     "oblique_deg", "resolution", "synth_spp",
     "c_hat_mm", "c_err_mm", "c_rel_err", "c_stderr_mm", "c_lo_mm", "c_hi_mm", "c_covered", "c_identified",
     "c_crb_mm", "c_crb_fit_mm", "c_err_over_crb",
@@ -100,6 +100,8 @@ class CoverageTruth:
     mu: float = 0.85
     a_oblique: float = 1160.0
     mu_oblique: float = 0.77
+    #: this truth's oblique angle (deg); None: the study's ``oblique_deg``
+    oblique_deg: Optional[float] = None
 
 
 def _default_truths() -> list[CoverageTruth]:
@@ -123,6 +125,10 @@ class CoverageConfig:
         default_factory=lambda: ["scene.resolution=64", "texture_resolution=2048"]
     )  #: more airr-synth overrides (conf/synth.yaml)
     fit_overrides: list[str] = field(default_factory=lambda: ["plots=false", "progress=false", "model=analytic"])
+    #: more fits of the same dataset, by arm name: each arm's overrides after ``fit_overrides``
+    #: (its rows carry the arm's name; the main fit's arm is ``main_arm``)
+    arms: Dict[str, List[str]] = field(default_factory=dict)
+    main_arm: str = "main"
     keep_datasets: bool = False  #: keep each job's dataset and fit folder under ``<out>/coverage_jobs``
     fit_timeout_s: float = 3600.0
 
@@ -145,6 +151,12 @@ def check_coverage(cfg: CoverageConfig) -> None:
         raise ValueError(f"{_API}: distances_mm={list(cfg.distances_mm)!r}; allowed: two or more distances > 0 (mm)")
     if not 0 <= abs(cfg.oblique_deg) <= 40:
         raise ValueError(f"{_API}: oblique_deg={cfg.oblique_deg!r} out of range; allowed: -40..40 (0: none)")
+    for i, t in enumerate(cfg.truths):
+        if t.oblique_deg is not None and not 0 <= abs(float(t.oblique_deg)) <= 40:
+            raise ValueError(f"{_API}: truths[{i}].oblique_deg={t.oblique_deg!r} out of range; allowed: -40..40 (0: none) "
+                             "or null (the study's oblique_deg)")
+    if cfg.main_arm in cfg.arms:
+        raise ValueError(f"{_API}: arms has the main arm's name {cfg.main_arm!r}; allowed: other names")
     if cfg.synth_spp < 1:
         raise ValueError(f"{_API}: synth_spp={cfg.synth_spp!r} out of range; allowed: an integer >= 1")
 
@@ -250,13 +262,14 @@ def _fit(ds: Path, run_dir: Path, overrides: Sequence[str], seed: int, timeout: 
 
 
 def run_coverage_job(cfg: CoverageConfig, out: Path, progress: Callable[[str], None] = print) -> tuple[dict, Path]:
-    """One job: synthesise, fit, bound; writes and returns its row.
+    """One job: synthesise, fit (once per arm), bound; writes and returns its rows.
 
     Returns:
-        (row, path): the row (:data:`ROW_COLUMNS`) and ``<out>/coverage_rows/t<truth>_s<seed>.csv``.
+        (row, path): the main arm's row (:data:`ROW_COLUMNS`) and
+        ``<out>/coverage_rows/t<truth>_s<seed>.csv``, which holds one row per arm.
 
     Raises:
-        ValueError: bad config (one line); RuntimeError: the fit failed.
+        ValueError: bad config (one line); RuntimeError: a fit failed.
     """
     from airr.bench.charts import write_csv
     from airr.bench.fitting import synth_config
@@ -265,11 +278,12 @@ def run_coverage_job(cfg: CoverageConfig, out: Path, progress: Callable[[str], N
 
     check_coverage(cfg)
     t = cfg.truths[cfg.truth]
+    oblique = float(cfg.oblique_deg if t.oblique_deg is None else t.oblique_deg)
     angles = [AngleTruth(0.0, t.a, t.mu)]
-    if cfg.oblique_deg:
-        angles.append(AngleTruth(float(cfg.oblique_deg), t.a_oblique, t.mu_oblique))
+    if oblique:
+        angles.append(AngleTruth(oblique, t.a_oblique, t.mu_oblique))
     truth = GroundTruth(c_mm=float(t.c_mm), angles=tuple(angles))
-    ang_list = [0.0] + ([float(cfg.oblique_deg)] if cfg.oblique_deg else [])
+    ang_list = [0.0] + ([oblique] if oblique else [])
     scfg = synth_config([f"seed={cfg.seed}", f"spp={cfg.synth_spp}", *cfg.synth_overrides])
     shortest = min(float(d) for d in cfg.distances_mm)
     r_min = scfg.scene.retroreflector_distance_mm + shortest
@@ -284,6 +298,8 @@ def run_coverage_job(cfg: CoverageConfig, out: Path, progress: Callable[[str], N
         base.mkdir()
     else:
         base = Path(tempfile.mkdtemp(prefix=f".{tag}-", dir=jobs))
+    arms = {cfg.main_arm: [], **{name: list(extra) for name, extra in cfg.arms.items()}}
+    fits: dict[str, tuple[dict, float, str]] = {}
     try:
         t0 = time.perf_counter()
         ds_path = base / "dataset"
@@ -291,8 +307,10 @@ def run_coverage_job(cfg: CoverageConfig, out: Path, progress: Callable[[str], N
                         texture_resolution=scfg.texture_resolution, noise=scfg.noise, seed=scfg.seed, layout="stages")
         synth_s = time.perf_counter() - t0
         progress(f"coverage {tag}: dataset in {synth_s:.1f} s (c={t.c_mm:g} mm, c a/(pi R)={t.c_mm * t.a / (math.pi * r_min):.3g})")
-        results, fit_s, command = _fit(ds_path, base / "fit", list(cfg.fit_overrides), cfg.seed, cfg.fit_timeout_s)
-        progress(f"coverage {tag}: fit in {fit_s:.1f} s: c_mm={results.get('c_mm')}")
+        for name, extra in arms.items():
+            run_dir = base / ("fit" if name == cfg.main_arm else f"fit_{name}")
+            fits[name] = _fit(ds_path, run_dir, [*cfg.fit_overrides, *extra], cfg.seed, cfg.fit_timeout_s)
+            progress(f"coverage {tag} [{name}]: fit in {fits[name][1]:.1f} s: c_mm={fits[name][0].get('c_mm')}")
         t0 = time.perf_counter()
         bound = cramer_rao(ds, t.a, t.c_mm, t.mu)
         crb_s = time.perf_counter() - t0
@@ -302,19 +320,21 @@ def run_coverage_job(cfg: CoverageConfig, out: Path, progress: Callable[[str], N
             import shutil
 
             shutil.rmtree(base, ignore_errors=True)
-    row = {
-        "truth": cfg.truth, "seed": cfg.seed, "c_true_mm": t.c_mm, "a_true": t.a, "mu_true": t.mu,
-        "c_over_blur": t.c_mm * t.a / (math.pi * r_min), "shortest_mm": shortest,
-        "distances_mm": " ".join(f"{float(d):g}" for d in cfg.distances_mm), "oblique_deg": float(cfg.oblique_deg),
-        "resolution": scfg.scene.resolution, "synth_spp": scfg.spp,
-        **row_from_results(results, t, bound, float(cfg.oblique_deg)),
-        "noise_origin": bound.noise_origin, "synth_seconds": synth_s, "fit_seconds": fit_s, "crb_seconds": crb_s,
-        "fit_command": command,
-    }
+    rows = []
+    for name, (results, fit_s, command) in fits.items():
+        rows.append({
+            "truth": cfg.truth, "seed": cfg.seed, "arm": name, "c_true_mm": t.c_mm, "a_true": t.a, "mu_true": t.mu,
+            "c_over_blur": t.c_mm * t.a / (math.pi * r_min), "shortest_mm": shortest,
+            "distances_mm": " ".join(f"{float(d):g}" for d in cfg.distances_mm), "oblique_deg": oblique,
+            "resolution": scfg.scene.resolution, "synth_spp": scfg.spp,
+            **row_from_results(results, t, bound, oblique),
+            "noise_origin": bound.noise_origin, "synth_seconds": synth_s, "fit_seconds": fit_s, "crb_seconds": crb_s,
+            "fit_command": command,
+        })
     final = out / "coverage_rows" / f"{tag}.csv"
-    tmp = write_csv(final.with_name(f".{tag}.partial.csv"), [_cells(row)], ROW_COLUMNS)
+    tmp = write_csv(final.with_name(f".{tag}.partial.csv"), [_cells(r) for r in rows], ROW_COLUMNS)
     os.replace(tmp, final)  # a summary never reads half a row
-    return row, final
+    return rows[0], final
 
 
 def _cells(row: dict[str, Any]) -> dict[str, Any]:
@@ -392,15 +412,23 @@ def summarize_coverage(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     rows (``group`` = ``all``), for c_mm, a and mu at 0 degrees (the module docstring says
     what each column is). Missing fields give empty cells and a note, never a number."""
     out = []
-    truths = sorted({int(r["truth"]) for r in rows})
-    for t in truths:
-        sub = [r for r in rows if int(r["truth"]) == t]
-        ratio = sub[0].get("c_over_blur")
+    arms = list(dict.fromkeys(_arm(r) for r in rows))
+    for arm in arms:
+        mine = [r for r in rows if _arm(r) == arm]
+        label = "" if arms == ["main"] else f"{arm} "
+        for t in sorted({int(r["truth"]) for r in mine}):
+            sub = [r for r in mine if int(r["truth"]) == t]
+            ratio = sub[0].get("c_over_blur")
+            for p in ("c", "a", "mu"):
+                out.append(_stats(sub, p, f"{label}truth {t}", ratio))
         for p in ("c", "a", "mu"):
-            out.append(_stats(sub, p, f"truth {t}", ratio))
-    for p in ("c", "a", "mu"):
-        out.append(_stats(rows, p, "all", None))
+            out.append(_stats(mine, p, f"{label}all", None))
     return out
+
+
+def _arm(row: dict[str, Any]) -> str:
+    """A row's arm (rows written before arms existed are the main arm's)."""
+    return str(row.get("arm") or "main")
 
 
 def plot_coverage(rows: Sequence[dict[str, Any]], path: Path, title: str = "") -> Path:
@@ -454,13 +482,14 @@ def write_summary(out: Path, progress: Callable[[str], None] = print) -> dict[st
     if not rows:
         raise ValueError(f"{_API}: no rows in {str(out / 'coverage_rows')!r}; run airr-bench bench=coverage out={out} first")
     summary = summarize_coverage(rows)
+    first = _arm(rows[0])
     files = {
         "coverage_rows_csv": write_csv(out / "coverage_rows.csv", map(_cells, rows), ROW_COLUMNS),
         "coverage_summary_csv": write_csv(out / "coverage_summary.csv", map(_cells, summary), SUMMARY_COLUMNS),
-        "coverage_png": plot_coverage(rows, out / "coverage.png"),
+        "coverage_png": plot_coverage([r for r in rows if _arm(r) == first], out / "coverage.png"),
     }
     for s in summary:
-        if s["group"] == "all" or s["parameter"] == "c_mm":
+        if s["group"].endswith("all") or s["parameter"] == "c_mm":
             progress(_summary_line(s))
     return files
 

@@ -98,6 +98,25 @@ def test_summary_maths_on_hand_made_rows():
     assert s[("truth 0", "a")]["rms_over_crb"] == pytest.approx(0.5)
 
 
+def test_arms_are_summarised_apart():
+    rows = [dict(_row(0, k, 0.01, -0.02, 0.02, True), arm="defaults") for k in range(2)]
+    rows += [dict(_row(0, k, 0.05, 0.04, 0.06, True), arm="analytic") for k in range(2)]
+    s = {(r["group"], r["parameter"]): r for r in summarize_coverage(rows)}
+    assert s[("defaults truth 0", "c_mm")]["bias"] == pytest.approx(0.01)
+    assert s[("analytic all", "c_mm")]["bias"] == pytest.approx(0.05) and s[("analytic all", "c_mm")]["coverage"] == 0.0
+    assert ("truth 0", "c_mm") not in s  # two arms: every group names its arm
+
+
+def test_a_truth_can_have_its_own_oblique_angle():
+    from airr.bench.coverage import CoverageConfig, check_coverage
+
+    cfg = CoverageConfig(truths=[CoverageTruth(oblique_deg=15.0), CoverageTruth(oblique_deg=50.0)])
+    with pytest.raises(ValueError, match=r"truths\[1\]\.oblique_deg=50\.0 out of range"):
+        check_coverage(cfg)
+    with pytest.raises(ValueError, match="arms has the main arm's name 'main'"):
+        check_coverage(CoverageConfig(arms={"main": ["model=analytic"]}))
+
+
 def test_summary_files_from_rows(tmp_path):
     from airr.bench.charts import write_csv
     from airr.bench.coverage import _cells
@@ -170,6 +189,7 @@ def test_configs_compose(repo_root):
         assert cfg.hydra.sweeper.params["bench.coverage.truth"] == "0,1,2,3,4,5"
         assert cfg.hydra.sweeper.params["bench.coverage.seed"] == "0,1,2"
         obj = OmegaConf.to_object(compose(config_name="bench", overrides=["bench=coverage"]))
+        defaults = OmegaConf.to_object(compose(config_name="bench", overrides=["bench=coverage_defaults"]))
         summ = OmegaConf.to_object(compose(config_name="bench", overrides=["bench=coverage_summary"]))
     assert isinstance(obj, BenchConfig)
     _check(obj)
@@ -178,6 +198,16 @@ def test_configs_compose(repo_root):
     assert cov.enabled and not obj.bench.sweep and summ.bench.coverage.summary
     ratios = [t.c_mm * t.a / (math.pi * (400.0 + min(cov.distances_mm))) for t in cov.truths]
     assert len(ratios) >= 6 and min(ratios) == pytest.approx(0.1, abs=0.01) and max(ratios) == pytest.approx(1.2, abs=0.01)
+    # the study of what users run: airr-synth and airr-fit as typed, the analytic model a second arm
+    d = defaults.bench.coverage
+    _check(defaults)
+    assert d.synth_overrides == [] and d.synth_spp == 256 and d.distances_mm == [50.0, 100.0, 150.0, 200.0, 250.0]
+    assert d.fit_overrides == ["plots=false", "progress=false"] and d.arms == {"analytic": ["model=analytic"]}
+    assert len(d.truths) >= 8 and min(t.a for t in d.truths) <= 500 and max(t.a for t in d.truths) >= 2500
+    assert min(t.a_oblique for t in d.truths) < 600 and {t.oblique_deg for t in d.truths} - {30.0}
+    assert min(t.mu for t in d.truths) <= 0.5 and max(t.mu for t in d.truths) >= 0.9
+    r = [t.c_mm * t.a / (math.pi * 450.0) for t in d.truths]
+    assert min(r) == pytest.approx(0.1, abs=0.01) and max(r) == pytest.approx(1.2, abs=0.01)
 
 
 def test_bad_coverage_config_is_one_line(repo_root, monkeypatch, capfd):
