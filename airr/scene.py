@@ -49,6 +49,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from airr._validate import number
+
 #: Largest |observation angle| the renderer supports: beyond it the camera ray meets the
 #: beam splitter too obliquely (it grazes it at 45 degrees) and the sheet's internal angle
 #: leaves the bulk of the shift tables' validated range.
@@ -149,51 +151,33 @@ class SceneConfig(ModelTerms, SheetProperties, BeamSplitter, SourcePattern, Scen
         Raises:
             ValueError: naming the first bad field, its value and the allowed range.
         """
-        positive = (
+        api = "SceneConfig"
+        for name in (
             "floating_distance_mm",
             "retroreflector_distance_mm",
             "camera_distance_mm",
             "image_size_mm",
             "display_size_mm",
-            "eta",
-            "alpha",
             "k_lobes",
-        )
-        for name in positive:
-            _check_finite(name, getattr(self, name), low=0.0, low_open=True)
-        for name in ("resolution", "spp", "source_texture_resolution"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
-                raise ValueError(
-                    f"SceneConfig: {name}={value!r} must be a positive integer."
-                )
-        if self.source_texture_resolution < 2:
-            raise ValueError(
-                f"SceneConfig: source_texture_resolution={self.source_texture_resolution!r} "
-                "must be at least 2."
-            )
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ValueError(f"SceneConfig: seed={self.seed!r} must be a non-negative integer.")
-        _check_finite(
-            "observation_angle_deg",
-            self.observation_angle_deg,
-            low=-MAX_OBSERVATION_ANGLE_DEG,
-            high=MAX_OBSERVATION_ANGLE_DEG,
-        )
-        _check_finite("edge_angle_deg", self.edge_angle_deg, low=-45.0, high=45.0)
-        _check_finite("lattice_azimuth_deg", self.lattice_azimuth_deg)
-        _check_finite("eta", self.eta, low=1.0, low_open=True)
-        _check_finite("alpha", self.alpha, low=0.0, high=1.0, low_open=True)
+        ):
+            number(f"{api}: {name}", getattr(self, name), gt=0)
+        for name, low in (("resolution", 1), ("spp", 1), ("source_texture_resolution", 2), ("seed", 0)):
+            number(f"{api}: {name}", getattr(self, name), integer=True, ge=low)
+        m = MAX_OBSERVATION_ANGLE_DEG
+        number(f"{api}: observation_angle_deg", self.observation_angle_deg, ge=-m, le=m)
+        number(f"{api}: edge_angle_deg", self.edge_angle_deg, ge=-45.0, le=45.0)
+        number(f"{api}: lattice_azimuth_deg", self.lattice_azimuth_deg)
+        number(f"{api}: eta", self.eta, gt=1.0)
+        number(f"{api}: alpha", self.alpha, gt=0.0, le=1.0)
         for name in ("bs_reflectance", "bs_transmittance"):
-            _check_finite(name, getattr(self, name), low=0.0, high=1.0)
+            number(f"{api}: {name}", getattr(self, name), ge=0.0, le=1.0)
         if self.bs_reflectance + self.bs_transmittance > 1.0 + 1e-9:
             raise ValueError(
                 "SceneConfig: bs_reflectance + bs_transmittance = "
                 f"{self.bs_reflectance + self.bs_transmittance!r} must not exceed 1."
             )
-        _check_finite("edge_blur_mm", self.edge_blur_mm, low=0.0)
-        _check_finite("dark_level", self.dark_level, low=0.0)
-        _check_finite("bright_level", self.bright_level, low=0.0)
+        for name in ("edge_blur_mm", "dark_level", "bright_level"):
+            number(f"{api}: {name}", getattr(self, name), ge=0.0)
         if self.dark_level > self.bright_level:
             raise ValueError(
                 f"SceneConfig: dark_level={self.dark_level!r} must not exceed "
@@ -233,28 +217,6 @@ class SceneConfig(ModelTerms, SheetProperties, BeamSplitter, SourcePattern, Scen
     def key(self) -> tuple:
         """A hashable key of every field (for caching compiled scenes)."""
         return tuple(getattr(self, f.name) for f in dataclasses.fields(self))
-
-
-def _check_finite(
-    name: str,
-    value: Any,
-    low: float | None = None,
-    high: float | None = None,
-    low_open: bool = False,
-) -> None:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"SceneConfig: {name}={value!r} must be a number.") from None
-    if not math.isfinite(x):
-        raise ValueError(f"SceneConfig: {name}={value!r} must be finite.")
-    if low is not None and (x < low or (low_open and x == low)):
-        bound = f"> {low}" if low_open else f">= {low}"
-        rng = f"{bound}" + (f" and <= {high}" if high is not None else "")
-        raise ValueError(f"SceneConfig: {name}={value!r} out of range; allowed: {rng}.")
-    if high is not None and x > high:
-        rng = (f">= {low} and " if low is not None else "") + f"<= {high}"
-        raise ValueError(f"SceneConfig: {name}={value!r} out of range; allowed: {rng}.")
 
 
 def config_from_mapping(mapping: Any) -> SceneConfig:

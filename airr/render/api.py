@@ -5,32 +5,24 @@ Validation and defaults live here; the torch <-> Dr.Jit conversion lives in
 """
 from __future__ import annotations
 
-import math
 import warnings
 from typing import Any
 
 import torch
 
+from airr._validate import number
 from airr.scene import DisplayEdgeWarning, SceneConfig, display_margin_mm, lobe_reach_mm
 
 
-def _scalar(name: str, value: Any, low: float, high: float | None, low_open: bool) -> torch.Tensor:
-    """A float32 0-d tensor (graph kept) after a range check of its value."""
+def _scalar(name: str, value: Any, **bounds: float) -> torch.Tensor:
+    """A float32 0-d tensor (graph kept) of a number or a one-element tensor, after
+    :func:`airr._validate.number`'s check of its value against ``bounds``."""
     t = value if isinstance(value, torch.Tensor) else torch.tensor(float(value))
     if t.numel() != 1:
         raise ValueError(f"airr.render_midair(): {name} must be a scalar, got shape {tuple(t.shape)}.")
     x = float(t.detach().reshape(())) if isinstance(value, torch.Tensor) else float(value)
-    bad = not math.isfinite(x) or x < low or (low_open and x == low) or (high is not None and x > high)
-    if bad:
-        rng = ("> " if low_open else ">= ") + f"{low:g}" + (f" and <= {high:g}" if high is not None else "")
-        raise ValueError(f"airr.render_midair(): {name}={x!r} out of range; allowed: {rng}.")
+    number(f"airr.render_midair(): {name}", x, **bounds)
     return t.reshape(()).to(torch.float32)
-
-
-def _positive_int(fn: str, name: str, value: Any, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ValueError(f"{fn}: {name}={value!r} must be an integer >= {minimum}.")
-    return value
 
 
 def _source_tensor(fn: str, source: Any) -> torch.Tensor:
@@ -80,11 +72,11 @@ def render_midair(
     """
     fn = "airr.render_midair()"
     scene.validate()
-    a_t = _scalar("a", a, 0.0, None, True)
-    c_t = _scalar("c_mm", c_mm, 0.0, None, True)
-    mu_t = _scalar("mu", mu, 0.0, 1.0, False)
-    spp = _positive_int(fn, "spp", scene.spp if spp is None else spp)
-    seed = _positive_int(fn, "seed", scene.seed if seed is None else seed, minimum=0)
+    a_t = _scalar("a", a, gt=0.0)
+    c_t = _scalar("c_mm", c_mm, gt=0.0)
+    mu_t = _scalar("mu", mu, ge=0.0, le=1.0)
+    spp = number(f"{fn}: spp", scene.spp if spp is None else spp, integer=True, ge=1)
+    seed = number(f"{fn}: seed", scene.seed if seed is None else seed, integer=True, ge=0)
     a_val, c_val = float(a_t.detach()), float(c_t.detach())
     reach, margin = lobe_reach_mm(scene, a_val, c_val), display_margin_mm(scene)
     if reach > margin:
@@ -123,8 +115,8 @@ def render_source(
     """
     fn = "airr.render_source()"
     scene.validate()
-    spp = _positive_int(fn, "spp", scene.spp if spp is None else spp)
-    seed = _positive_int(fn, "seed", scene.seed if seed is None else seed, minimum=0)
+    spp = number(f"{fn}: spp", scene.spp if spp is None else spp, integer=True, ge=1)
+    seed = number(f"{fn}: seed", scene.seed if seed is None else seed, integer=True, ge=0)
     from airr.render.interop import SCENES
 
     one = torch.tensor(1.0)

@@ -29,6 +29,7 @@ import numpy as np
 import torch
 
 from airr._stats import standard_error
+from airr._validate import number
 from airr.scene import SceneConfig
 
 __all__ = ["ParityResult", "renderer_parity", "parity_statistics"]
@@ -184,10 +185,8 @@ def renderer_parity(
     from airr.render.api import render_midair
 
     api = "airr.render.parity.renderer_parity()"
-    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 5:
-        raise ValueError(f"{api}: n_seeds={n_seeds!r} out of range; allowed: an integer >= 5.")
-    if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
-        raise ValueError(f"{api}: spp={spp!r} out of range; allowed: an integer >= 1.")
+    n_seeds = number(f"{api}: n_seeds", n_seeds, integer=True, ge=5)
+    spp = number(f"{api}: spp", spp, integer=True, ge=1)
     model = render_midair_analytic(scene, torch.tensor(float(a), dtype=torch.float64), c_mm, mu).numpy()
     t0 = time.perf_counter()
     renders = np.stack(

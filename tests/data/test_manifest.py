@@ -186,7 +186,7 @@ def test_unreadable_image(tmp_path):
     [
         ({"resolution": 8, "image_size_mm": 0.8, "bs_reflectanse": 0.5}, {}, r"scene: SceneConfig: unknown field\(s\) bs_reflectanse"),
         ({"resolution": 8, "image_size_mm": 0.8, "floating_distance_mm": 50}, {}, r"scene\.floating_distance_mm is set per image"),
-        ({"resolution": 8, "image_size_mm": -0.8}, {}, r"scene: SceneConfig: image_size_mm=-0\.8 out of range"),
+        ({"resolution": 8, "image_size_mm": -0.8}, {}, r"scene: SceneConfig: image_size_mm=-0\.8 must be a finite number > 0"),
         ({"resolution": 8, "image_size_mm": 0.8, "source_image": "edge.png"}, {}, r"scene\.source_image 'edge\.png' does not exist"),
         (TINY := {"resolution": 8, "image_size_mm": 0.8}, {"version": 2}, r"version=2 is not supported; allowed: 1"),
         (TINY, {"imagse": []}, r"top level: unknown key 'imagse' \(did you mean 'images'\?\)"),

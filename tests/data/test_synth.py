@@ -244,7 +244,7 @@ BAD_CLI = [
     (["scene.resolutoin=3"], r"bad config: .*Key 'resolutoin' not in 'SceneConfig'"),
     (["truth_file=missing_truth.yaml"], r"truth_file='missing_truth\.yaml' does not exist \(looked in"),
     (["out=FULL"], r"out='.*full' is not empty; pass overwrite=true"),
-    (["scene.resolution=-4", "out=OUT"], r"scene: SceneConfig: resolution=-4 must be a positive integer"),
+    (["scene.resolution=-4", "out=OUT"], r"scene: SceneConfig: resolution=-4 must be an integer >= 1"),
     (["angles_deg=[10]", "out=OUT"], r"angles=\[10\.0\] must include 0"),
 ]
 BAD_CLI_IDS = ["typo", "wrong-type", "scene-typo", "missing-truth", "non-empty-out", "bad-scene", "no-zero-angle"]

@@ -505,5 +505,5 @@ def test_otf_mtf_and_module_bad_input():
         AnalyticRenderer(600.0, 0.2, 1.0)
     with pytest.raises(ValueError, match=r"^airr\.reduced\.AnalyticRenderer\(\): a=-1\.0 out of range"):
         AnalyticRenderer(-1.0, 0.2, 0.5)
-    with pytest.raises(ValueError, match=r"^SceneConfig: eta=0\.5 out of range"):
+    with pytest.raises(ValueError, match=r"^SceneConfig: eta=0\.5 must be a finite number > 1$"):
         analytic_otf(0.1, 0.0, 600.0, 0.2, SceneConfig(eta=0.5))
