@@ -38,6 +38,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from airr._cli import main_with_precheck, run_reporting_errors
 from airr._resources import share_root
+from airr._validate import number
 from airr.data.synth import NoiseConfig
 from airr.scene import SceneConfig
 
@@ -138,20 +139,12 @@ class PlanResult:
         }
 
 
-def _positive(name: str, value: Any, unit: str, upper: float | None = None) -> None:
-    bad = isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0
-    if not bad and upper is not None and value > upper:
-        bad = True
-    if bad:
-        allowed = f"> 0{'' if upper is None else f' and <= {upper:g}'}{unit}"
-        raise PlanError(f"{PROG}: {name}={value!r} is not allowed; allowed: {allowed}")
-
-
 def check_plan(cfg: PlanConfig) -> PlanConfig:
     """Refuses a plan the bound cannot be computed for (one :class:`PlanError` line)."""
-    _positive("a", cfg.a, " (1/rad)")
-    _positive("c_mm", cfg.c_mm, " (mm)")
-    _positive("mu", cfg.mu, "", upper=1.0)
+    positive = dict(gt=0.0, error=PlanError)
+    number(f"{PROG}: a", cfg.a, unit="1/rad", **positive)
+    number(f"{PROG}: c_mm", cfg.c_mm, unit="mm", **positive)
+    number(f"{PROG}: mu", cfg.mu, le=1.0, **positive)
     if cfg.scene.diffraction and cfg.a <= 2 * cfg.scene.k_lobes:
         raise PlanError(f"{PROG}: a={cfg.a!r} is not allowed; allowed: > 2 * scene.k_lobes = {2 * cfg.scene.k_lobes:g} (1/rad)")
     if not any(abs(float(x)) <= 1e-9 for x in cfg.angles_deg):
@@ -162,9 +155,9 @@ def check_plan(cfg: PlanConfig) -> PlanConfig:
     if not cfg.distances_mm:
         raise PlanError(f"{PROG}: distances_mm=[] is empty; allowed: at least one floating distance (mm) for the 0-degree captures")
     for i, d in enumerate(cfg.distances_mm):
-        _positive(f"distances_mm[{i}]", d, " (mm)")
+        number(f"{PROG}: distances_mm[{i}]", d, unit="mm", **positive)
     for i, d in enumerate(cfg.candidates_mm):
-        _positive(f"candidates_mm[{i}]", d, " (mm)")
+        number(f"{PROG}: candidates_mm[{i}]", d, unit="mm", **positive)
     if cfg.exposures is not None:
         if len(cfg.exposures) != len(cfg.distances_mm):
             raise PlanError(
@@ -172,8 +165,8 @@ def check_plan(cfg: PlanConfig) -> PlanConfig:
                 f"distance ({len(cfg.distances_mm)}) or null"
             )
         for i, e in enumerate(cfg.exposures):
-            _positive(f"exposures[{i}]", e, "")
-    _positive("exposure_factor", cfg.exposure_factor, "")
+            number(f"{PROG}: exposures[{i}]", e, **positive)
+    number(f"{PROG}: exposure_factor", cfg.exposure_factor, **positive)
     if cfg.spp is not None and cfg.spp < 1:
         raise PlanError(f"{PROG}: spp={cfg.spp!r} is not allowed; allowed: null or an integer >= 1")
     try:

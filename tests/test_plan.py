@@ -73,11 +73,11 @@ def test_plan_ranks_candidates_and_writes_json(repo_root, tmp_path, capsys):
 
 BAD = [
     (["angles_deg=[15,30]"], r"^airr-plan: angles_deg=\[15\.0, 30\.0\] has no 0-degree capture; allowed: a list that includes 0"),
-    (["c_mm=-0.5"], r"^airr-plan: c_mm=-0\.5 is not allowed; allowed: > 0 \(mm\)$"),
-    (["a=0"], r"^airr-plan: a=0\.0 is not allowed; allowed: > 0 \(1/rad\)$"),
-    (["mu=1.5"], r"^airr-plan: mu=1\.5 is not allowed; allowed: > 0 and <= 1$"),
+    (["c_mm=-0.5"], r"^airr-plan: c_mm=-0\.5 must be a finite number > 0 \(mm\)$"),
+    (["a=0"], r"^airr-plan: a=0\.0 must be a finite number > 0 \(1/rad\)$"),
+    (["mu=1.5"], r"^airr-plan: mu=1\.5 must be a finite number > 0 and <= 1$"),
     (["distances_mm=[]"], r"^airr-plan: distances_mm=\[\] is empty"),
-    (["candidates_mm=[0]"], r"^airr-plan: candidates_mm\[0\]=0\.0 is not allowed"),
+    (["candidates_mm=[0]"], r"^airr-plan: candidates_mm\[0\]=0\.0 must be a finite number > 0 \(mm\)$"),
     (["exposures=[1,2]"], r"^airr-plan: exposures=\[1\.0, 2\.0\] has 2 entries; allowed: one per distance \(5\)"),
     (["sigma_c=1"], r"^airr-plan: bad config: Could not override 'sigma_c'.*Key 'sigma_c' not in 'PlanConfig'"),
     (["scene.resoluton=32"], r"^airr-plan: bad config: .*Key 'resoluton' not in 'SceneConfig'"),
@@ -100,7 +100,7 @@ def test_bad_input_is_one_line_exit_2(repo_root, monkeypatch, capfd, args, patte
 
 
 def test_plan_error_from_the_function():
-    with pytest.raises(PlanError, match=r"^airr-plan: exposure_factor=-1 is not allowed"):
+    with pytest.raises(PlanError, match=r"^airr-plan: exposure_factor=-1 must be a finite number > 0$"):
         plan_captures(PlanConfig(exposure_factor=-1))
 
 

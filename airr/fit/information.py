@@ -52,6 +52,7 @@ import torch
 import torch.autograd.forward_ad as fwAD
 import yaml
 
+from airr._validate import is_number, number
 from airr.scene import SceneConfig
 
 __all__ = [
@@ -100,11 +101,8 @@ class CaptureNoise:
 
     def __post_init__(self) -> None:
         for name in ("shot_variance_per_level", "floor_variance"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"airr.fit.CaptureNoise(): {name}={v!r} out of range; allowed: a finite number >= 0.")
-        if self.spp is not None and (isinstance(self.spp, bool) or not isinstance(self.spp, int) or self.spp < 1):
-            raise ValueError(f"airr.fit.CaptureNoise(): spp={self.spp!r} out of range; allowed: None or an integer >= 1.")
+            number(f"airr.fit.CaptureNoise(): {name}", getattr(self, name), ge=0.0)
+        number("airr.fit.CaptureNoise(): spp", self.spp, integer=True, ge=1, allow_none=True)
 
     @classmethod
     def from_camera(
@@ -190,7 +188,7 @@ def noise_from_manifest(root: str | os.PathLike, bright_level: float) -> tuple[C
     if not isinstance(gen, dict):
         return None, None
     spp = gen.get("spp")
-    spp = int(spp) if isinstance(spp, int) and not isinstance(spp, bool) and spp >= 1 else None
+    spp = int(spp) if is_number(spp, integer=True) and spp >= 1 else None
     fields = gen.get("noise")
     if not isinstance(fields, dict):
         return None, spp
@@ -379,15 +377,10 @@ def bound_from_fisher(
 
 def _check_guess(api: str, a: Any, c_mm: Any, mu: Any) -> tuple[float, float, float]:
     out = []
-    for name, v, allowed in (("a", a, "> 0 (1/rad)"), ("c_mm", c_mm, "> 0 (mm)"), ("mu", mu, "> 0 and <= 1")):
+    for name, v, le, unit in (("a", a, None, "1/rad"), ("c_mm", c_mm, None, "mm"), ("mu", mu, 1.0, "")):
         if isinstance(v, torch.Tensor) and v.numel() == 1:
             v = float(v)
-        bad = isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0
-        if not bad and name == "mu" and v > 1:
-            bad = True
-        if bad:
-            raise ValueError(f"{api}: {name}={v!r} is not a valid guess; allowed: {allowed}.")
-        out.append(float(v))
+        out.append(number(f"{api}: {name}", v, gt=0.0, le=le, unit=unit))
     return out[0], out[1], out[2]
 
 
@@ -608,9 +601,8 @@ def cramer_rao_plan(
     dists = list(distances_mm)
     if not dists:
         raise ValueError(f"{_API_PLAN}: distances_mm=[] is empty; allowed: at least one 0-degree capture distance (mm).")
-    for d in dists:
-        if isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d) or d <= 0:
-            raise ValueError(f"{_API_PLAN}: distances_mm has {d!r}; allowed: numbers > 0 (mm).")
+    for i, d in enumerate(dists):
+        number(f"{_API_PLAN}: distances_mm[{i}]", d, gt=0.0, unit="mm")
     exps = [1.0] * len(dists) if exposures is None else [float(e) for e in exposures]
     if len(exps) != len(dists) or any(not math.isfinite(e) or e <= 0 for e in exps):
         raise ValueError(f"{_API_PLAN}: exposures={list(exposures or [])!r} not allowed; allowed: one factor > 0 per distance.")

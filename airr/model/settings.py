@@ -29,6 +29,7 @@ from typing import Any
 
 import torch
 
+from airr._validate import number
 from airr.scene import MODEL_TERM_FIELDS, ModelTerms, SceneConfig
 
 __all__ = ["CONFIG_KINDS", "KINDS", "ModelSetting", "render", "setting_from_mapping"]
@@ -80,16 +81,10 @@ class ModelSetting(ModelTerms):
         api = "airr.model.ModelSetting"
         if self.kind not in CONFIG_KINDS:
             raise ValueError(f"{api}: kind={self.kind!r} is unknown; allowed: {', '.join(CONFIG_KINDS)}.")
-        tol = self.tolerance
-        if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0.0 < tol < 1.0:
-            raise ValueError(f"{api}: tolerance={tol!r} out of range; allowed: 0 < tolerance < 1.")
+        number(f"{api}: tolerance", self.tolerance, gt=0.0, lt=1.0)
         for name in ("spp", "oversample"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{api}: {name}={v!r} must be an integer >= 1.")
-        r = self.resolution
-        if r is not None and (isinstance(r, bool) or not isinstance(r, int) or r < 8):
-            raise ValueError(f"{api}: resolution={r!r} must be None (the scene's) or an integer >= 8.")
+            number(f"{api}: {name}", getattr(self, name), integer=True, ge=1)
+        number(f"{api}: resolution", self.resolution, integer=True, ge=8, allow_none=True)
         if not (isinstance(self.k_lobes, (int, float)) and self.k_lobes > 0):
             raise ValueError(f"{api}: k_lobes={self.k_lobes!r} must be a number > 0.")
         if self.kind == "analytic" and self.stray_paths:

@@ -224,9 +224,11 @@ def test_summary_says_when_a_parameter_is_not_pinned_down():
 @pytest.mark.parametrize(
     "kw, needle",
     [
-        ({"a": -5.0}, "airr.fit.cramer_rao(): a=-5.0 is not a valid guess; allowed: > 0"),
-        ({"c_mm": 0.0}, "airr.fit.cramer_rao(): c_mm=0.0 is not a valid guess; allowed: > 0"),
-        ({"mu": 1.5}, "airr.fit.cramer_rao(): mu=1.5 is not a valid guess; allowed: > 0 and <= 1"),
+        ({"a": -5.0}, "airr.fit.cramer_rao(): a=-5.0 must be a finite number > 0 (1/rad)"),
+        ({"c_mm": 0.0}, "airr.fit.cramer_rao(): c_mm=0.0 must be a finite number > 0 (mm)"),
+        ({"mu": 1.5}, "airr.fit.cramer_rao(): mu=1.5 must be a finite number > 0 and <= 1"),
+        ({"mu": True}, "airr.fit.cramer_rao(): mu=True must be a finite number > 0 and <= 1"),
+        ({"c_mm": torch.tensor(float("nan"))}, "airr.fit.cramer_rao(): c_mm=nan must be a finite number > 0 (mm)"),
         ({"a": 15.0}, "airr.fit.cramer_rao(): a=15.0 is not a valid guess; allowed: > 2 * k_lobes = 20"),
     ],
 )
@@ -249,10 +251,27 @@ def test_no_zero_degree_capture_is_one_line():
 def test_plan_bad_input():
     with pytest.raises(ValueError, match=r"^airr\.fit\.cramer_rao_plan\(\): distances_mm=\[\] is empty"):
         cramer_rao_plan(SCENE, [], **TRUTH)
-    with pytest.raises(ValueError, match=r"^airr\.fit\.cramer_rao_plan\(\): distances_mm has -5"):
+    with pytest.raises(ValueError, match=r"^airr\.fit\.cramer_rao_plan\(\): distances_mm\[1\]=-5 must be a finite number > 0 \(mm\)$"):
         cramer_rao_plan(SCENE, [50.0, -5], **TRUTH)
     with pytest.raises(ValueError, match=r"^airr\.fit\.CaptureNoise\.from_camera\(\): exposure=0"):
         CaptureNoise.from_camera(NoiseConfig(), 1.0, exposure=0)
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"floor_variance": -1.0}, r"floor_variance=-1\.0 must be a finite number >= 0$"),
+        ({"shot_variance_per_level": float("inf")}, r"shot_variance_per_level=inf must be a finite number >= 0$"),
+        ({"shot_variance_per_level": True}, r"shot_variance_per_level=True must be a finite number >= 0$"),
+        ({"spp": 0}, r"spp=0 must be None or an integer >= 1$"),
+        ({"spp": 4.0}, r"spp=4\.0 must be None or an integer >= 1$"),
+    ],
+)
+def test_capture_noise_refuses_bad_fields(kw, message):
+    fields = {"shot_variance_per_level": 1e-4, "floor_variance": 1e-6, **kw}
+    with pytest.raises(ValueError, match=r"^airr\.fit\.CaptureNoise\(\): " + message):
+        CaptureNoise(**fields)
+    assert CaptureNoise(1e-4, 0.0, spp=None).spp is None and CaptureNoise(0, 0.0, spp=8).spp == 8
 
 
 @pytest.mark.slow

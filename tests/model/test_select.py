@@ -148,7 +148,10 @@ def test_cost_estimate_orders_the_defaults():
     [
         ({"kind": "mc"}, "kind='mc' is unknown"),
         ({"spp": 0}, "spp=0 must be an integer >= 1"),
-        ({"resolution": 4}, "resolution=4 must be None"),
+        ({"spp": True}, r"^airr\.model\.ModelSetting: spp=True must be an integer >= 1$"),
+        ({"oversample": 2.0}, r"oversample=2\.0 must be an integer >= 1$"),
+        ({"resolution": 4}, r"resolution=4 must be None or an integer >= 8$"),
+        ({"tolerance": 1.0}, r"tolerance=1\.0 must be a finite number > 0 and < 1$"),
         ({"k_lobes": -1.0}, "k_lobes=-1.0 must be a number > 0"),
         ({"kind": "analytic", "stray_paths": True}, "has no stray paths"),
         ({"colour": 1}, "unknown field"),
