@@ -30,6 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from airr._validate import number
 from airr.mtf._common import check_oversampling, check_pixel_pitch, check_roi_shape
 from airr.mtf._torch_geometry import SpectralPlan, fit_edge_plan, plan_from_arrays
 from airr.mtf.geometry import EdgeGeometry, bin_plan, lsf_window
@@ -177,8 +178,7 @@ def _reusable_plan(geometry, batch: int, shape: tuple[int, int], device: torch.d
 
 def _check_fit_settings(oversampling: int, fit_order: int, window: str) -> int:
     oversampling = check_oversampling(_API, oversampling)
-    if isinstance(fit_order, bool) or not isinstance(fit_order, (int, np.integer)) or not 1 <= fit_order <= 5:
-        raise ValueError(f"{_API}: fit_order must be an integer from 1 to 5; got {fit_order!r}.")
+    number(f"{_API}: fit_order", fit_order, integer=True, ge=1, le=5)
     if not isinstance(window, str) or window not in _WINDOWS:
         raise ValueError(f"{_API}: unknown window {window!r}; allowed: {', '.join(_WINDOWS)}.")
     return oversampling

@@ -44,6 +44,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from airr._validate import number
+
 __all__ = [
     "APERTURE_CENTRE",
     "E1",
@@ -244,12 +246,6 @@ def _simulate_cell(theta: float, phi: float, n: int, rng: np.random.Generator, w
     return cat(shifts, 0), None, None, counts
 
 
-def _check_count(api: str, n_rays: object) -> int:
-    if isinstance(n_rays, bool) or not isinstance(n_rays, (int, np.integer)) or n_rays <= 0:
-        raise ValueError(f"{api}: n_rays must be a positive integer, got {n_rays!r}.")
-    return int(n_rays)
-
-
 def _check_orientation(api: str, orientation: str) -> str:
     if orientation not in _ORIENTATIONS:
         raise ValueError(
@@ -290,7 +286,7 @@ def simulate_ray_shift(
     """
     api = "airr.optics.simulate_ray_shift()"
     theta, phi = _check_angles(api, theta_deg, phi_deg)
-    n = _check_count(api, n_rays)
+    n = number(f"{api}: n_rays", n_rays, integer=True, ge=1)
     _check_orientation(api, orientation)
     rng = np.random.default_rng(seed)
 
@@ -342,7 +338,7 @@ def simulate_shift_magnitudes(
     """
     api = "airr.optics.simulate_shift_magnitudes()"
     theta, phi = _check_angles(api, theta_deg, phi_deg)
-    n = _check_count(api, n_rays)
+    n = number(f"{api}: n_rays", n_rays, integer=True, ge=1)
     _check_orientation(api, orientation)
     out = []
     if orientation in ("up", "both"):

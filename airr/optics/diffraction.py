@@ -31,6 +31,8 @@ from typing import Any
 import numpy as np
 from scipy import special
 
+from airr._validate import number
+
 __all__ = [
     "DEFAULT_K_LOBES",
     "DEFAULT_N_TABLE",
@@ -249,14 +251,7 @@ class Sinc2Sampler:
     def __init__(self, k_lobes: float = DEFAULT_K_LOBES, n_table: int = DEFAULT_N_TABLE) -> None:
         api = "airr.optics.Sinc2Sampler()"
         self.k_lobes = _check_k_lobes(api, k_lobes)
-        if isinstance(n_table, bool) or not isinstance(n_table, (int, np.integer)) or (
-            n_table < MIN_N_TABLE
-        ):
-            raise ValueError(
-                f"{api}: 'n_table' must be an integer >= {MIN_N_TABLE} (table nodes), "
-                f"got {n_table!r}."
-            )
-        self.n_table = int(n_table)
+        self.n_table = number(f"{api}: n_table", n_table, integer=True, ge=MIN_N_TABLE, unit="table nodes")
         self.t_max = self.k_lobes * math.pi
         self.t_nodes, self.cdf_nodes = _half_cdf_table(self.k_lobes, self.n_table)
         self._h = self.t_max / (self.n_table - 1)

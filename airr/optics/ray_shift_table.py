@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from airr._validate import number
 from airr.optics.corner_cube import simulate_shift_magnitudes
 
 __all__ = [
@@ -345,8 +346,7 @@ class RayShiftTable:
         api = "RayShiftTable.generate()"
         for name, value, low in (("n_rays_per_cell", n_rays_per_cell, 1), ("n_quantiles", n_quantiles, 2),
                                  ("jobs", jobs, 1), ("seed", seed, 0)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-                raise ValueError(f"{api}: {name} must be an integer >= {low}, got {value!r}.")
+            number(f"{api}: {name}", value, integer=True, ge=low)
         theta = np.asarray(theta_deg, dtype=np.float64)
         phi = np.asarray(phi_deg, dtype=np.float64)
         levels = np.linspace(0.0, 1.0, int(n_quantiles))

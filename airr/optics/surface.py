@@ -44,6 +44,8 @@ from typing import Any
 
 import numpy as np
 
+from airr._validate import is_number
+
 __all__ = [
     "DEFAULT_ETA",
     "eval_surface_reflection",
@@ -65,15 +67,11 @@ DEFAULT_ETA: float = 1.49
 # ----------------------------------------------------------------------------------------
 
 
-def _is_plain_number(x: Any) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
-
-
 def _check_above(api: str, name: str, what: str, value: Any, bound: float) -> Any:
     """Refuses NaN, infinite and values <= bound (plain numbers and NumPy arrays; Dr.Jit
     arrays pass unchecked, since checking them would force an evaluation)."""
     message = f"{api}: {name!r} ({what}) must be finite and > {bound:g}, got {value!r}."
-    if _is_plain_number(value):
+    if is_number(value):
         v = float(value)
         if not (v > bound) or not math.isfinite(v):
             raise ValueError(message)

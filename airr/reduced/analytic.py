@@ -55,6 +55,7 @@ import math
 
 import torch
 
+from airr._validate import number
 from airr.reduced._common import (
     as_tensor,
     check_diffraction_a,
@@ -147,12 +148,7 @@ def render_midair_analytic(
     check_unit_interval(api, "mu", mu)
     if scene.diffraction:
         check_diffraction_a(api, a_val, scene.k_lobes)
-    if oversample is not None and (
-        isinstance(oversample, bool) or not isinstance(oversample, int) or oversample < 1
-    ):
-        raise ValueError(
-            f"{api}: oversample={oversample!r} out of range; allowed: an integer >= 1."
-        )
+    number(f"{api}: oversample", oversample, integer=True, ge=1, allow_none=True)
     if source is not None:
         if not isinstance(source, torch.Tensor):
             raise ValueError(f"{api}: source must be a torch.Tensor; got {type(source).__name__}.")

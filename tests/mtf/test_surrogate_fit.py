@@ -156,8 +156,8 @@ def test_own_fit_on_cuda_matches_cpu():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        (dict(fit_order=0), r"surrogate_mtf\(\): fit_order must be an integer from 1 to 5; got 0"),
-        (dict(fit_order=1.5), r"surrogate_mtf\(\): fit_order must be an integer from 1 to 5; got 1.5"),
+        (dict(fit_order=0), r"surrogate_mtf\(\): fit_order=0 must be an integer from 1 to 5$"),
+        (dict(fit_order=1.5), r"surrogate_mtf\(\): fit_order=1\.5 must be an integer from 1 to 5$"),
         (dict(window="kaiser"), r"surrogate_mtf\(\): unknown window 'kaiser'; allowed: auto, none, hann"),
         (dict(oversampling=0), r"surrogate_mtf\(\): oversampling must be an integer from 1 to 16; got 0"),
     ],

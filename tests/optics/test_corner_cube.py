@@ -257,7 +257,7 @@ def test_bad_phi_n_rays_orientation_are_refused():
     with pytest.raises(ValueError, match=r"phi_deg must be a finite number of degrees, got nan"):
         simulate_ray_shift(10.0, float("nan"), n_rays=10)
     for n in (0, -5, 1.5, True):
-        with pytest.raises(ValueError, match=rf"simulate_ray_shift\(\): n_rays must be a positive integer, got {n!r}"):
+        with pytest.raises(ValueError, match=rf"simulate_ray_shift\(\): n_rays={n!r} must be an integer >= 1$"):
             simulate_ray_shift(10.0, n_rays=n)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"orientation must be one of 'up', 'down', 'both', got 'left'"):
         simulate_ray_shift(10.0, n_rays=10, orientation="left")

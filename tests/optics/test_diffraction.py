@@ -297,7 +297,7 @@ def test_bad_k_lobes(k):
 
 @pytest.mark.parametrize("n", [0, 16, 256, 1000.0, True])
 def test_bad_n_table(n):
-    with pytest.raises(ValueError, match=r"Sinc2Sampler\(\): 'n_table' must be an integer >= 257"):
+    with pytest.raises(ValueError, match=rf"^airr\.optics\.Sinc2Sampler\(\): n_table={n!r} must be an integer >= 257 \(table nodes\)$"):
         Sinc2Sampler(n_table=n)
 
 

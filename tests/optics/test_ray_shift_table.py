@@ -148,9 +148,9 @@ def test_cells_past_the_cut_off_copy_the_last_cell_with_rays():
 @pytest.mark.parametrize(
     "kwargs,match",
     [
-        (dict(n_rays_per_cell=0), r"generate\(\): n_rays_per_cell must be an integer >= 1, got 0"),
-        (dict(n_rays_per_cell=10, seed=-1), r"seed must be an integer >= 0, got -1"),
-        (dict(n_rays_per_cell=10, n_quantiles=1), r"n_quantiles must be an integer >= 2, got 1"),
+        (dict(n_rays_per_cell=0), r"^RayShiftTable\.generate\(\): n_rays_per_cell=0 must be an integer >= 1$"),
+        (dict(n_rays_per_cell=10, seed=-1), r"seed=-1 must be an integer >= 0$"),
+        (dict(n_rays_per_cell=10, n_quantiles=1), r"n_quantiles=1 must be an integer >= 2$"),
         (dict(n_rays_per_cell=10, theta_deg=[0, 1, 3]), r"generate\(\): theta_deg must be uniformly spaced"),
         (dict(n_rays_per_cell=10, theta_deg=[0, 90]), r"theta_deg must be finite and in \[0, 90\)"),
         (dict(n_rays_per_cell=10, phi_deg=[0, 10]), r"phi_deg must cover one 60-degree period uniformly"),

@@ -476,7 +476,8 @@ def test_auto_oversample_follows_the_psf_reach():
         (dict(mu=-0.1), r"mu=-0.1 out of range; allowed: 0 <= mu <= 1"),
         (dict(a=torch.ones(2)), r"a must be a scalar"),
         (dict(source=torch.ones(4, 4, 3)), r"source of shape \(4, 4, 3\) is not allowed; allowed: a 2-D"),
-        (dict(oversample=0), r"oversample=0 out of range; allowed: an integer >= 1"),
+        (dict(oversample=0), r"oversample=0 must be None or an integer >= 1$"),
+        (dict(oversample=2.0), r"oversample=2\.0 must be None or an integer >= 1$"),
         (dict(scene=_small_scene(observation_angle_deg=10.0)),
          r"scene.observation_angle_deg=10.0 is not allowed; the reduced model is valid only at "
          r"observation_angle_deg=0 \(oblique views need the renderer, airr.render_midair\)"),
