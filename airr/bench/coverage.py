@@ -53,6 +53,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from airr._validate import is_number
+
 __all__ = [
     "NOT_REPORTED",
     "ROW_COLUMNS",
@@ -153,9 +155,8 @@ def check_coverage(cfg: CoverageConfig) -> None:
 
 
 def _num(x: Any) -> float | None:
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)):
-        return None
-    return float(x)
+    """``x`` as a float where it is a finite number (not a bool), else None."""
+    return float(x) if is_number(x) and math.isfinite(x) else None
 
 
 def _interval(x: Any) -> tuple[float, float] | None:

@@ -32,6 +32,7 @@ import os
 import shutil
 import tempfile
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
@@ -41,6 +42,7 @@ import yaml
 
 from airr._config import unknown_key
 from airr._stats import standard_error
+from airr._validate import is_number, number
 from airr.data.camera import CAMERA_ENCODINGS, exif_focal_length_mm, pixel_pitch_mm, read_camera_image
 from airr.data.manifest import MANIFEST_NAME, MANIFEST_VERSION, load_dataset
 from airr.mtf.chart import ChartMTF, ChartSquare, find_chart_square, measure_chart_square
@@ -128,29 +130,13 @@ def _unknown(path: Path, where: str, mapping: dict, allowed: tuple[str, ...]) ->
         raise _err(path, where, text)
 
 
-def _num(path: Path, where: str, key: str, value: Any, *, gt: float | None = None,
-         ge: float | None = None, le: float | None = None, optional: bool = True) -> float | None:
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-        raise _err(path, where, f"{key}={value!r} must be a finite number")
-    x = float(value)
-    if gt is not None and not x > gt:
-        raise _err(path, where, f"{key}={value!r} must be > {gt:g}")
-    if ge is not None and not x >= ge:
-        raise _err(path, where, f"{key}={value!r} must be >= {ge:g}")
-    if le is not None and not x <= le:
-        raise _err(path, where, f"{key}={value!r} must be <= {le:g}")
-    return x
-
-
 def _rois(path: Path, where: str, value: Any) -> tuple[tuple[int, int, int, int], ...] | None:
     if value is None:
         return None
 
     def one(v: Any) -> tuple[int, int, int, int]:
         if not (isinstance(v, (list, tuple)) and len(v) == 4
-                and all(isinstance(i, int) and not isinstance(i, bool) for i in v)):
+                and all(is_number(i, integer=True) for i in v)):
             raise _err(path, where, f"roi={value!r} must be [x, y, w, h] (integers) or a list of them")
         if v[0] < 0 or v[1] < 0 or v[2] < 16 or v[3] < 16:
             raise _err(path, where, f"roi={list(v)!r} needs x, y >= 0 and w, h >= 16")
@@ -216,8 +202,9 @@ def load_captures(folder: str | os.PathLike) -> CapturesFile:
             raise _err(path, where, f"kind={kind!r} is unknown; allowed: {', '.join(_KINDS)}")
         if "observation_angle_deg" not in e:
             raise _err(path, where, "observation_angle_deg is missing")
-        angle = _num(path, where, "observation_angle_deg", e["observation_angle_deg"], ge=-40, le=40, optional=False)
-        dist = _num(path, where, "floating_distance_mm", e.get("floating_distance_mm"), gt=0)
+        here = partial(_err, path, where)  # the error of a bad value in this entry
+        angle = number("observation_angle_deg", e["observation_angle_deg"], ge=-40, le=40, unit="degrees", error=here)
+        dist = number("floating_distance_mm", e.get("floating_distance_mm"), gt=0, unit="mm", allow_none=True, error=here)
         if kind == "midair" and dist is None:
             raise _err(path, where, "floating_distance_mm is missing (required for kind: midair)")
         specs.append(CaptureSpec(
@@ -225,21 +212,23 @@ def load_captures(folder: str | os.PathLike) -> CapturesFile:
             kind=kind,
             floating_distance_mm=dist,
             observation_angle_deg=float(angle),
-            distance_mm=_num(path, where, "distance_mm", e.get("distance_mm"), gt=0),
-            focal_length_mm=_num(path, where, "focal_length_mm", e.get("focal_length_mm"), gt=0),
+            distance_mm=number("distance_mm", e.get("distance_mm"), gt=0, unit="mm", allow_none=True, error=here),
+            focal_length_mm=number("focal_length_mm", e.get("focal_length_mm"), gt=0, unit="mm", allow_none=True, error=here),
             rois=_rois(path, where, e.get("roi")),
         ))
     files = [s.file for s in specs]
     for i, f in enumerate(files):
         if f in files[:i]:
             raise _err(path, f"images[{i}] (file {f!r})", f"repeats images[{files.index(f)}]")
+    length = dict(gt=0, unit="mm", allow_none=True)  # an optional length
+    in_camera, in_chart = partial(_err, path, "camera"), partial(_err, path, "chart")
     return CapturesFile(
         path=path,
-        sensor_width_mm=_num(path, "camera", "sensor_width_mm", cam.get("sensor_width_mm"), gt=0),
-        pixel_size_mm=_num(path, "camera", "pixel_size_mm", cam.get("pixel_size_mm"), gt=0),
-        focal_length_mm=_num(path, "camera", "focal_length_mm", cam.get("focal_length_mm"), gt=0),
-        distance_mm=_num(path, "camera", "distance_mm", cam.get("distance_mm"), gt=0),
-        square_side_mm=_num(path, "chart", "square_side_mm", chart.get("square_side_mm"), gt=0),
+        sensor_width_mm=number("sensor_width_mm", cam.get("sensor_width_mm"), **length, error=in_camera),
+        pixel_size_mm=number("pixel_size_mm", cam.get("pixel_size_mm"), **length, error=in_camera),
+        focal_length_mm=number("focal_length_mm", cam.get("focal_length_mm"), **length, error=in_camera),
+        distance_mm=number("distance_mm", cam.get("distance_mm"), **length, error=in_camera),
+        square_side_mm=number("square_side_mm", chart.get("square_side_mm"), **length, error=in_chart),
         encoding=encoding,
         scene=dict(scene),
         images=tuple(specs),

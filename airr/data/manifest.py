@@ -86,11 +86,11 @@ one, else the one with no ``floating_distance_mm`` (a direct view of the display
 depend on L, so one source per angle suffices; :meth:`Dataset.source_for`).
 
 Every error is a :class:`DatasetError` naming the manifest, the entry, the field and the
-file, e.g. ``manifest.yaml: images[3].floating_distance_mm=-50 must be > 0 (file 'm.png')``.
+file, e.g. ``manifest.yaml: images[3].floating_distance_mm=-50 must be a finite number > 0
+(file 'm.png')``.
 """
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -100,6 +100,7 @@ import torch
 import yaml
 
 from airr._config import unknown_key
+from airr._validate import is_number, number
 from airr.data.images import ENCODINGS, decode, read_raw
 from airr.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig, config_from_mapping
 
@@ -310,34 +311,17 @@ class _Where:
         sep = "" if text.startswith("=") else ": "
         return DatasetError(f"{self.manifest}: {loc}{sep}{text}{tail}")
 
+    def value_error(self, text: str) -> DatasetError:
+        """The ``error`` for :func:`airr._validate.number` asked with a field's name: ``text``
+        is ``"field=value must be ..."``; the field goes after this location's prefix."""
+        field, _, rest = text.partition("=")
+        return self.error(field, "=" + rest)
+
 
 def _unknown_keys(where: _Where, mapping: dict, allowed: Iterable[str], what: str) -> None:
     text = unknown_key(mapping, allowed, what)
     if text is not None:
         raise where.error(None, text)
-
-
-def _number(
-    where: _Where,
-    field: str,
-    value: Any,
-    *,
-    gt: float | None = None,
-    ge: float | None = None,
-    le: float | None = None,
-) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise where.error(field, f"={value!r} must be a number")
-    x = float(value)
-    if not math.isfinite(x):
-        raise where.error(field, f"={value!r} must be finite")
-    if gt is not None and not x > gt:
-        raise where.error(field, f"={value!r} must be > {gt:g}")
-    if ge is not None and not x >= ge:
-        raise where.error(field, f"={value!r} must be >= {ge:g}")
-    if le is not None and not x <= le:
-        raise where.error(field, f"={value!r} must be <= {le:g}")
-    return x
 
 
 def _pixel_pitch(where: _Where, entry: dict) -> tuple[float, str]:
@@ -350,7 +334,7 @@ def _pixel_pitch(where: _Where, entry: dict) -> tuple[float, str]:
             "distance_mm}" + (" (both given)" if has_pitch else ""),
         )
     if has_pitch:
-        return _number(where, "pixel_pitch_mm", entry["pixel_pitch_mm"], gt=0.0), "pixel_pitch_mm"
+        return number("pixel_pitch_mm", entry["pixel_pitch_mm"], gt=0.0, error=where.value_error), "pixel_pitch_mm"
     cam = entry["camera"]
     if not isinstance(cam, dict):
         raise where.error("camera", f"={cam!r} must be a mapping with keys {', '.join(_CAMERA_KEYS)}")
@@ -359,9 +343,9 @@ def _pixel_pitch(where: _Where, entry: dict) -> tuple[float, str]:
     for key in _CAMERA_KEYS:
         if key not in cam:
             raise cam_where.error(key, "is missing")
-    f = _number(cam_where, "focal_length_mm", cam["focal_length_mm"], gt=0.0)
-    pix = _number(cam_where, "sensor_pixel_um", cam["sensor_pixel_um"], gt=0.0)
-    d = _number(cam_where, "distance_mm", cam["distance_mm"], gt=0.0)
+    f = number("focal_length_mm", cam["focal_length_mm"], gt=0.0, error=cam_where.value_error)
+    pix = number("sensor_pixel_um", cam["sensor_pixel_um"], gt=0.0, error=cam_where.value_error)
+    d = number("distance_mm", cam["distance_mm"], gt=0.0, error=cam_where.value_error)
     if d <= f:
         raise cam_where.error("distance_mm", f"={cam['distance_mm']!r} must exceed focal_length_mm={f:g}")
     return pix * 1e-3 * (d - f) / f, "camera (thin lens)"
@@ -371,7 +355,7 @@ def _roi(where: _Where, value: Any) -> tuple[int, int, int, int]:
     ok = (
         isinstance(value, (list, tuple))
         and len(value) == 4
-        and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+        and all(is_number(v, integer=True) for v in value)
     )
     if not ok:
         raise where.error("roi", f"={value!r} must be a list of 4 integers [x, y, w, h]")
@@ -414,16 +398,16 @@ def _capture(
         raise where.error("kind", f"={kind!r} is unknown; allowed: {', '.join(KINDS)}")
     if "observation_angle_deg" not in merged:
         raise where.error("observation_angle_deg", "is missing")
-    angle = _number(
-        where,
+    angle = number(
         "observation_angle_deg",
         merged["observation_angle_deg"],
         ge=-MAX_OBSERVATION_ANGLE_DEG,
         le=MAX_OBSERVATION_ANGLE_DEG,
+        error=where.value_error,
     )
     distance: float | None = None
     if "floating_distance_mm" in merged and merged["floating_distance_mm"] is not None:
-        distance = _number(where, "floating_distance_mm", merged["floating_distance_mm"], gt=0.0)
+        distance = number("floating_distance_mm", merged["floating_distance_mm"], gt=0.0, error=where.value_error)
     elif kind == "midair":
         raise where.error("floating_distance_mm", "is missing (required for kind: midair)")
     pitch, pitch_from = _pixel_pitch(where, merged)
@@ -444,11 +428,11 @@ def _capture(
     if "gamma" in merged:
         if encoding != "gamma":
             raise where.error("gamma", "is only used with encoding: gamma")
-        gamma = _number(where, "gamma", merged["gamma"], gt=0.0)
-    black = _number(where, "black_level", merged.get("black_level", 0), ge=0.0)
+        gamma = number("gamma", merged["gamma"], gt=0.0, error=where.value_error)
+    black = number("black_level", merged.get("black_level", 0), ge=0.0, error=where.value_error)
     if black and encoding not in (None, "linear"):
         raise where.error("black_level", f"is only allowed with encoding: linear, not {encoding!r}")
-    scale = _number(where, "scale", merged.get("scale", 1.0), gt=0.0)
+    scale = number("scale", merged.get("scale", 1.0), gt=0.0, error=where.value_error)
     labels: dict[str, str | None] = {}
     for key in ("shot", "edge"):
         value = merged.get(key)
@@ -457,7 +441,7 @@ def _capture(
         labels[key] = value
     stderr = merged.get("mean_mtf_stderr")
     if stderr is not None:
-        stderr = _number(where, "mean_mtf_stderr", stderr, ge=0.0)
+        stderr = number("mean_mtf_stderr", stderr, ge=0.0, error=where.value_error)
 
     source_image: Path | None = None
     if merged.get("source_image") is not None:
@@ -616,8 +600,8 @@ def load_dataset(root: str | os.PathLike) -> Dataset:
     need_sources = doc.get("source_captures", True)
     if not isinstance(need_sources, bool):
         raise DatasetError(f"{manifest}: source_captures={need_sources!r} must be true or false")
-    rtol = _number(_Where(manifest, "top level"), "pixel_pitch_rtol", doc.get("pixel_pitch_rtol", PITCH_RTOL),
-                   gt=0.0, le=0.5)
+    rtol = number("pixel_pitch_rtol", doc.get("pixel_pitch_rtol", PITCH_RTOL), gt=0.0, le=0.5,
+                  error=_Where(manifest, "top level").value_error)
     captures = [_capture(manifest, root, i, e, defaults, scene, rtol) for i, e in enumerate(images)]
     _cross_checks(manifest, captures, need_sources)
     return Dataset(root=root.resolve(), scene=scene, captures=tuple(captures))

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 import shutil
 import tempfile
@@ -45,6 +44,7 @@ import cv2
 import numpy as np
 import yaml
 
+from airr._validate import number
 from airr.data.manifest import MANIFEST_NAME, Dataset, load_dataset
 from airr.scene import MAX_OBSERVATION_ANGLE_DEG, SceneConfig, blocked_view  # noqa: F401 (re-export)
 
@@ -124,15 +124,6 @@ class GroundTruth:
     def from_mapping(cls, mapping: Any, *, source: str = "ground truth", strict: bool = True) -> "GroundTruth":
         """Checks and converts the results.json schema (``strict``: unknown keys refused)."""
 
-        def num(where: str, value: Any, low: float, high: float | None, low_open: bool) -> float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise SynthError(f"{source}: {where}={value!r} must be a finite number")
-            bad = value < low or (low_open and value == low) or (high is not None and value > high)
-            if bad:
-                rng = ("> " if low_open else ">= ") + f"{low:g}" + (f" and <= {high:g}" if high is not None else "")
-                raise SynthError(f"{source}: {where}={value!r} out of range; allowed: {rng}")
-            return float(value)
-
         if not isinstance(mapping, dict):
             raise SynthError(f"{source}: must be a mapping with keys c_mm and angles")
         if strict:
@@ -142,7 +133,7 @@ class GroundTruth:
         for key in ("c_mm", "angles"):
             if key not in mapping:
                 raise SynthError(f"{source}: {key} is missing")
-        c_mm = num("c_mm", mapping["c_mm"], 0.0, None, True)
+        c_mm = number(f"{source}: c_mm", mapping["c_mm"], gt=0.0, unit="mm", error=SynthError)
         rows = mapping["angles"]
         if not isinstance(rows, list) or not rows:
             raise SynthError(f"{source}: angles={rows!r} must be a non-empty list")
@@ -162,14 +153,15 @@ class GroundTruth:
                 if key not in row:
                     raise SynthError(f"{source}: {where}.{key} is missing")
             m = MAX_OBSERVATION_ANGLE_DEG
-            angle = num(f"{where}.observation_angle_deg", row["observation_angle_deg"], -m, m, False)
+            angle = number(f"{source}: {where}.observation_angle_deg", row["observation_angle_deg"], ge=-m, le=m,
+                           unit="degrees", error=SynthError)
             if any(abs(angle - t.observation_angle_deg) <= 1e-6 for t in out):
                 raise SynthError(f"{source}: {where}.observation_angle_deg={angle:g} appears twice")
             out.append(
                 AngleTruth(
                     observation_angle_deg=angle,
-                    a=num(f"{where}.a", row["a"], 0.0, None, True),
-                    mu=num(f"{where}.mu", row["mu"], 0.0, 1.0, False),
+                    a=number(f"{source}: {where}.a", row["a"], gt=0.0, unit="1/rad", error=SynthError),
+                    mu=number(f"{source}: {where}.mu", row["mu"], ge=0.0, le=1.0, error=SynthError),
                 )
             )
         return cls(c_mm=c_mm, angles=tuple(sorted(out, key=lambda t: t.observation_angle_deg)))
@@ -208,30 +200,15 @@ class NoiseConfig:
     shot_noise: bool = True  #: Poisson shot noise (off: the mean electron count)
 
     def validate(self) -> "NoiseConfig":
-        def bad(name: str, allowed: str) -> SynthError:
-            return SynthError(f"{_API}: noise.{name}={getattr(self, name)!r} out of range; allowed: {allowed}")
-
-        if not _finite(self.photons_at_bright) or self.photons_at_bright <= 0:
-            raise bad("photons_at_bright", "> 0")
-        if not _finite(self.read_noise_e) or self.read_noise_e < 0:
-            raise bad("read_noise_e", ">= 0")
-        if not _is_int(self.bits) or not 8 <= self.bits <= 16:
-            raise bad("bits", "an integer in 8..16")
-        if not _is_int(self.black_level) or not 0 <= self.black_level < 2 ** self.bits // 2:
-            raise bad("black_level", f"an integer in 0..{2 ** self.bits // 2 - 1}")
-        if not _finite(self.headroom) or not 0 < self.headroom <= 1:
-            raise bad("headroom", "> 0 and <= 1")
+        field = f"{_API}: noise."
+        number(field + "photons_at_bright", self.photons_at_bright, gt=0.0, error=SynthError)
+        number(field + "read_noise_e", self.read_noise_e, ge=0.0, error=SynthError)
+        bits = number(field + "bits", self.bits, integer=True, ge=8, le=16, error=SynthError)
+        number(field + "black_level", self.black_level, integer=True, ge=0, le=2**bits // 2 - 1, error=SynthError)
+        number(field + "headroom", self.headroom, gt=0.0, le=1.0, error=SynthError)
         if not isinstance(self.shot_noise, bool):
-            raise bad("shot_noise", "true or false")
+            raise SynthError(f"{field}shot_noise={self.shot_noise!r} must be true or false")
         return self
-
-
-def _finite(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
-def _is_int(x: Any) -> bool:
-    return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
 
 
 def expose(
@@ -274,16 +251,11 @@ def _source_name(a: float) -> str:
     return f"source_a{_tag(a).zfill(2)}.png"
 
 
-def _check_numbers(name: str, values: Any, low: float, high: float | None, low_open: bool) -> list[float]:
+def _check_numbers(name: str, values: Any, **bounds: Any) -> list[float]:
+    """``values`` as floats, each checked by :func:`airr._validate.number` against ``bounds``."""
     if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
         raise SynthError(f"{_API}: {name}={values!r} must be a list of numbers")
-    out = []
-    for v in values:
-        ok = _finite(v) and not (v < low or (low_open and v == low) or (high is not None and v > high))
-        if not ok:
-            rng = ("> " if low_open else ">= ") + f"{low:g}" + (f" and <= {high:g}" if high is not None else "")
-            raise SynthError(f"{_API}: {name} has {v!r}; every value must be a number {rng}")
-        out.append(float(v))
+    out = [number(f"{_API}: {name}[{i}]", v, error=SynthError, **bounds) for i, v in enumerate(values)]
     if not out:
         raise SynthError(f"{_API}: {name} is empty")
     return out
@@ -446,16 +418,15 @@ def synthesize(
         raise SynthError(f"{_API}: scene must be a SceneConfig, got {type(scene).__name__}")
     noise = NoiseConfig(**noise) if isinstance(noise, dict) else (noise or NoiseConfig())
     noise.validate()
-    dists = _check_numbers("distances", distances, 0.0, None, True)
+    dists = _check_numbers("distances", distances, gt=0.0, unit="mm")
     m = MAX_OBSERVATION_ANGLE_DEG
     if angles is None:
         angles = [t.observation_angle_deg for t in truth.angles]
-    angs = _check_numbers("angles", angles, -m, m, False)
+    angs = _check_numbers("angles", angles, ge=-m, le=m, unit="degrees")
     if not any(abs(a) <= 1e-9 for a in angs):
         raise SynthError(f"{_API}: angles={angs} must include 0 (stage 1 fits a and c there)")
     for name, value, low in (("spp", spp, 1), ("texture_resolution", texture_resolution, 2), ("seed", seed, 0)):
-        if not _is_int(value) or value < low:
-            raise SynthError(f"{_API}: {name}={value!r} must be an integer >= {low}")
+        number(f"{_API}: {name}", value, integer=True, ge=low, error=SynthError)
     pairs = capture_plan(dists, angs, layout)
     angs = sorted({a for _, a in pairs} | {0.0})
     per_angle = {a: truth.at(a) for a in angs}  # fails early on a missing angle

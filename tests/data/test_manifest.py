@@ -123,18 +123,18 @@ def _mutate(entries, index, **changes):
 # (id, entries transform, regex the message must match)
 BAD_ENTRIES = [
     ("negative distance", lambda e: _mutate(e, 3, floating_distance_mm=-50),
-     r"manifest\.yaml: images\[3\]\.floating_distance_mm=-50 must be > 0 \(file 'mid_100_00\.png'\)"),
+     r"manifest\.yaml: images\[3\]\.floating_distance_mm=-50 must be a finite number > 0 \(file 'mid_100_00\.png'\)$"),
     ("unknown kind", lambda e: _mutate(e, 2, kind="midiar"),
      r"images\[2\]\.kind='midiar' is unknown; allowed: midair, source"),
     ("missing kind", lambda e: _mutate(e, 2, kind=_DROP), r"images\[2\]\.kind: is missing"),
     ("key typo", lambda e: _mutate(e, 2, floating_distance_m=50),
      r"images\[2\]: unknown key 'floating_distance_m' \(did you mean 'floating_distance_mm'\?\)"),
     ("angle out of range", lambda e: _mutate(e, 4, observation_angle_deg=45),
-     r"images\[4\]\.observation_angle_deg=45 must be <= 40"),
+     r"images\[4\]\.observation_angle_deg=45 must be a finite number >= -40 and <= 40 \(file"),
     ("string number", lambda e: _mutate(e, 3, floating_distance_mm="100"),
-     r"images\[3\]\.floating_distance_mm='100' must be a number"),
+     r"images\[3\]\.floating_distance_mm='100' must be a finite number > 0 \(file"),
     ("bool number", lambda e: _mutate(e, 3, floating_distance_mm=True),
-     r"images\[3\]\.floating_distance_mm=True must be a number"),
+     r"images\[3\]\.floating_distance_mm=True must be a finite number > 0 \(file"),
     ("midair without distance", lambda e: _mutate(e, 3, floating_distance_mm=_DROP),
      r"images\[3\]\.floating_distance_mm: is missing \(required for kind: midair\)"),
     ("missing file", lambda e: _mutate(e, 3, file="nope.png"),
@@ -159,10 +159,12 @@ BAD_ENTRIES = [
      r"images\[2\]\.camera: unknown key 'focal_mm'"),
     ("camera closer than f", lambda e: _mutate(e, 2, pixel_pitch_mm=_DROP, camera={"focal_length_mm": 50, "sensor_pixel_um": 3, "distance_mm": 40}),
      r"images\[2\]\.camera\.distance_mm=40 must exceed focal_length_mm=50"),
+    ("camera nan", lambda e: _mutate(e, 2, pixel_pitch_mm=_DROP, camera={"focal_length_mm": 50, "sensor_pixel_um": float("nan"), "distance_mm": 400}),
+     r"images\[2\]\.camera\.sensor_pixel_um=nan must be a finite number > 0 \(file"),
     ("unknown encoding", lambda e: _mutate(e, 2, encoding="log"), r"images\[2\]\.encoding='log' is unknown"),
     ("gamma without gamma encoding", lambda e: _mutate(e, 2, gamma=2.2), r"images\[2\]\.gamma: is only used with encoding: gamma"),
-    ("negative black level", lambda e: _mutate(e, 2, black_level=-1), r"images\[2\]\.black_level=-1 must be >= 0"),
-    ("zero scale", lambda e: _mutate(e, 2, scale=0), r"images\[2\]\.scale=0 must be > 0"),
+    ("negative black level", lambda e: _mutate(e, 2, black_level=-1), r"images\[2\]\.black_level=-1 must be a finite number >= 0 \(file"),
+    ("zero scale", lambda e: _mutate(e, 2, scale=0), r"images\[2\]\.scale=0 must be a finite number > 0 \(file"),
     ("entry not a mapping", lambda e: e + ["x.png"], r"images\[5\]: must be a mapping"),
 ]
 
@@ -249,7 +251,7 @@ def test_edge_captures_bad_fields(tmp_path):
         load_dataset(write_dataset(tmp_path / "1", entries, extra={"source_captures": False}))
     entries = _edge_entries()
     entries[0]["mean_mtf_stderr"] = -1
-    with pytest.raises(DatasetError, match=r"images\[0\]\.mean_mtf_stderr=-1 must be >= 0"):
+    with pytest.raises(DatasetError, match=r"images\[0\]\.mean_mtf_stderr=-1 must be a finite number >= 0"):
         load_dataset(write_dataset(tmp_path / "2", entries, extra={"source_captures": False}))
     entries = _edge_entries()
     entries[0]["edge"] = 3
@@ -267,7 +269,7 @@ def test_pixel_pitch_rtol(tmp_path):
         load_dataset(write_dataset(tmp_path / "1", entries, extra=extra))
     ds = load_dataset(write_dataset(tmp_path / "2", entries, extra={**extra, "pixel_pitch_rtol": 0.04}))
     assert ds.captures[1].pixel_pitch_mm == pytest.approx(0.103)
-    with pytest.raises(DatasetError, match=r"pixel_pitch_rtol=0.9 must be <= 0.5"):
+    with pytest.raises(DatasetError, match=r"top level\.pixel_pitch_rtol=0\.9 must be a finite number > 0 and <= 0\.5$"):
         load_dataset(write_dataset(tmp_path / "3", entries, extra={**extra, "pixel_pitch_rtol": 0.9}))
 
 

@@ -165,10 +165,13 @@ def test_out_is_protected(tiny_dataset, tmp_path):
     [
         ({"angles": [20]}, r"angles=\[20\.0\] must include 0"),
         ({"angles": [0, 10]}, r"ground truth has no entry at observation_angle_deg=10; it has: 0, 20, 30"),
-        ({"distances": [-50]}, r"distances has -50; every value must be a number > 0"),
-        ({"angles": [0, 45]}, r"angles has 45; every value must be a number >= -40 and <= 40"),
+        ({"distances": [-50]}, r"distances\[0\]=-50 must be a finite number > 0 \(mm\)$"),
+        ({"angles": [0, 45]}, r"angles\[1\]=45 must be a finite number >= -40 and <= 40 \(degrees\)$"),
         ({"spp": 0}, r"spp=0 must be an integer >= 1"),
-        ({"noise": {"bits": 20}}, r"noise\.bits=20 out of range"),
+        ({"seed": True}, r"seed=True must be an integer >= 0$"),
+        ({"noise": {"black_level": 128, "bits": 8}}, r"noise\.black_level=128 must be an integer from 0 to 127$"),
+        ({"noise": {"headroom": float("nan")}}, r"noise\.headroom=nan must be a finite number > 0 and <= 1$"),
+        ({"noise": {"bits": 20}}, r"noise\.bits=20 must be an integer from 8 to 16$"),
         ({"layout": "diag"}, r"layout='diag' is unknown; allowed: stages, grid"),
         ({"scene": TINY.replace(retroreflector_distance_mm=150.0), "angles": [0, 30], "distances": [250]},
          r"no mid-air image at observation_angle_deg=30.0 with floating_distance_mm=250.0 and "
@@ -208,8 +211,8 @@ def test_truth_files(tmp_path):
     results.write_text(json.dumps({**TRUTH.to_mapping(), "loss": 1e-3}))
     assert load_truth(results) == TRUTH
     bad = [
-        ({"c_mm": 0.5, "angles": [{"observation_angle_deg": 0, "a": 700, "mu": 1.2}]}, r"angles\[0\]\.mu=1\.2 out of range"),
-        ({"c_mm": -1, "angles": []}, r"c_mm=-1 out of range; allowed: > 0"),
+        ({"c_mm": 0.5, "angles": [{"observation_angle_deg": 0, "a": 700, "mu": 1.2}]}, r"angles\[0\]\.mu=1\.2 must be a finite number >= 0 and <= 1$"),
+        ({"c_mm": -1, "angles": []}, r"c_mm=-1 must be a finite number > 0 \(mm\)$"),
         ({"c_mm": 0.5, "angels": []}, r"unknown key\(s\) angels"),
         ({"c_mm": 0.5, "angles": [{"observation_angle_deg": 0, "a": 700}]}, r"angles\[0\]\.mu is missing"),
         ({"c_mm": 0.5, "angles": [{"observation_angle_deg": 0, "a": 7, "mu": 1}] * 2}, r"angles\[1\]\.observation_angle_deg=0 appears twice"),
