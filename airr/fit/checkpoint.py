@@ -16,6 +16,8 @@ import pathlib
 import tempfile
 from typing import Any
 
+from airr.fit.problem import key_text
+
 __all__ = ["CHECKPOINT_NAME", "Checkpoint", "atomic_write_bytes", "atomic_write_text", "config_fingerprint"]
 
 log = logging.getLogger("airr.fit")
@@ -92,7 +94,7 @@ class Checkpoint:
 
     @staticmethod
     def angle_key(angle: float) -> str:
-        return f"{float(angle):.6g}"
+        return key_text(angle)
 
     def get(self, section: str, angle: float | None = None) -> Any:
         if angle is None:

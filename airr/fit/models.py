@@ -28,6 +28,7 @@ import logging
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from airr.fit.problem import key_text
 from airr.model import ModelChoice, ModelSetting, default_candidates, reference_setting, resolve_setting
 from airr.scene import SceneConfig
 
@@ -148,7 +149,7 @@ def resolve_point_models(
 
 def point_key(key: Key) -> str:
     """The checkpoint's key of a capture: ``"angle|distance"``."""
-    return f"{key[0]:.6g}|{key[1]:.6g}"
+    return f"{key_text(key[0])}|{key_text(key[1])}"
 
 
 def model_records(models: Mapping[Key, PointModel]) -> dict[str, dict[str, Any]]:

@@ -174,6 +174,12 @@ def _key(x: float) -> float:
     return round(float(x), 6)
 
 
+def key_text(x: float) -> str:
+    """A point's angle or distance as a checkpoint writes it: :func:`_key`'s value in full, so
+    that reading it back gives the same key (``.6g`` wrote 123.4567 mm as "123.457")."""
+    return f"{_key(x):.15g}"
+
+
 #: render.edge_blur_mm when null, with mtf=surrogate (one fit pixel; README "Gradient paths")
 DEFAULT_EDGE_BLUR_MM = 0.2
 
