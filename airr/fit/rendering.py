@@ -23,8 +23,9 @@ import numpy as np
 import torch
 
 from airr._cache import remember
-from airr.fit.problem import FitProblem, _key
-from airr.mtf import mtf_on_grid
+from airr.fit.problem import FitProblem, _key, _surrogate_on_grid, capture_noise_variance, noise_power
+from airr.mtf import mtf_on_grid, slanted_edge_mtf
+from airr.render.stray import GHOST_POLY_DEGREE, GHOST_SEED_OFFSET, smooth_ghost, surface_ghost
 
 log = logging.getLogger("airr.fit")
 
@@ -180,14 +181,10 @@ def smoothed_ghost(problem: FitProblem, angle: float, distance: float, source_im
     if problem.captured_display is not None:  # the captures' display, not the fit's enlarged one
         size, texels = problem.captured_display
         scene = scene.replace(display_size_mm=size, source_texture_resolution=texels)
-    from airr.render.stray import GHOST_SEED_OFFSET
-
     seed = GHOST_SEED_OFFSET + point_seed(problem, angle, distance)
     key = (scene.replace(stray_paths=False, spp=GHOST_SPP, seed=0).key(), source_image, seed)
 
     def build() -> Any:
-        from airr.render.stray import GHOST_POLY_DEGREE, smooth_ghost, surface_ghost
-
         source = None if source_image is None else source_texels(source_image, 0.0, scene.display_size_mm)
         ghost = smooth_ghost(surface_ghost(scene, spp=GHOST_SPP, seed=seed, source=source))
         if not ghost.smoothed:
@@ -325,8 +322,6 @@ def reference_curve(problem: FitProblem, angle: float, distance: float, a: float
     render's per-pixel noise (:func:`airr.fit.problem.noise_power`), removed in quadrature:
     ``sqrt(max(m^2 - p, 0))``. With ``mtf.noise_realizations = 0`` the curve is as measured.
     """
-    from airr.fit.problem import capture_noise_variance, noise_power
-
     target = problem.target(angle, distance)
     sources = (None,) if target.source_images is None else target.source_images
     geoms = [target.geometry] if target.source_images is None else (target.geometries or [None] * len(sources))
@@ -371,8 +366,6 @@ def reference_covariance(
     finite mean: a fit on nearly noise-free captures then scattered between render seeds at
     twice its stated error.
     """
-    from airr.fit.problem import _surrogate_on_grid
-
     draws = int(problem.noise_draws)
     k = int(problem.frequencies.numel())
     if draws <= 1:
@@ -392,8 +385,6 @@ def reference_covariance(
 
 def _edge_geometry(pixels: np.ndarray, pitch: float, oversampling: int) -> Any:
     """The exact estimator's edge geometry of an image, or None where it finds no edge."""
-    from airr.mtf import slanted_edge_mtf
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
