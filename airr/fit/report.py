@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 import torch
@@ -17,11 +18,19 @@ from airr.fit.likelihood import angle_residuals_weighted, joint_residuals_weight
 from airr.fit.losses import mean_mtf
 from airr.fit.problem import FitProblem, blur_mtf
 from airr.fit.rendering import rendered_curve
-from airr.fit.uncertainty import COUPLING_STEP, JACOBIAN_STEP, curvature, normal_quantile, profile_log_c
+from airr.fit.uncertainty import (
+    COUPLING_STEP,
+    JACOBIAN_STEP,
+    Curvature,
+    Profile,
+    curvature,
+    normal_quantile,
+    profile_log_c,
+)
 
 log = logging.getLogger("airr.fit")
 
-__all__ = ["assemble", "path_length_mm"]
+__all__ = ["JointIntervals", "assemble", "joint_intervals", "path_length_mm"]
 
 
 def path_length_mm(problem: FitProblem, angle: float) -> float:
@@ -41,6 +50,69 @@ def _valley_interval(value: float, shifts_log: list[float], z_sigma_cond: float)
     own spread at fixed c_mm, ``hypot(shift, z sigma_a|c)`` (uncertainty module docstring)."""
     lo, hi = min(*shifts_log, 0.0), max(*shifts_log, 0.0)
     return [value * math.exp(-math.hypot(lo, z_sigma_cond)), value * math.exp(math.hypot(hi, z_sigma_cond))]
+
+
+@dataclass
+class JointIntervals:
+    """Stage 1's intervals at ``fit.interval_level`` (:func:`joint_intervals`)."""
+
+    curvature: Curvature
+    c_interval: list[float]  #: c_mm's (the profile's where computed), within the bounds
+    a_interval: list[float]  #: a's at 0 degrees, following c_mm's along the valley
+    method: str  #: "profile" or "curvature"
+    touches_bound: bool
+    open_ended: bool
+    sigma_log_a_given_c: float
+    c_interval_curvature: list[float]
+    profile: Profile | None = None
+
+
+def joint_intervals(
+    residuals: Callable[[np.ndarray], torch.Tensor],
+    a: float,
+    c_mm: float,
+    level: float,
+    c_bounds_mm: tuple[float, float],
+    profile: bool = True,
+    span: float = 1.5,
+) -> JointIntervals:
+    """c_mm's and a's intervals of stage 1 from the whitened residuals at the estimate.
+
+    ``residuals(x)`` are the whitened stage-1 residuals at x = (log a, log c_mm); (a, c_mm) is
+    the estimate. The curvature gives the covariance; with ``profile`` c_mm's interval is its
+    profile likelihood's (:func:`airr.fit.uncertainty.profile_log_c`); a's follows it along
+    the valley (uncertainty module docstring). Pure: a linear-Gaussian problem run through it
+    has intervals whose coverage is known (the tests check 90 %).
+    """
+    z = normal_quantile(level)
+    lo_c, hi_c = (float(b) for b in c_bounds_mm)
+    cur = curvature(residuals, np.array([math.log(a), math.log(c_mm)]))
+    sig_la, sig_lc = (float(v) for v in cur.sigma)
+    c_interval = _log_interval(c_mm, sig_lc, z)
+    curv_interval = [max(c_interval[0], lo_c), min(c_interval[1], hi_c)]
+    method, prof = "curvature", None
+    touches = c_interval[0] <= lo_c or c_interval[1] >= hi_c
+    open_ended = False
+    if profile:
+        prof = profile_log_c(residuals, cur, level, (math.log(lo_c), math.log(hi_c)), span=span)
+        c_interval = list(prof.interval)
+        method = "profile"
+        touches = prof.touches_bound
+        open_ended = prof.open_ended
+    c_interval = [max(c_interval[0], lo_c), min(c_interval[1], hi_c)]
+    ja = cur.jacobian[:, 0]
+    sig_la_cond = math.sqrt(cur.scale / float(ja @ ja)) if float(ja @ ja) > 0 else math.inf
+    a_interval = _log_interval(a, sig_la, z)
+    if prof is not None:
+        lc_pts = [math.log(c_mm), *prof.log_c]
+        la_pts = [math.log(a), *prof.log_a]
+        order = np.argsort(lc_pts)
+        lc_s, la_s = np.asarray(lc_pts)[order], np.asarray(la_pts)[order]
+        ends = [float(np.interp(math.log(c), lc_s, la_s)) - math.log(a) for c in c_interval]
+        valley = _valley_interval(a, ends, z * sig_la_cond)
+        a_interval = [min(a_interval[0], valley[0]), max(a_interval[1], valley[1])]
+    return JointIntervals(cur, c_interval, a_interval, method, bool(touches), bool(open_ended), sig_la_cond,
+                          curv_interval, prof)
 
 
 def assemble(
@@ -71,25 +143,20 @@ def assemble(
     def r_joint(x: np.ndarray) -> torch.Tensor:
         return joint_residuals_weighted(problem, math.exp(x[0]), math.exp(x[1]))
 
-    cur = curvature(r_joint, np.array([math.log(a0), math.log(c_mm)]))
-    sig_la, sig_lc = (float(s) for s in cur.sigma)
     lo_c, hi_c = (float(b) for b in cfg.stages.joint.c_bounds_mm)
-    c_interval = _log_interval(c_mm, sig_lc, z)
-    method = "curvature"
-    touches = c_interval[0] <= lo_c or c_interval[1] >= hi_c
-    open_ended = False
+
+    iv = joint_intervals(r_joint, a0, c_mm, level, (lo_c, hi_c), bool(opts.profile), float(opts.profile_span))
+    cur, prof, method = iv.curvature, iv.profile, iv.method
+    sig_la, sig_lc = (float(v) for v in cur.sigma)
+    c_interval, a0_interval, touches, open_ended = iv.c_interval, iv.a_interval, iv.touches_bound, iv.open_ended
+    sig_la_cond = iv.sigma_log_a_given_c
     stage1 = {
         "chi2": cur.chi2, "dof": cur.dof, "chi2_scale": cur.scale,
         "covariance_log_a_log_c": cur.covariance.tolist(),
         "correlation_a_c": float(cur.covariance[0, 1] / max(sig_la * sig_lc, 1e-300)),
-        "c_mm_interval_curvature": [max(c_interval[0], lo_c), min(c_interval[1], hi_c)],
+        "c_mm_interval_curvature": iv.c_interval_curvature,
     }
-    if bool(opts.profile):
-        prof = profile_log_c(r_joint, cur, level, (math.log(lo_c), math.log(hi_c)), span=float(opts.profile_span))
-        c_interval = list(prof.interval)
-        method = "profile"
-        touches = prof.touches_bound
-        open_ended = prof.open_ended
+    if prof is not None:
         stage1["profile"] = {
             "c_mm": [math.exp(v) for v in prof.log_c], "chi2": prof.chi2, "a": [math.exp(v) for v in prof.log_a],
             "threshold": prof.threshold, "minimum": prof.minimum, "open_ended": prof.open_ended,
@@ -102,22 +169,8 @@ def assemble(
                 f"is {rise:.3g} above the profile's minimum at c_mm = {math.exp(prof.log_c_min):.4g} "
                 f"(threshold {prof.threshold:.3g}; fit.loss={opts.loss} minimises another loss than the chi^2)."
             )
-    c_interval = [max(c_interval[0], lo_c), min(c_interval[1], hi_c)]
     stage1["c_mm_interval_method"] = method
-    # a at 0 deg and c_mm share the valley: a's interval follows c_mm's (profile) interval along
-    # it, plus a's own spread at fixed c_mm; for a quadratic chi^2 this is the curvature's.
-    ja = cur.jacobian[:, 0]
-    sig_la_cond = math.sqrt(cur.scale / float(ja @ ja)) if float(ja @ ja) > 0 else math.inf
-    a0_interval = _log_interval(a0, sig_la, z)
     dlc = (math.log(c_interval[0]) - math.log(c_mm), math.log(c_interval[1]) - math.log(c_mm))
-    if method == "profile":
-        lc_pts = [math.log(c_mm), *prof.log_c]
-        la_pts = [math.log(a0), *prof.log_a]
-        order = np.argsort(lc_pts)
-        lc_s, la_s = np.asarray(lc_pts)[order], np.asarray(la_pts)[order]
-        ends = [float(np.interp(math.log(c), lc_s, la_s)) - math.log(a0) for c in c_interval]
-        valley = _valley_interval(a0, ends, z * sig_la_cond)
-        a0_interval = [min(a0_interval[0], valley[0]), max(a0_interval[1], valley[1])]
     stage1["a_interval_0deg"] = a0_interval
     stage1["sigma_log_a_given_c"] = sig_la_cond
     unc["stage1"] = stage1
