@@ -773,6 +773,7 @@ def capture_mtf_covariance(
     draws: int,
     seed: int = 1,
     variance: np.ndarray | None = None,
+    extra: np.ndarray | None = None,
 ) -> np.ndarray:
     """``(K + 1, K + 1)`` covariance of a capture's MTF from its own noise.
 
@@ -781,7 +782,9 @@ def capture_mtf_covariance(
     the edge's ESF); ``draws`` images with that noise added (fixed ``seed``) go through the
     surrogate estimator on the capture's edge geometry, and the sample covariance of their
     MTFs is the covariance of the capture's MTF to first order (the estimator is smooth in
-    the pixels at this noise level). Zeros when ``draws`` is 0 or no noise is measurable.
+    the pixels at this noise level). ``extra``: ``(draws, H, W)`` further error draws added to
+    the images (a render's ghost polynomial, :func:`airr.fit.rendering.reference_covariance`).
+    Zeros when ``draws`` is 0 or no noise is measurable.
     """
     k = int(freqs.numel())
     if draws <= 1:
@@ -791,6 +794,8 @@ def capture_mtf_covariance(
         return np.zeros((k, k))
     rng = np.random.default_rng(seed)
     noisy = img[None] + np.sqrt(var)[None] * rng.standard_normal((int(draws), *img.shape))
+    if extra is not None:
+        noisy = noisy + extra
     m = _surrogate_on_grid(noisy, pitch, freqs, [geometry])
     cov = np.cov(m, rowvar=False)
     cov[0, :] = 0.0

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from airr._cache import remember
-from airr.fit.problem import FitProblem, _key, _surrogate_on_grid, capture_noise_variance, noise_power
+from airr.fit.problem import FitProblem, _key, capture_mtf_covariance, capture_noise_variance, noise_power
 from airr.mtf import mtf_on_grid, slanted_edge_mtf
 from airr.render.stray import GHOST_POLY_DEGREE, GHOST_SEED_OFFSET, smooth_ghost, surface_ghost
 
@@ -360,27 +360,16 @@ def reference_covariance(
     ghost polynomial's error.
 
     The render's per-pixel Monte Carlo ``variance`` is propagated through the estimator by
-    ``fit.noise_draws`` draws, with, where a ghost is added, draws of the ghost's error
-    (:meth:`airr.render.stray.SmoothedGhost.error_draws`). A few renders at other seeds gave
-    a per-frequency variance of two degrees of freedom, whose inverse, the weight, has no
-    finite mean: a fit on nearly noise-free captures then scattered between render seeds at
-    twice its stated error.
+    ``fit.noise_draws`` draws, as a capture's is (:func:`airr.fit.problem.capture_mtf_covariance`),
+    with, where a ghost is added, draws of the ghost's error
+    (:meth:`airr.render.stray.SmoothedGhost.error_draws`). A variance from a few renders at
+    other seeds has too few degrees of freedom for its inverse, the weight, to be trusted
+    (docs/fitting.md, "The rendered path's bias").
     """
     draws = int(problem.noise_draws)
-    k = int(problem.frequencies.numel())
-    if draws <= 1:
-        return np.zeros((k, k))
-    pitch = problem.scene.pixel_pitch_mm
-    var = variance
-    rng = np.random.default_rng(REFERENCE_DRAWS_SEED)
-    noisy = pixels[None] + np.sqrt(var)[None] * rng.standard_normal((draws, *pixels.shape))
-    if ghost is not None:
-        noisy = noisy + ghost.error_draws(draws, seed=REFERENCE_DRAWS_SEED + 1)
-    m = _surrogate_on_grid(noisy, pitch, problem.frequencies, [edge])
-    cov = np.cov(m, rowvar=False)
-    cov[0, :] = 0.0
-    cov[:, 0] = 0.0
-    return cov
+    extra = None if ghost is None or draws <= 1 else ghost.error_draws(draws, seed=REFERENCE_DRAWS_SEED + 1)
+    return capture_mtf_covariance(pixels, problem.scene.pixel_pitch_mm, problem.frequencies, edge, draws,
+                                  seed=REFERENCE_DRAWS_SEED, variance=variance, extra=extra)
 
 
 def _edge_geometry(pixels: np.ndarray, pitch: float, oversampling: int) -> Any:
