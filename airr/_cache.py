@@ -1,10 +1,12 @@
 """Bounded least-recently-used caches: the renderer's edge textures, the fit's source texels,
-ghosts and detached renders, the surface ghost's shares of Eq. 8.
+ghosts and detached renders, the surface ghost's shares of Eq. 8, the MTF estimators' plans,
+bases and scratch buffers, the reduced model's transfers.
 
-Each holds a few large arrays that are costly to build and reused across a fit's steps; a
-process that fits many datasets (a coverage study, a notebook) must not keep them all. One
-policy for all of them: beyond its size a cache drops the entry used longest ago, so that
-what a fit's stages keep asking for stays while a finished dataset's entries go.
+Each holds arrays that are costly to build and reused across a fit's steps; a process that
+fits many datasets (a coverage study, a notebook) must not keep them all. One policy for all
+of them, :class:`LRUCache`: beyond its size a cache drops the entry used longest ago, so that
+what a fit's stages keep asking for stays while a finished dataset's entries go. Pure builders
+with hashable inputs use ``functools.lru_cache`` instead, registered the same way.
 """
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import sys
 from collections import OrderedDict
 from typing import Any, Callable, Generic, Hashable, TypeVar
 
-__all__ = ["LRUCache", "clear_caches", "register_cache", "remember"]
+__all__ = ["LRUCache", "clear_caches", "register_cache"]
 
 #: How each module-level cache of the package is emptied (:func:`register_cache`).
 _CLEARERS: list[Callable[[], None]] = []
@@ -49,20 +51,29 @@ class LRUCache(Generic[V]):
     """A mapping of at most ``size`` entries that drops the least recently used one.
 
     Args:
-        size: the most entries kept (at least 1).
+        size: the most entries kept (at least 1); with ``weight``, the most total weight.
         copy: applied to a value as it goes in and as it comes out (e.g. ``Tensor.clone``)
             where callers may change what they get; None: values are shared.
+        weight: a value's weight (e.g. its bytes); None: every entry weighs 1. The newest
+            entry is kept even when it alone weighs more than ``size``.
+        register: empty it with :func:`clear_caches` (a module-level cache); False for a
+            cache owned by an object, which goes with it.
 
     Raises:
         ValueError: ``size`` < 1.
     """
 
-    def __init__(self, size: int, copy: Callable[[V], V] | None = None) -> None:
+    def __init__(self, size: int, copy: Callable[[V], V] | None = None,
+                 weight: Callable[[V], int] | None = None, register: bool = True) -> None:
         if int(size) < 1:
             raise ValueError(f"airr._cache.LRUCache(): size={size!r} must be >= 1.")
         self.size = int(size)
         self._copy = copy
+        self._weight = weight
+        self._total = 0
         self._items: OrderedDict[Hashable, V] = OrderedDict()
+        if register:
+            register_cache(self.clear)
 
     def get(self, key: Hashable) -> V | None:
         """The value at ``key`` (a copy where the cache copies), now the most recent; None if absent."""
@@ -74,10 +85,21 @@ class LRUCache(Generic[V]):
 
     def put(self, key: Hashable, value: V) -> None:
         """Keeps ``value`` (a copy where the cache copies) at ``key`` as the most recent entry."""
-        self._items[key] = value if self._copy is None else self._copy(value)
-        self._items.move_to_end(key)
-        while len(self._items) > self.size:
-            self._items.popitem(last=False)
+        if key in self._items:
+            self._total -= self._weigh(self._items.pop(key))
+        kept = value if self._copy is None else self._copy(value)
+        self._items[key] = kept
+        self._total += self._weigh(kept)
+        while len(self._items) > 1 and self._total > self.size:
+            self._total -= self._weigh(self._items.popitem(last=False)[1])
+
+    def _weigh(self, value: V) -> int:
+        return 1 if self._weight is None else int(self._weight(value))
+
+    @property
+    def weight(self) -> int:
+        """The entries' total weight (their count without ``weight``)."""
+        return self._total
 
     def get_or_build(self, key: Hashable, build: Callable[[], V]) -> V:
         """The value at ``key``, built by ``build()`` and kept when absent."""
@@ -90,23 +112,10 @@ class LRUCache(Generic[V]):
 
     def clear(self) -> None:
         self._items.clear()
+        self._total = 0
 
     def __len__(self) -> int:
         return len(self._items)
 
     def __contains__(self, key: Hashable) -> bool:
         return key in self._items
-
-
-def remember(cache: dict, key: Hashable, build: Callable[[], Any], size: int) -> Any:
-    """``cache[key]``, built by ``build()`` when missing; beyond ``size`` entries the least
-    recently used goes first (a hit moves its entry to the end of the dict's order)."""
-    if key in cache:
-        value = cache.pop(key)
-        cache[key] = value
-        return value
-    value = build()
-    while len(cache) >= max(int(size), 1):
-        cache.pop(next(iter(cache)))
-    cache[key] = value
-    return value

@@ -4,7 +4,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from airr._cache import LRUCache, remember
+from airr import _cache
+from airr._cache import LRUCache
 
 
 def test_the_least_recently_used_entry_goes_first():
@@ -39,10 +40,23 @@ def test_a_size_below_one_is_refused():
         LRUCache(0)
 
 
-def test_remember_keeps_the_recently_used_entries():
-    cache: dict = {}
-    remember(cache, "a", lambda: 1, 2)
-    remember(cache, "b", lambda: 2, 2)
-    remember(cache, "a", lambda: 99, 2)  # a hit: "a" becomes the most recent
-    remember(cache, "c", lambda: 3, 2)
-    assert sorted(cache) == ["a", "c"] and cache["a"] == 1
+def test_a_weighed_cache_keeps_its_total_weight_and_the_newest_entry():
+    c = LRUCache(10, weight=len, register=False)
+    c.put("a", "xxxx")
+    c.put("b", "yyyy")
+    assert c.get("a") == "xxxx"  # "a" is now the most recent
+    c.put("c", "zzzz")  # 12 > 10: "b" goes
+    assert "b" not in c and c.weight == 8 and len(c) == 2
+    c.put("a", "x")  # a replaced entry's old weight is taken off
+    assert c.weight == 5
+    c.put("big", "w" * 30)  # over the size alone: kept, everything older goes
+    assert len(c) == 1 and "big" in c and c.weight == 30
+
+
+def test_clear_caches_empties_module_caches_but_not_owned_ones():
+    module_level, owned = LRUCache(4), LRUCache(4, register=False)
+    module_level.put("k", 1)
+    owned.put("k", 1)
+    _cache.clear_caches()
+    assert len(module_level) == 0 and len(owned) == 1
+    _cache._CLEARERS.remove(module_level.clear)

@@ -79,7 +79,7 @@ class FitState:
     camera_blur_fixed: dict[Point, float] = field(default_factory=dict)
     #: detached renders by (point, float32 a, c_mm, mu, spp, seed, source image)
     renders: LRUCache[torch.Tensor] = field(
-        default_factory=lambda: LRUCache(RENDER_MEMO_SIZE, copy=_detached_copy), repr=False
+        default_factory=lambda: LRUCache(RENDER_MEMO_SIZE, copy=_detached_copy, register=False), repr=False
     )
 
     def set_correction(self, p: Point, delta: torch.Tensor) -> None:

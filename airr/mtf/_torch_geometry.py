@@ -29,7 +29,7 @@ import kornia
 import torch
 import torch.nn.functional as F
 
-from airr._cache import register_cache
+from airr._cache import LRUCache
 from airr._threads import torch_threads
 from airr.mtf.geometry import EdgeGeometry
 
@@ -202,8 +202,7 @@ def _take(a: torch.Tensor, i: torch.Tensor) -> torch.Tensor:
     return torch.gather(a, -1, i)
 
 
-_SMOOTHING_CACHE: dict[tuple, tuple[torch.Tensor, torch.Tensor]] = {}
-register_cache(_SMOOTHING_CACHE.clear)
+_SMOOTHING_CACHE: LRUCache[tuple[torch.Tensor, torch.Tensor]] = LRUCache(8)
 
 
 def _smoothing_matrices(h: int, w: int, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
@@ -231,9 +230,7 @@ def _smoothing_matrices(h: int, w: int, device: torch.device) -> tuple[torch.Ten
         bx = blur(w)
         sx = 0.5 * (bx[2:] - bx[:-2]).T  # (w, w - 2): input column -> derivative at columns 1 .. w - 2
         hit = (sy.to(device=device, dtype=torch.float32), sx.contiguous().to(device=device, dtype=torch.float32))
-        if len(_SMOOTHING_CACHE) >= 8:
-            _SMOOTHING_CACHE.pop(next(iter(_SMOOTHING_CACHE)))
-        _SMOOTHING_CACHE[key] = hit
+        _SMOOTHING_CACHE.put(key, hit)
     return hit
 
 
@@ -243,17 +240,16 @@ def _smooth_row_derivative(img: torch.Tensor, sign: torch.Tensor, img32: torch.T
     The exact fit blurs with OpenCV's Gaussian (sigma 1.5 px, 13 taps, replicate border) and
     takes the central difference. Here the same kernel (kornia's) with the border and the
     difference folded into two banded matrices (:func:`_smoothing_matrices`): ``Sy @ x @ Sx``,
-    two float32 products per item. A convolution of one channel (kornia's ``gaussian_blur2d``)
-    gives the same values but took 5-15x longer on this project's 2-core CPU for a
-    16 x 128 x 128 batch, and a product in the Fourier domain of the padded batch (rfft2,
-    irfft2) took about twice as long as the matrices (measured). The coarse edge only centres
+    two float32 products per item. A one-channel convolution (kornia's ``gaussian_blur2d``) and a
+    product in the Fourier domain give the same values and were both slower on a CPU
+    (docs/benchmarks.md, "The surrogate's edge fit: choices measured"). The coarse edge only centres
     the centroid passes, which contract its error about 20-fold each, so float32 suffices.
     """
     b, h, w = img.shape
     sy, sx = _smoothing_matrices(h, w, img.device)
     # float32 times the sign (+-1: exact); from ``img32``, the caller's float32 pixels where it has
     # them (the same values: float32 -> float64 -> float32 is exact), else the float32 copy and
-    # then the sign in place (one mixed-dtype multiply into float32 took 3-5x longer, measured)
+    # then the sign in place (a mixed-dtype multiply into float32 is the slow path)
     x = _scratch("x32", (b, h, w), torch.float32, img.device)
     sign32 = sign.to(torch.float32)[:, None, None]
     x = torch.mul(img32, sign32, out=x) if img32 is not None else x.copy_(img).mul_(sign32)
@@ -317,19 +313,17 @@ def _row_lines(coef: torch.Tensor, polarity: torch.Tensor, t: torch.Tensor,
     return a, -a * _polyval(coef, t)
 
 
-_ARANGE_CACHE: dict[tuple, torch.Tensor] = {}
-_SCRATCH: dict[tuple, torch.Tensor] = {}
-register_cache(_ARANGE_CACHE.clear)
-register_cache(_SCRATCH.clear)
+_ARANGE_CACHE: LRUCache[torch.Tensor] = LRUCache(32)
 _SCRATCH_MAX_BYTES = 64 * 2**20  # all buffers together; a larger temporary is allocated afresh
+_SCRATCH: LRUCache[torch.Tensor] = LRUCache(_SCRATCH_MAX_BYTES, weight=lambda t: t.nbytes)
 
 
 def _scratch(tag: str, shape: tuple[int, ...], dtype: torch.dtype, device: torch.device) -> torch.Tensor:
     """A reused buffer for a large temporary that never leaves the fit (per thread and shape).
 
-    A fresh 2 MB float64 temporary per call cost page faults: glibc returns freed large blocks
-    to the system, and touching the next one faulted about 1500 pages per 16 x 128 x 128 fit
-    (2.4 ms of system time and more in cache misses, measured). Only tensors that die inside
+    A fresh multi-megabyte temporary per call costs page faults: glibc returns freed large
+    blocks to the system, and touching the next one faults its pages in again
+    (docs/benchmarks.md, "The surrogate's edge fit: choices measured"). Only tensors that die inside
     one fit may live here. CPU only, at most 64 MB in all (oldest evicted first), and a buffer
     over 8 MB is not kept.
     """
@@ -339,21 +333,15 @@ def _scratch(tag: str, shape: tuple[int, ...], dtype: torch.dtype, device: torch
     key = (tag, tuple(shape), dtype, str(device), threading.get_ident())
     hit = _SCRATCH.get(key)
     if hit is None:
-        while _SCRATCH and sum(t.nbytes for t in _SCRATCH.values()) + nbytes > _SCRATCH_MAX_BYTES:
-            _SCRATCH.pop(next(iter(_SCRATCH)))  # the oldest first
         with torch.inference_mode(False):  # a normal tensor: usable inside and outside inference mode
-            hit = _SCRATCH[key] = torch.empty(shape, dtype=dtype, device=device)
+            hit = torch.empty(shape, dtype=dtype, device=device)
+        _SCRATCH.put(key, hit)
     return hit
 
 
 def _cached_constant(key: tuple, make) -> torch.Tensor:
     """``make()`` computed once per ``key`` (a constant tensor the fit reads, never writes; at most 32 kept)."""
-    hit = _ARANGE_CACHE.get(key)
-    if hit is None:
-        if len(_ARANGE_CACHE) >= 32:
-            _ARANGE_CACHE.pop(next(iter(_ARANGE_CACHE)))
-        hit = _ARANGE_CACHE[key] = make()
-    return hit
+    return _ARANGE_CACHE.get_or_build(key, make)
 
 
 def _columns(w: int, device: torch.device) -> torch.Tensor:
@@ -425,7 +413,7 @@ def _linear_bins(a: torch.Tensor, b: torch.Tensor, w: int, values: torch.Tensor,
     # >= b n (both are multiples of y's ulp), so the truncation commutes with removing b n
     n_b = (flat.view(bsz, -1).amax(1) - base[:, 0].to(torch.int32)).to(torch.int64) + 1
     counts = torch.bincount(flat, minlength=bsz * n).view(bsz, n).to(_F64)
-    # (a weighted bincount sums in the same order as index_add_ and took 2/3 of its time)
+    # (a weighted bincount sums in the same order as index_add_, and faster)
     sums = torch.bincount(flat, weights=values.reshape(-1), minlength=bsz * n).view(bsz, n)
     return _Bins(origin, n_b, n, y_flat, base, flat, counts, sums)
 
@@ -507,8 +495,7 @@ def _median(vals: torch.Tensor, ok: torch.Tensor) -> torch.Tensor:
     return 0.5 * (lo + hi)
 
 
-_LSF_KERNEL_CACHE: dict[tuple, tuple[torch.Tensor, float]] = {}
-register_cache(_LSF_KERNEL_CACHE.clear)
+_LSF_KERNEL_CACHE: LRUCache[tuple[torch.Tensor, float]] = LRUCache(8)
 
 
 def _lsf_kernel(oversampling: int, device: torch.device) -> tuple[torch.Tensor, float]:
@@ -521,9 +508,8 @@ def _lsf_kernel(oversampling: int, device: torch.device) -> tuple[torch.Tensor, 
         r = int(math.ceil(4 * s))
         g = kornia.filters.get_gaussian_kernel1d(2 * r + 1, torch.tensor([[s]], dtype=_F64, device=device))[0]
         kern = 0.5 * (F.pad(g, (0, 2)) - F.pad(g, (2, 0)))  # g convolved with the central difference
-        if len(_LSF_KERNEL_CACHE) >= 8:
-            _LSF_KERNEL_CACHE.pop(next(iter(_LSF_KERNEL_CACHE)))
-        hit = _LSF_KERNEL_CACHE[key] = (g, float(torch.linalg.vector_norm(kern)))
+        hit = (g, float(torch.linalg.vector_norm(kern)))
+        _LSF_KERNEL_CACHE.put(key, hit)
     return hit
 
 
@@ -534,7 +520,7 @@ def _window_extent(lsf: torch.Tensor, pos: torch.Tensor, valid: torch.Tensor, co
     The LSF is smoothed by kornia's Gaussian kernel (sigma 1 px = ``oversampling`` samples)
     with a zero border, the exact's ``np.convolve(..., mode="same")``, as one product with the
     sliding windows. (kornia's ``gaussian_blur2d`` on the ``(B, 1, 1, N)`` LSF gives the same
-    values; its convolution of one channel with a 1-tap pass made it 3x slower, measured.)
+    values, with a 1-tap pass over the other axis that costs more than the product.)
     """
     g, kern_norm = _lsf_kernel(oversampling, lsf.device)
     r = (g.numel() - 1) // 2
@@ -699,8 +685,7 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
     least 16 px a side, ``oversampling``, ``fit_order`` and ``window`` valid).
 
     The fit runs in ``torch.inference_mode``: it is detached anyway, and its ~800 small torch
-    calls each skip the autograd dispatch there (the fit alone: 24.5 -> 22.6 ms of CPU for
-    16 128 x 128 ROIs on a loaded 2-core CPU, one interleaved run). The plan's tensors, which the spectrum's autograd graph saves, are cloned out
+    calls each skip the autograd dispatch there. The plan's tensors, which the spectrum's autograd graph saves, are cloned out
     of it as normal tensors; the per-item geometry tensors of the result are inference
     tensors (read them; do not feed them to autograd).
 
@@ -726,9 +711,8 @@ def fit_edge_plan(image: torch.Tensor, *, oversampling: int = 4, fit_order: int 
 
 
 #: torch intra-op threads of the edge fit on a CPU: its ~800 calls on small tensors pay more
-#: for a second thread's hand-off than they gain (16 128 x 128 ROIs, fit + spectrum forward and
-#: backward, a quiet 2-core CPU: 22.7 ms at 2 threads, 15.5 ms at 1); the caller's count is
-#: put back after the fit, and the spectrum runs at it.
+#: for a second thread's hand-off than they gain (docs/benchmarks.md, "mtf_*"); the caller's
+#: count is put back after the fit, and the spectrum runs at it.
 FIT_THREADS = 1
 
 

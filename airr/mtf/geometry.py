@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from airr._cache import register_cache
+from airr._cache import LRUCache
 
 __all__ = ["EdgeGeometry", "fit_edge_geometry", "BinPlan", "bin_plan", "esf_from_plan", "lsf_window", "window_weights"]
 
@@ -185,9 +185,7 @@ def window_weights(geom: EdgeGeometry, positions_px: np.ndarray) -> np.ndarray:
     return out
 
 
-_PLANS: dict[tuple, BinPlan] = {}
-register_cache(_PLANS.clear)
-_PLANS_MAX = 64
+_PLANS: LRUCache[BinPlan] = LRUCache(64)
 
 
 def _sampling_key(geom: EdgeGeometry) -> tuple:
@@ -221,9 +219,7 @@ def _build_plan(geom: EdgeGeometry, d: np.ndarray) -> BinPlan:
     for a in (idx, counts, left, right, wl, shift):
         a.setflags(write=False)
     plan = BinPlan(idx, counts, left, right, wl, shift, box, empty)
-    if len(_PLANS) >= _PLANS_MAX:
-        _PLANS.pop(next(iter(_PLANS)))
-    _PLANS[_sampling_key(geom)] = plan
+    _PLANS.put(_sampling_key(geom), plan)
     return plan
 
 

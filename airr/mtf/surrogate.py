@@ -30,7 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from airr._cache import register_cache
+from airr._cache import LRUCache
 from airr._validate import number
 from airr.mtf._common import check_oversampling, check_pixel_pitch, check_roi_shape
 from airr.mtf._torch_geometry import SpectralPlan, fit_edge_plan, plan_from_arrays
@@ -125,8 +125,7 @@ def _numpy_plan(geoms: tuple[EdgeGeometry, ...], device: torch.device) -> Spectr
     return plan_from_arrays(items, n, geoms[0].bin_px, device)
 
 
-_PLAN_CACHE: dict[tuple, SpectralPlan] = {}
-register_cache(_PLAN_CACHE.clear)
+_PLAN_CACHE: LRUCache[SpectralPlan] = LRUCache(16)
 
 
 def _plan_for(geoms: tuple[EdgeGeometry, ...], device: torch.device) -> SpectralPlan:
@@ -134,15 +133,13 @@ def _plan_for(geoms: tuple[EdgeGeometry, ...], device: torch.device) -> Spectral
     key = (geoms, str(device))
     plan = _PLAN_CACHE.get(key)
     if plan is None:
-        if len(_PLAN_CACHE) >= 16:
-            _PLAN_CACHE.pop(next(iter(_PLAN_CACHE)))
         with torch.inference_mode(False):  # cached: normal tensors, usable by autograd later
-            plan = _PLAN_CACHE[key] = _numpy_plan(geoms, device)
+            plan = _numpy_plan(geoms, device)
+        _PLAN_CACHE.put(key, plan)
     return plan
 
 
-_BASIS_CACHE: dict[tuple, tuple[torch.Tensor, torch.Tensor]] = {}
-register_cache(_BASIS_CACHE.clear)
+_BASIS_CACHE: LRUCache[tuple[torch.Tensor, torch.Tensor]] = LRUCache(8)
 
 
 def _dft_basis(f_px: torch.Tensor, n: int, bin_px: float) -> tuple[torch.Tensor, torch.Tensor]:
@@ -157,9 +154,8 @@ def _dft_basis(f_px: torch.Tensor, n: int, bin_px: float) -> tuple[torch.Tensor,
         with torch.inference_mode(False):  # cached: normal tensors, usable by autograd later
             pos = torch.arange(n, device=f_px.device, dtype=f_px.dtype) * bin_px
             phase = (2.0 * math.pi) * pos[:, None] * f_px.detach().clone()[None, :]
-            if len(_BASIS_CACHE) >= 8:
-                _BASIS_CACHE.pop(next(iter(_BASIS_CACHE)))
-            hit = _BASIS_CACHE[key] = (torch.cos(phase), torch.sin(phase))
+            hit = (torch.cos(phase), torch.sin(phase))
+        _BASIS_CACHE.put(key, hit)
     return hit
 
 

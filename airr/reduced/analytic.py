@@ -53,7 +53,7 @@ import math
 import torch
 import torch.autograd.forward_ad as fwAD
 
-from airr._cache import register_cache, remember
+from airr._cache import LRUCache
 from airr._validate import number
 from airr.reduced._common import (
     as_tensor,
@@ -216,7 +216,7 @@ def _grid_transfer(n: int, q: float, a_t: torch.Tensor, c_t: torch.Tensor, scene
     if not (_plain(a_t) and _plain(c_t)):
         return _transfer_on_grid(n, q, a_t, c_t, scene, dtype, device)
     key = (n, q, float(a_t), float(c_t), scene.key(), dtype, device)
-    return remember(_TRANSFERS, key, lambda: _transfer_on_grid(n, q, a_t, c_t, scene, dtype, device), 2)
+    return _TRANSFERS.get_or_build(key, lambda: _transfer_on_grid(n, q, a_t, c_t, scene, dtype, device))
 
 
 def _plain(t: torch.Tensor) -> bool:
@@ -233,8 +233,7 @@ def _transfer_on_grid(n, q, a_t, c_t, scene, dtype, device) -> torch.Tensor:
 
 
 #: Transfers of :func:`_grid_transfer` by grid, parameters and scene (the newest two).
-_TRANSFERS: dict[tuple, torch.Tensor] = {}
-register_cache(_TRANSFERS.clear)
+_TRANSFERS: LRUCache[torch.Tensor] = LRUCache(2)
 
 
 class AnalyticRenderer(RetroreflectorParameters):

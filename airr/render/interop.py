@@ -149,7 +149,7 @@ class _SceneCache:
     """
 
     def __init__(self, size: int = 24) -> None:
-        self._scenes: LRUCache[CompiledScene] = LRUCache(size)
+        self._scenes: LRUCache[CompiledScene] = LRUCache(size, register=False)
         self._lock = threading.Lock()
 
     @property

@@ -12,7 +12,7 @@ from typing import Any
 import mitsuba as mi
 import numpy as np
 
-from airr._cache import register_cache, remember
+from airr._cache import LRUCache
 from airr.scene import SceneConfig, camera_fov_deg, camera_frame, edge_source_image
 from airr.render.variant import ensure_variant
 
@@ -55,26 +55,22 @@ def source_array(cfg: SceneConfig) -> np.ndarray:
         img.setflags(write=False)
         return img
 
-    return remember(_EDGE_SOURCES, _edge_source_key(cfg), build, _EDGE_CACHE_SIZE)
+    return _EDGE_SOURCES.get_or_build(_edge_source_key(cfg), build)
 
 
+#: Displays each of the caches below holds (the least recently used goes first).
+_EDGE_CACHE_SIZE = 4
 #: Slanted-edge textures by :func:`_edge_source_key` (a few at most: 64 MB each at 4096^2).
-_EDGE_SOURCES: dict[tuple, np.ndarray] = {}
-register_cache(_EDGE_SOURCES.clear)
+_EDGE_SOURCES: LRUCache[np.ndarray] = LRUCache(_EDGE_CACHE_SIZE)
 #: Their emitter bitmaps (:func:`bitmap_from_source`), by the same key.
-_EDGE_BITMAPS: dict[tuple, mi.Bitmap] = {}
-register_cache(_EDGE_BITMAPS.clear)
+_EDGE_BITMAPS: LRUCache[mi.Bitmap] = LRUCache(_EDGE_CACHE_SIZE)
 
 
 def _edge_bitmap(cfg: SceneConfig) -> mi.Bitmap:
     """The emitter bitmap of the scene's slanted edge, made once per display (loading a scene
     copies it into the texture and leaves it as it is)."""
-    return remember(_EDGE_BITMAPS, _edge_source_key(cfg), lambda: bitmap_from_source(source_array(cfg)),
-                    _EDGE_CACHE_SIZE)
+    return _EDGE_BITMAPS.get_or_build(_edge_source_key(cfg), lambda: bitmap_from_source(source_array(cfg)))
 
-
-#: Displays each of the caches above holds (the oldest goes first).
-_EDGE_CACHE_SIZE = 4
 
 
 def _edge_source_key(cfg: SceneConfig) -> tuple:

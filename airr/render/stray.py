@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from airr._cache import register_cache, remember
+from airr._cache import LRUCache
 from airr._stats import standard_error
 from airr.mtf import band_frequencies, mean_mtf, mtf_on_grid
 from airr.render.api import render_midair, render_source
@@ -182,9 +182,7 @@ def smooth_ghost(ghost: np.ndarray, degree: int = GHOST_POLY_DEGREE) -> Smoothed
 
 #: Surface-ghost shares of Eq. 8 by scene, source view, mask, spp and seed (floats: one per
 #: fit point; bounded so that a process fitting many datasets does not grow it forever).
-_GHOST_RATIOS: dict[tuple, float] = {}
-register_cache(_GHOST_RATIOS.clear)
-_GHOST_RATIO_CACHE_SIZE = 256
+_GHOST_RATIOS: LRUCache[float] = LRUCache(256)
 
 
 def surface_ghost_ratio(
@@ -216,10 +214,8 @@ def surface_ghost_ratio(
     src = np.asarray(source_view.detach().cpu().numpy() if hasattr(source_view, "detach") else source_view, np.float64)
     m = np.asarray(mask.detach().cpu().numpy() if hasattr(mask, "detach") else mask, bool)
     key = (scene.replace(stray_paths=False).key(), hash(src.tobytes()), hash(m.tobytes()), int(spp), int(seed))
-    return remember(
-        _GHOST_RATIOS, key,
-        lambda: float(luminance_ratio(surface_ghost(scene, spp=int(spp), seed=int(seed)), src, m)),
-        _GHOST_RATIO_CACHE_SIZE,
+    return _GHOST_RATIOS.get_or_build(
+        key, lambda: float(luminance_ratio(surface_ghost(scene, spp=int(spp), seed=int(seed)), src, m))
     )
 
 
