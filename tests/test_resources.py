@@ -111,8 +111,9 @@ def test_every_app_finds_its_configs_in_an_installed_copy(repo_root, tmp_path):
     found = json.loads(proc.stdout.strip().splitlines()[-1])
     assert found["airr"] == str(pkg / "__init__.py") and found["checkout_root"] == "None"
     assert found["conf_dir"] == str(pkg / "_share" / "conf")
-    for app, (_, config_name, _) in APPS.items():
+    for app, (module, config_name, _) in APPS.items():
         assert found[app]["CONF_DIR"] == found["conf_dir"], app
+        importlib.import_module(module)  # registers the app's schemas here too, whatever ran before
         with initialize_config_dir(config_dir=str(res.conf_dir()), version_base="1.3", job_name=config_name):
             here = OmegaConf.to_yaml(compose(config_name=config_name, overrides=APPS[app][2]))
         assert found[app]["cfg_job"].strip() == here.strip(), app  # the same config as the checkout's
