@@ -38,7 +38,8 @@ SESSIONS: dict[str, dict[str, tuple[int, int]]] = {
     # then fails on it in the rectified window); L30_a10 ... L30_a20: the square it finds in an
     # 800 px window around (1990, 3170) (none in the full photos); L30_a25 (found there with a
     # wrong corner) and L30_a30 (not found): the middle of the square's sides, each side where
-    # the smoothed photo's gradient across it is steepest
+    # the smoothed photo's gradient across it is steepest. L30_a30's square is given by hand in
+    # inputs/captures.yaml (square_corners, in this crop's pixels: a new centre moves them)
     "uec-2024-09-08": {
         "L25_a0.jpg": (1984, 3167), "L30_a0.jpg": (1984, 3169), "L35_a0.jpg": (1996, 3195),
         "L30_a5.jpg": (1993, 3166), "L30_a10.jpg": (2023, 3176), "L30_a15.jpg": (2037, 3178),

@@ -41,12 +41,21 @@ stored rows as the 2024-09-06 photos, tagged 1). The rectification keeps the pho
 along the other axis; an unrectified measurement (a cut square, given ROIs) uses
 pitch / cos(angle) across the edges whose normal lies along the foreshortened axis.
 
+By hand: an image's ``roi`` replaces the finder with edge ROIs measured as they are (no
+rectification, none of the edge checks); its ``square_corners`` replace the finder's search
+and refinement with the square's corners (:func:`_given_square`), which is then rectified and
+measured as a found one, checks included. Only with ``square_corners`` may an image relax two
+of those checks (``min_contrast``, ``level_tolerance``: :func:`airr.mtf.measure_chart_square`'s),
+for a photo whose ghost light leaves its sides below them; a square the finder finds always
+keeps them, since they keep the unlit surround and a bezel from passing for the chart.
+
 Failures: every photo is tried even after one has failed, and the one error then names each
 failing photo (its ``images[i]`` entry and file) with its reason, so that a user can fix them
 all before the next run; nothing is written.
 """
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import os
@@ -66,12 +75,14 @@ from airr._stats import standard_error
 from airr._validate import is_number, number
 from airr.data.camera import CAMERA_ENCODINGS, exif_focal_length_mm, pixel_pitch_mm, read_camera_image
 from airr.data.manifest import MANIFEST_NAME, MANIFEST_VERSION, load_dataset
-from airr.mtf.chart import ChartMTF, ChartSquare, find_chart_square, measure_chart_square
+from airr.mtf.chart import (SIDE_NAMES, ChartMTF, ChartSquare, SquareEdge, find_chart_square, measure_chart_square,
+                            square_levels)
 from airr.mtf.rectify import FORESHORTENED_AXES, LEVEL_BELOW_DEG, rectify_chart
 from airr.mtf.slanted_edge import slanted_edge_mtf
 
 __all__ = [
     "CAPTURES_NAME",
+    "EDGE_CHECKS",
     "PITCH_AGREEMENT",
     "CaptureSpec",
     "CapturesFile",
@@ -92,7 +103,11 @@ _TOP = ("camera", "chart", "encoding", "scene", "images", "description")
 _CAMERA = ("sensor_width_mm", "pixel_size_mm", "focal_length_mm", "distance_mm", "foreshortened")
 _CHART = ("square_side_mm",)
 _IMAGE = ("file", "kind", "floating_distance_mm", "observation_angle_deg", "distance_mm",
-          "focal_length_mm", "foreshortened", "roi")
+          "focal_length_mm", "foreshortened", "roi", "square_corners", "min_contrast", "level_tolerance")
+#: the edge checks an image with ``square_corners`` may relax, and their defaults (the owner is
+#: :func:`airr.mtf.measure_chart_square`)
+EDGE_CHECKS = {k: inspect.signature(measure_chart_square).parameters[k].default
+               for k in ("min_contrast", "level_tolerance")}
 _KINDS = ("midair", "source")
 #: ``foreshortened`` values: the upright photo's axis an oblique view shortens, or ``auto``
 FORESHORTENED = ("auto", *FORESHORTENED_AXES)
@@ -118,6 +133,17 @@ class CaptureSpec:
     focal_length_mm: float | None
     rois: tuple[tuple[int, int, int, int], ...] | None
     foreshortened: str | None = None  # None: camera.foreshortened
+    #: ``(4, 2)`` corners given by hand (upright photo px, top-left first, clockwise on screen)
+    square_corners: tuple[tuple[float, float], ...] | None = None
+    #: relaxed edge checks (:data:`EDGE_CHECKS`; only with ``square_corners``); None: the default
+    min_contrast: float | None = None
+    level_tolerance: float | None = None
+
+    @property
+    def edge_checks(self) -> dict[str, float]:
+        """The edge checks this image relaxes, as keyword arguments of
+        :func:`airr.mtf.measure_chart_square` (empty: its defaults)."""
+        return {k: getattr(self, k) for k in EDGE_CHECKS if getattr(self, k) is not None}
 
 
 @dataclass(frozen=True)
@@ -176,6 +202,26 @@ def _rois(path: Path, where: str, value: Any) -> tuple[tuple[int, int, int, int]
     if isinstance(value, (list, tuple)) and value and all(isinstance(v, (list, tuple)) for v in value):
         return tuple(one(v) for v in value)
     return (one(value),)
+
+
+def _square_corners(path: Path, where: str, value: Any) -> tuple[tuple[float, float], ...] | None:
+    """A ``square_corners`` value: 4 finite ``[x, y]`` >= 0, a convex quadrilateral whose
+    first corner is the top-left one (least x + y) and which runs clockwise on screen (y down),
+    as ``ingest.json``'s ``square_corners``."""
+    if value is None:
+        return None
+    form = "must be 4 corners [x, y] (upright photo px), top-left first, then clockwise on screen"
+    if not (isinstance(value, (list, tuple)) and len(value) == 4
+            and all(isinstance(c, (list, tuple)) and len(c) == 2 and all(is_number(v) for v in c) for c in value)):
+        raise _err(path, where, f"square_corners={value!r} {form}")
+    q = np.array(value, dtype=float)
+    if not np.all(np.isfinite(q)) or np.any(q < 0):
+        raise _err(path, where, f"square_corners={value!r} must be finite and >= 0 (photo px)")
+    e = np.roll(q, -1, axis=0) - q  # side k runs from corner k to corner k + 1
+    turn = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
+    if not np.all(turn > 0) or int(np.argmin(q.sum(axis=1))) != 0:
+        raise _err(path, where, f"square_corners={value!r} {form} (a convex quadrilateral)")
+    return tuple((float(x), float(y)) for x, y in q)
 
 
 def _foreshortened(path: Path, where: str, value: Any) -> str | None:
@@ -241,6 +287,19 @@ def load_captures(folder: str | os.PathLike) -> CapturesFile:
         if "observation_angle_deg" not in e:
             raise _err(path, where, "observation_angle_deg is missing")
         here = partial(_err, path, where)  # the error of a bad value in this entry
+        checks = {
+            "min_contrast": number("min_contrast", e.get("min_contrast"), gt=1, allow_none=True,
+                                   unit="the lit / dark plateau ratio an edge needs", error=here),
+            "level_tolerance": number("level_tolerance", e.get("level_tolerance"), gt=0, lt=0.5, allow_none=True,
+                                      unit="fraction of the lit - dark range", error=here),
+        }
+        corners = _square_corners(path, where, e.get("square_corners"))
+        if corners is not None and e.get("roi") is not None:
+            raise _err(path, where, "roi and square_corners both replace the chart square's finder; give one")
+        for key, value in checks.items():
+            if value is not None and corners is None:
+                raise _err(path, where, f"{key}={value:g} relaxes the edge checks of a square given by hand and "
+                           "needs square_corners (a square the finder finds keeps them; roi edges are not checked)")
         angle = number("observation_angle_deg", e["observation_angle_deg"], ge=-40, le=40, unit="degrees", error=here)
         dist = number("floating_distance_mm", e.get("floating_distance_mm"), gt=0, unit="mm", allow_none=True, error=here)
         if kind == "midair" and dist is None:
@@ -254,6 +313,8 @@ def load_captures(folder: str | os.PathLike) -> CapturesFile:
             focal_length_mm=number("focal_length_mm", e.get("focal_length_mm"), gt=0, unit="mm", allow_none=True, error=here),
             rois=_rois(path, where, e.get("roi")),
             foreshortened=_foreshortened(path, where, e.get("foreshortened")),
+            square_corners=corners,
+            **checks,
         ))
     files = [s.file for s in specs]
     for i, f in enumerate(files):
@@ -305,6 +366,49 @@ def _camera_pitch(cf: CapturesFile, spec: CaptureSpec, file: Path, width: int, w
     if dist <= f:
         raise _err(cf.path, where, f"distance_mm={dist:g} must exceed the focal length {f:g} mm ({f_from})")
     return pixel_pitch_mm(pix, dist, f), f"camera: pixel {pix * 1e3:.4g} um, f {f:g} mm ({f_from}), distance {dist:g} mm"
+
+
+def _given_square(img: np.ndarray, corners: np.ndarray, roi_size_px: int) -> ChartSquare:
+    """The chart square at ``corners`` given by hand, as :func:`airr.mtf.find_chart_square`
+    returns an uncut square it found, without its search and refinement (ghost light can
+    leave the common middle of the square's and the chart's levels off a side's profiles,
+    which the refinement needs): its ROIs placed as the finder places them (centred on each
+    side, ``roi_size_px`` wide but at most 60 % of the shortest side), its levels from
+    :func:`airr.mtf.chart.square_levels`, each side's straightness 0 (a given side is a line;
+    the estimator fits the edge inside its ROI). ``tests/data/test_ingest_oblique.py`` checks
+    that it agrees with the finder on a found square's corners.
+
+    Args:
+        img: ``(H, W)`` linear image (a photo or a rectified window).
+        corners: ``(4, 2)`` corners ``(x, y)``, top-left first, then clockwise on screen.
+        roi_size_px: wanted ROI side (px).
+
+    Raises:
+        ValueError: the square is too small for a 16 px ROI.
+    """
+    h, w = img.shape
+    c = np.asarray(corners, dtype=float)
+    sides = np.linalg.norm(np.roll(c, -1, axis=0) - c, axis=1)
+    size = int(min(roi_size_px, math.floor(0.6 * sides.min())))
+    if size < 16:  # the estimator's smallest ROI, as roi_size_px's (ingest())
+        raise ValueError(f"the square given has sides of {sides.min():.0f} px; an edge ROI needs 16 px "
+                         "within 60 % of a side")
+    edges = []
+    for k in range(4):
+        p0, p1 = c[k], c[(k + 1) % 4]
+        dx, dy = p1 - p0
+        vertical = abs(dy) >= abs(dx)
+        ang = (math.degrees(math.atan2(dx, dy) if vertical else math.atan2(dy, dx)) + 90.0) % 180.0 - 90.0
+        m = 0.5 * (p0 + p1)
+        x, y = int(round(m[0] - size / 2)), int(round(m[1] - size / 2))
+        edges.append(SquareEdge(
+            name=SIDE_NAMES[k], p0=(float(p0[0]), float(p0[1])), p1=(float(p1[0]), float(p1[1])),
+            length_px=float(sides[k]), angle_deg=float(ang), orientation="vertical" if vertical else "horizontal",
+            straightness_px=0.0, roi=(x, y, size, size),
+            inside=x >= 0 and y >= 0 and x + size <= w and y + size <= h,
+        ))
+    dark, lit = square_levels(img, c)
+    return ChartSquare(corners=c, edges=tuple(edges), dark_level=dark, lit_level=lit, image_shape=(h, w))
 
 
 def _measure_rois(img: np.ndarray, rois, pitch: float, cf: CapturesFile, where: str, angle: float,
@@ -473,19 +577,33 @@ def _ingest_photo(cf: CapturesFile, i: int, spec: CaptureSpec, in_dir: Path, roi
     draw: list[tuple[list[int], bool]] = []
     oblique = spec.observation_angle_deg != 0
     axis = axis_from = None
+    given = spec.square_corners is not None
+    if given:
+        corners = np.array(spec.square_corners)
+        if np.any(corners >= [w, h]):
+            raise _err(cf.path, where, f"square_corners={[list(c) for c in spec.square_corners]!r} reach outside the "
+                       f"{w} x {h} photo (upright, after its EXIF orientation)")
+        warnings.append("square_corners given in captures.yaml: the square is neither searched for nor refined; "
+                        "its ROIs are placed on the given sides")
+    if spec.edge_checks:
+        warnings.append("edge checks relaxed in captures.yaml: " + ", ".join(
+            f"{k} {v:g} (default {EDGE_CHECKS[k]:g})" for k, v in spec.edge_checks.items()))
     if spec.rois is None:
         try:
-            square = find_chart_square(img, roi_size_px=roi_size_px)
+            square = (_given_square(img, corners, roi_size_px) if given
+                      else find_chart_square(img, roi_size_px=roi_size_px))
             if oblique:
                 axis, axis_from, axis_warnings = _foreshortened_axis(cf, spec, square)
                 warnings.extend(axis_warnings)
             if oblique and not square.cut:
                 rectified = rectify_chart(img, square, foreshortened=axis)
                 work = rectified.image
-                # the photo's refined corners mapped into the window, refined there again: a
-                # second search of the window can split an unevenly lit square
-                square_r = find_chart_square(work, roi_size_px=roi_size_px,
-                                             corners=rectified.to_window(square.corners))
+                # the photo's refined corners mapped into the window, refined there again (a
+                # second search of the window can split an unevenly lit square); given corners
+                # are taken as they map
+                in_window = rectified.to_window(square.corners)
+                square_r = (_given_square(work, in_window, roi_size_px) if given
+                            else find_chart_square(work, roi_size_px=roi_size_px, corners=in_window))
             else:
                 work, square_r = img, square
         except ValueError as exc:
@@ -522,6 +640,7 @@ def _ingest_photo(cf: CapturesFile, i: int, spec: CaptureSpec, in_dir: Path, roi
             work, square_r, pitch,
             horizontal_pitch_mm=long_pitch if oblique_cut and axis == "horizontal" else None,
             vertical_pitch_mm=long_pitch if oblique_cut and axis == "vertical" else None,
+            **spec.edge_checks,
         )
         if oblique_cut:
             warnings.append(f"the mask cuts the chart square: not rectified (its shape is not the square's); "

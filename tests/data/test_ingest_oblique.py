@@ -1,6 +1,7 @@
 """airr-ingest on oblique views foreshortened along either axis of the upright photo: the
 axis from captures.yaml or the square's shape, the pitch on the edges it crosses, squares
-seen level, and the bundled 2024-09-08 oblique crops."""
+seen level, squares given by hand (square_corners) with the edge checks they may relax
+(min_contrast, level_tolerance), and the bundled 2024-09-08 oblique crops."""
 from __future__ import annotations
 
 import json
@@ -13,7 +14,8 @@ import pytest
 import yaml
 
 from airr.data import load_dataset
-from airr.data.ingest import IngestError, ingest, load_captures, square_aspect
+from airr.data.ingest import EDGE_CHECKS, IngestError, _given_square, ingest, load_captures, square_aspect
+from airr.mtf.chart import find_chart_square
 from tests.data.photos import DARK, LIT, SIGMA_PX, SURROUND, _apply, _inside, _rect, write_jpeg
 
 REPO = Path(__file__).resolve().parents[2]
@@ -39,9 +41,9 @@ def tilt_homography(view_deg: float, axis: str) -> np.ndarray:
 
 
 def tilted_photo(view_deg: float, *, axis: str = "horizontal", square_angle_deg: float = 5.0,
-                 supersample: int = 2, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+                 supersample: int = 2, seed: int = 0, dark: float = DARK) -> tuple[np.ndarray, np.ndarray]:
     """``(upright linear photo, the square's corners in it)``: a lit chart with a 14 mm dark
-    square turned by ``square_angle_deg`` inside the unlit surround, seen through
+    square (level ``dark``) turned by ``square_angle_deg`` inside the unlit surround, seen through
     :func:`tilt_homography`, ``supersample`` x supersampled, blurred by SIGMA_PX in the photo,
     a little noise. A near-level edge needs more sub-samples: with 2 its rendered position
     jumps by half a pixel every 1 / (2 tan(angle)) rows, which the estimator sees as blur."""
@@ -57,7 +59,7 @@ def tilted_photo(view_deg: float, *, axis: str = "horizontal", square_angle_deg:
     a = math.radians(square_angle_deg)
     rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
     sq = (np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) * 14.0) @ rot.T
-    val[_inside(sq, cx, cy)] = DARK
+    val[_inside(sq, cx, cy)] = dark
     img = cv2.GaussianBlur(cv2.resize(val, (w, h), interpolation=cv2.INTER_AREA), (0, 0), SIGMA_PX)
     img = np.clip(img + np.random.default_rng(seed).normal(0, 3e-4, img.shape), 0, 1)
     return img, _apply(hom, sq)
@@ -268,8 +270,166 @@ def test_bundled_0908_oblique_crops_are_measured(tmp_path: Path):
     for r in oblique:
         assert r["rectified"] and r["foreshortened"] == "vertical", r["file"]
         assert not any("looks foreshortened" in w for w in r["warnings"]), r["file"]
-        assert len(r["edges"]) >= 3 and r["edge_pitch_mm"] == pytest.approx([r["pixel_pitch_mm"]] * len(r["edges"]))
+        # L30_a30, whose square is given by hand: its top and left stay rejected (ghost light)
+        assert len(r["edges"]) >= (2 if r["file"] == "L30_a30.jpg" else 3), r["file"]
+        assert r["edge_pitch_mm"] == pytest.approx([r["pixel_pitch_mm"]] * len(r["edges"]))
     committed = json.loads((SESSION / "dataset/ingest.json").read_text())["images"]
     assert [a["file"] for a in committed] == [b["file"] for b in res.images]
     for a, b in zip(committed, res.images):
         assert a["mean_mtf"] == pytest.approx(b["mean_mtf"], abs=1e-4), a["file"]
+
+
+# --- squares given by hand -----------------------------------------------------------------------
+
+
+def _hand_photo(d: Path, *, dark: float) -> np.ndarray:
+    """v0.jpg (0 deg) and v.jpg (30 deg about the horizontal axis, its square at ``dark``
+    against the chart's LIT); returns v.jpg's true corners, which the tests give by hand."""
+    write_jpeg(d / "v0.jpg", tilted_photo(0.0)[0], focal_length_mm=FOCAL_MM)
+    img, corners = tilted_photo(30.0, dark=dark)
+    write_jpeg(d / "v.jpg", img, focal_length_mm=FOCAL_MM)
+    return corners
+
+
+def _hand(corners: np.ndarray, **checks) -> dict:
+    return {"square_corners": np.round(corners, 2).tolist(), **checks}
+
+
+def test_a_given_square_is_placed_as_the_finder_places_a_found_one():
+    """_given_square on a found square's corners gives the finder's ROIs, sides, angles,
+    orientations and levels (straightness aside: a given side is a line), in a photo and in
+    its rectified window, so that a square given by hand is measured as a found one."""
+    img, _ = tilted_photo(20.0)
+    for roi in (ROI_PX, 1000):  # the wanted size, and one cut to 60 % of the shortest side
+        found = find_chart_square(img, roi_size_px=roi)
+        given = _given_square(img, found.corners, roi)
+        assert (given.dark_level, given.lit_level, given.image_shape) == \
+            (found.dark_level, found.lit_level, found.image_shape)
+        assert np.array_equal(given.corners, found.corners) and not given.cut
+        for g, f in zip(given.edges, found.edges):
+            assert (g.name, g.roi, g.inside, g.orientation, g.p0, g.p1, g.cut) == \
+                (f.name, f.roi, f.inside, f.orientation, f.p0, f.p1, f.cut)
+            assert (g.length_px, g.angle_deg, g.straightness_px) == pytest.approx((f.length_px, f.angle_deg, 0.0))
+    with pytest.raises(ValueError, match=r"the square given has sides of 20 px; an edge ROI needs 16 px"):
+        _given_square(img, np.array([[10.0, 10], [30, 10], [30, 30], [10, 30]]), ROI_PX)
+
+
+def test_a_low_contrast_square_given_by_hand_needs_min_contrast(tmp_path: Path):
+    """A 30 degree view, and the same view with its square lit by a ghost to 0.36 against the
+    chart's 0.6 (contrast 1.67, under the checks' 2). Given by hand at its true corners, the
+    first square measures what the finder measures (within 0.001; 0.0002 here). The second,
+    given with nothing else, has every side refused for its contrast (one line, nothing
+    written); with min_contrast 1.5 its sides are measured, rectified as a found square is,
+    each within 0.025 of the first photo's (+0.011 to +0.017 here: the 8-bit JPEG's coding
+    error on a step 2.4 times smaller), and the record says what was given and relaxed."""
+    d = _folder(tmp_path / "in", [("v0.jpg", 0.0, {}), ("v.jpg", 30.0, {}), ("w.jpg", 30.0, {})])
+    corners = _hand_photo(d, dark=DARK)
+    (d / "w.jpg").write_bytes((d / "v.jpg").read_bytes())
+    doc = yaml.safe_load((d / "captures.yaml").read_text())
+    doc["images"][2].update(_hand(corners))
+    (d / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    _, found, given = ingest(d, tmp_path / "a", roi_size_px=ROI_PX).images
+    assert found["edges"] == given["edges"] == ["top", "right", "bottom", "left"]
+    assert given["edge_mean_mtf"] == pytest.approx(found["edge_mean_mtf"], abs=0.001)
+
+    _hand_photo(d, dark=0.36)
+    doc["images"] = doc["images"][:2]
+    doc["images"][1].update(_hand(corners))
+    (d / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    with pytest.raises(IngestError, match=r"images\[1\] \(file 'v\.jpg'\): no edge of the chart square passed "
+                                          r"the checks: top edge: contrast 1\.\d\d < 2; right edge: contrast") as info:
+        ingest(d, tmp_path / "out", roi_size_px=ROI_PX)
+    assert "\n" not in str(info.value) and not (tmp_path / "out").exists()
+    doc["images"][1]["min_contrast"] = 1.5
+    (d / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    rec = ingest(d, tmp_path / "out", roi_size_px=ROI_PX).images[1]
+    assert rec["rectified"] and rec["foreshortened"] == "vertical"
+    assert rec["edges"] == ["top", "right", "bottom", "left"], rec["rejected"]
+    assert rec["square_corners"] == doc["images"][1]["square_corners"]
+    assert "square_corners given in captures.yaml: the square is neither searched for nor refined; " \
+           "its ROIs are placed on the given sides" in rec["warnings"]
+    assert "edge checks relaxed in captures.yaml: min_contrast 1.5 (default 2)" in rec["warnings"]
+    assert rec["edge_mean_mtf"] == pytest.approx(found["edge_mean_mtf"], abs=0.025)
+
+
+def test_the_relaxed_checks_reach_measure_chart_square(tmp_path: Path, monkeypatch):
+    """The edge checks an image relaxes are passed to measure_chart_square under its own
+    names; a square the finder finds gets no such keyword (its defaults), so that photos
+    without the settings are measured exactly as before them."""
+    import airr.data.ingest as ingest_module
+
+    seen = []
+    measure = ingest_module.measure_chart_square
+
+    def spy(*args, **kwargs):
+        seen.append({k: kwargs[k] for k in EDGE_CHECKS if k in kwargs})
+        return measure(*args, **kwargs)
+
+    monkeypatch.setattr(ingest_module, "measure_chart_square", spy)
+    d = _folder(tmp_path / "in", [("v0.jpg", 0.0, {}), ("v.jpg", 30.0, {})])
+    corners = _hand_photo(d, dark=DARK)
+    doc = yaml.safe_load((d / "captures.yaml").read_text())
+    doc["images"][1].update(_hand(corners, min_contrast=1.5, level_tolerance=0.4))
+    (d / "captures.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    rec = ingest(d, tmp_path / "out", roi_size_px=ROI_PX).images[1]
+    assert seen == [{}, {"min_contrast": 1.5, "level_tolerance": 0.4}]
+    assert "edge checks relaxed in captures.yaml: min_contrast 1.5 (default 2), level_tolerance 0.4 " \
+           "(default 0.25)" in rec["warnings"]
+
+
+_CORNERS = [[100.0, 80.0], [300.0, 90.0], [290.0, 290.0], [90.0, 280.0]]
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        ({"square_corners": _CORNERS, "min_contrast": 1},
+         r"min_contrast=1 must be None or a finite number > 1 \(the lit / dark plateau ratio an edge needs\)$"),
+        ({"square_corners": _CORNERS, "min_contrast": "low"}, r"min_contrast='low' must be None or a finite number > 1"),
+        ({"square_corners": _CORNERS, "min_contrast": True}, r"min_contrast=True must be None or a finite number > 1"),
+        ({"square_corners": _CORNERS, "level_tolerance": 0.5},
+         r"level_tolerance=0\.5 must be None or a finite number > 0 and < 0\.5 \(fraction of the lit - dark range\)$"),
+        ({"min_contrast": 1.5}, r"min_contrast=1\.5 relaxes the edge checks of a square given by hand and needs "
+                                r"square_corners \(a square the finder finds keeps them; roi edges are not checked\)$"),
+        ({"roi": [0, 0, 32, 32], "level_tolerance": 0.4}, r"level_tolerance=0\.4 relaxes the edge checks .* needs square_corners"),
+        ({"square_corners": _CORNERS[:3]}, r"square_corners=\[\[100\.0, 80\.0\], .*\] must be 4 corners \[x, y\] "
+                                           r"\(upright photo px\), top-left first, then clockwise on screen$"),
+        ({"square_corners": [[1, 2], [3, "x"], [5, 6], [7, 8]]}, r"square_corners=.* must be 4 corners \[x, y\]"),
+        ({"square_corners": _CORNERS[::-1]}, r"square_corners=.* top-left first, then clockwise on screen \(a convex "
+                                             r"quadrilateral\)$"),
+        ({"square_corners": _CORNERS[1:] + _CORNERS[:1]}, r"square_corners=.* top-left first, then clockwise on screen \(a convex"),
+        ({"square_corners": [[-1.0, 80.0]] + _CORNERS[1:]}, r"square_corners=.* must be finite and >= 0 \(photo px\)$"),
+        ({"square_corners": _CORNERS, "roi": [0, 0, 32, 32]},
+         r"roi and square_corners both replace the chart square's finder; give one$"),
+    ],
+)
+def test_bad_hand_square_settings_are_one_line(tmp_path: Path, extra: dict, message: str):
+    d = _folder(tmp_path / "in", [("v0.jpg", 0.0, {}), ("v.jpg", 30.0, extra)])
+    with pytest.raises(IngestError, match=r"^airr\.data\.ingest\(\): .*captures\.yaml: images\[1\] "
+                                          r"\(file 'v\.jpg'\): " + message) as info:
+        load_captures(d)
+    assert "\n" not in str(info.value)
+
+
+def test_hand_square_settings_are_read(tmp_path: Path):
+    """The relaxed checks reach CaptureSpec.edge_checks under measure_chart_square's names;
+    an image without them relaxes nothing."""
+    d = _folder(tmp_path / "in", [("v0.jpg", 0.0, {}),
+                                  ("v.jpg", 30.0, {"square_corners": _CORNERS, "min_contrast": 1.5,
+                                                   "level_tolerance": 0.4})])
+    plain, hand = load_captures(d).images
+    assert plain.square_corners is None and plain.edge_checks == {}
+    assert hand.square_corners == tuple(tuple(c) for c in _CORNERS)
+    assert hand.edge_checks == {"min_contrast": 1.5, "level_tolerance": 0.4}
+    assert EDGE_CHECKS == {"min_contrast": 2.0, "level_tolerance": 0.25}
+
+
+def test_hand_corners_outside_the_photo_are_one_line(tmp_path: Path):
+    d = _folder(tmp_path / "in", [("v0.jpg", 0.0, {}),
+                                  ("v.jpg", 30.0, {"square_corners": [[100.0, 80.0], [600.0, 90.0], [290.0, 290.0],
+                                                                      [90.0, 280.0]]})])
+    _hand_photo(d, dark=DARK)
+    with pytest.raises(IngestError, match=r"images\[1\] \(file 'v\.jpg'\): square_corners=\[\[100\.0, 80\.0\], "
+                                          r"\[600\.0, 90\.0\], .*\] reach outside the 560 x 390 photo") as info:
+        ingest(d, tmp_path / "out", roi_size_px=ROI_PX)
+    assert "\n" not in str(info.value) and not (tmp_path / "out").exists()

@@ -244,6 +244,22 @@ images:
   edge: bottom
   floating_distance_mm: 300.0
   mean_mtf_stderr: 0.024851
+- file: L30_a30_right.png
+  kind: midair
+  observation_angle_deg: 30.0
+  pixel_pitch_mm: 0.04530213
+  shot: L30_a30
+  edge: right
+  floating_distance_mm: 300.0
+  mean_mtf_stderr: 0.020921
+- file: L30_a30_bottom.png
+  kind: midair
+  observation_angle_deg: 30.0
+  pixel_pitch_mm: 0.04530213
+  shot: L30_a30
+  edge: bottom
+  floating_distance_mm: 300.0
+  mean_mtf_stderr: 0.020921
 generator:
   program: airr-ingest
   roi_size_px: 128
