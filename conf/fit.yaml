@@ -24,7 +24,8 @@ render:
   spp: 32                    # the optimiser's renders (common random numbers, seed below)
   seed: 1
   reference_spp: 1024        # control variate: MTF(1024 spp) - MTF(32 spp) at the estimate
-  correction_rounds: 2        # each: a new correction at the estimate, then a short round
+  correction_rounds: 6        # at most; each: a new correction at the estimate, then a short round,
+  correction_tol: 0.003       # until a round moves the estimate by at most this (relative) from its correction
   edge_blur_mm: null         # sigma of the fit's source-edge blur (its MTF on the captures' curves);
                              # null: 0.2 mm with mtf=surrogate, 0 with mtf=exact
   source_spp: 64             # the direct source view (denominator of Eq. 8)

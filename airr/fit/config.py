@@ -168,7 +168,11 @@ class RenderConfig:
     #: spp of the control-variate reference renders (0: off): after each optimisation round the
     #: MTF difference reference - fit spp at the estimate corrects the cheap renders
     reference_spp: int = 1024
-    correction_rounds: int = 2  #: optimisation rounds after the first, each with a new correction
+    #: the most optimisation rounds after the first, each with a new correction; they stop
+    #: once a round moves the estimate by at most ``correction_tol`` (relative, in every
+    #: parameter) from where its correction was made
+    correction_rounds: int = 6
+    correction_tol: float = 0.003
     #: Gaussian sigma (mm) the fit adds to the source edge in its renders, with its MTF on the
     #: captures' curves: smooths the common-random-number loss the gradient steps on
     #: (docs/fitting.md, "Gradient paths"). None: 0.2 with mtf=surrogate, 0 with mtf=exact

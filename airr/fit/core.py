@@ -35,6 +35,7 @@ from typing import Callable
 
 from omegaconf import OmegaConf
 
+from airr._validate import number
 from airr.data import Dataset
 from airr.fit.checkpoint import Checkpoint
 from airr.fit.compose import API, ConfigLike, default_config, merged_config, typed_config
@@ -132,6 +133,8 @@ def _check_start(cfg: FitConfig) -> None:
         raise FitDataError(f"{API}: fit.interval_level={f.interval_level!r} must be in (0, 1).")
     if not (float(f.identified_rel_width) > 0):
         raise FitDataError(f"{API}: fit.identified_rel_width={f.identified_rel_width!r} must be > 0.")
+    number(f"{API}: render.correction_rounds", cfg.render.correction_rounds, ge=0, integer=True, error=FitDataError)
+    number(f"{API}: render.correction_tol", cfg.render.correction_tol, gt=0, error=FitDataError)
 
 
 def _fit(
@@ -166,7 +169,7 @@ def _fit(
                 ckpt.put("models", model_records(problem.models))
         solver = SolverSettings(
             optim=cfg.optim, search=cfg.mtf.search, exact=problem.mtf_kind == "exact",
-            correction_rounds=int(cfg.render.correction_rounds),
+            correction_rounds=int(cfg.render.correction_rounds), correction_tol=float(cfg.render.correction_tol),
         )
         t_load = time.perf_counter() - t_start
         res = _stages(problem, data, cfg, solver, ckpt, progress)

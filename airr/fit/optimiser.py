@@ -53,14 +53,17 @@ class SolverSettings:
         optim: the ``optim`` config node (a ``_target_`` mapping with ``_partial_: true``).
         search: :class:`airr.fit.config.SearchConfig` of ``mtf=exact``.
         exact: True for ``mtf=exact`` (derivative-free search instead of ``optim``).
-        correction_rounds: rounds after the first, each after a new control-variate
+        correction_rounds: the most rounds after the first, each after a new control-variate
             correction (``render.correction_rounds``).
+        correction_tol: the rounds stop once one moves the estimate by at most this much in
+            every log-parameter from where its correction was made (``render.correction_tol``).
     """
 
     optim: Any
     search: SearchConfig = field(default_factory=SearchConfig)
     exact: bool = False
-    correction_rounds: int = 2
+    correction_rounds: int = 6
+    correction_tol: float = 0.003
 
 
 @dataclass(frozen=True)

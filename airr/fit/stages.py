@@ -30,6 +30,8 @@ import time
 from dataclasses import asdict, dataclass, field
 from typing import Any, Callable
 
+import logging
+
 import numpy as np
 import torch
 
@@ -67,6 +69,8 @@ __all__ = [
     "rendered_ratio",
     "source_view",
 ]
+
+log = logging.getLogger("airr.fit")
 
 #: The losses of stages 1 and 2 (``fit.loss``).
 LOSSES = ("paper", "likelihood")
@@ -146,7 +150,15 @@ def _rounds(
     progress: Progress | None,
     weight_seeds: int | None = None,
 ) -> tuple[np.ndarray, list[float]]:
-    """A first round, then ``solver.correction_rounds`` rounds each after a new correction.
+    """A first round, then up to ``solver.correction_rounds`` rounds each after a new
+    correction, until a round moves the estimate by at most ``solver.correction_tol`` (in
+    every log-parameter) from where its correction was made.
+
+    The control-variate correction and the weights are made at one estimate and hold near
+    it only: a fit that ends far from where they were made minimises another loss than the
+    chi^2 at its own estimate (from a distant start, a fixed two rounds left a at 0 deg 5 %
+    off, docs/fitting.md, "Rounds until the correction holds"). So the rounds go on until the
+    estimate and its correction agree.
 
     ``weight_seeds``: with the likelihood loss, the weights of ``points`` are measured at the
     start and after every correction (renders at that many extra seeds); None: no weights.
@@ -158,12 +170,17 @@ def _rounds(
     # The rounds also restart the optimiser (a new metric at the estimate), so they run for
     # captures without Monte Carlo noise too (the analytic model: no correction to make).
     extra = int(solver.correction_rounds) if problem.reference_spp > 0 else 0
-    for _ in range(extra):
+    for k in range(extra):
+        made_at = np.array(x, dtype=float, copy=True)
         refresh_render_geometry(problem, points, *to_params(x))
         update_corrections(problem, points, *to_params(x))
         if weight_seeds is not None:
             update_weights(problem, points, *to_params(x), weight_seeds)
         x = minimise(solver, loss_fn, x, lo, hi, iterations, lr, history, progress)
+        moved = float(np.max(np.abs(np.asarray(x, dtype=float) - made_at)))
+        log.debug("correction round %d: the estimate moved %.3g in log-parameters", k + 1, moved)
+        if moved <= solver.correction_tol:
+            break
     return x, history
 
 

@@ -2,7 +2,7 @@
 defaults:
   - stages_schema
 joint:                  # stage 1: a, c_mm at 0 deg over all floating distances
-  iterations: 8         # optimiser steps per round (rounds: 1 + render.correction_rounds)
+  iterations: 8         # optimiser steps per round (rounds: 1 + up to render.correction_rounds)
   lr: null              # null: optim.lr
   slope_weight: 400.0   # lambda of Eq. 6 + lambda Eq. 7 (slopes per 100 mm)
   eq6_all_distances: false  # true: Eq. 6 over every distance (beyond the paper; more data for c)

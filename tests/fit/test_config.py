@@ -122,7 +122,7 @@ def test_the_default_resolved_config_is_unchanged():
     assert scene_changes(cfg) == {"source_texture_resolution": 4096}
     assert requested_model(cfg) == ModelSetting(kind="rendered", spp=32, resolution=64, k_lobes=10.0)
     assert OmegaConf.to_container(cfg.render) == {
-        "resolution": 64, "spp": 32, "seed": 1, "reference_spp": 1024, "correction_rounds": 2,
+        "resolution": 64, "spp": 32, "seed": 1, "reference_spp": 1024, "correction_rounds": 6, "correction_tol": 0.003,
         "source_spp": 64, "display_size_mm": None, "edge_blur_mm": None, "clearance_a": None,
     }
 

@@ -132,6 +132,15 @@ def test_an_unknown_loss_is_one_line(small):
         fit(small, _cfg(["fit.loss=chi"]))
 
 
+@pytest.mark.parametrize("override, message", [
+    ("render.correction_rounds=-1", r"render\.correction_rounds=-1 must be an integer >= 0"),
+    ("render.correction_tol=0", r"render\.correction_tol=0\.0 must be a finite number > 0"),
+])
+def test_bad_correction_rounds_are_one_line(small, override, message):
+    with pytest.raises(FitDataError, match=rf"^airr\.fit\.fit\(\): {message}"):
+        fit(small, _cfg([override]))
+
+
 @pytest.mark.slow
 def test_a_fit_config_dataclass_is_accepted():
     from omegaconf import OmegaConf
