@@ -43,7 +43,7 @@ pitch / cos(angle) across the edges whose normal lies along the foreshortened ax
 
 By hand: an image's ``roi`` replaces the finder with edge ROIs measured as they are (no
 rectification, none of the edge checks); its ``square_corners`` replace the finder's search
-and refinement with the square's corners (:func:`_given_square`), which is then rectified and
+and refinement with the square's corners (:func:`airr.mtf.chart.chart_square_at`), which is then rectified and
 measured as a found one, checks included. Only with ``square_corners`` may an image relax two
 of those checks (``min_contrast``, ``level_tolerance``: :func:`airr.mtf.measure_chart_square`'s),
 for a photo whose ghost light leaves its sides below them; a square the finder finds always
@@ -75,8 +75,7 @@ from airr._stats import standard_error
 from airr._validate import is_number, number
 from airr.data.camera import CAMERA_ENCODINGS, exif_focal_length_mm, pixel_pitch_mm, read_camera_image
 from airr.data.manifest import MANIFEST_NAME, MANIFEST_VERSION, load_dataset
-from airr.mtf.chart import (SIDE_NAMES, ChartMTF, ChartSquare, SquareEdge, find_chart_square, measure_chart_square,
-                            square_levels)
+from airr.mtf.chart import ChartMTF, ChartSquare, chart_square_at, find_chart_square, measure_chart_square
 from airr.mtf.rectify import FORESHORTENED_AXES, LEVEL_BELOW_DEG, rectify_chart
 from airr.mtf.slanted_edge import slanted_edge_mtf
 
@@ -368,49 +367,6 @@ def _camera_pitch(cf: CapturesFile, spec: CaptureSpec, file: Path, width: int, w
     return pixel_pitch_mm(pix, dist, f), f"camera: pixel {pix * 1e3:.4g} um, f {f:g} mm ({f_from}), distance {dist:g} mm"
 
 
-def _given_square(img: np.ndarray, corners: np.ndarray, roi_size_px: int) -> ChartSquare:
-    """The chart square at ``corners`` given by hand, as :func:`airr.mtf.find_chart_square`
-    returns an uncut square it found, without its search and refinement (ghost light can
-    leave the common middle of the square's and the chart's levels off a side's profiles,
-    which the refinement needs): its ROIs placed as the finder places them (centred on each
-    side, ``roi_size_px`` wide but at most 60 % of the shortest side), its levels from
-    :func:`airr.mtf.chart.square_levels`, each side's straightness 0 (a given side is a line;
-    the estimator fits the edge inside its ROI). ``tests/data/test_ingest_oblique.py`` checks
-    that it agrees with the finder on a found square's corners.
-
-    Args:
-        img: ``(H, W)`` linear image (a photo or a rectified window).
-        corners: ``(4, 2)`` corners ``(x, y)``, top-left first, then clockwise on screen.
-        roi_size_px: wanted ROI side (px).
-
-    Raises:
-        ValueError: the square is too small for a 16 px ROI.
-    """
-    h, w = img.shape
-    c = np.asarray(corners, dtype=float)
-    sides = np.linalg.norm(np.roll(c, -1, axis=0) - c, axis=1)
-    size = int(min(roi_size_px, math.floor(0.6 * sides.min())))
-    if size < 16:  # the estimator's smallest ROI, as roi_size_px's (ingest())
-        raise ValueError(f"the square given has sides of {sides.min():.0f} px; an edge ROI needs 16 px "
-                         "within 60 % of a side")
-    edges = []
-    for k in range(4):
-        p0, p1 = c[k], c[(k + 1) % 4]
-        dx, dy = p1 - p0
-        vertical = abs(dy) >= abs(dx)
-        ang = (math.degrees(math.atan2(dx, dy) if vertical else math.atan2(dy, dx)) + 90.0) % 180.0 - 90.0
-        m = 0.5 * (p0 + p1)
-        x, y = int(round(m[0] - size / 2)), int(round(m[1] - size / 2))
-        edges.append(SquareEdge(
-            name=SIDE_NAMES[k], p0=(float(p0[0]), float(p0[1])), p1=(float(p1[0]), float(p1[1])),
-            length_px=float(sides[k]), angle_deg=float(ang), orientation="vertical" if vertical else "horizontal",
-            straightness_px=0.0, roi=(x, y, size, size),
-            inside=x >= 0 and y >= 0 and x + size <= w and y + size <= h,
-        ))
-    dark, lit = square_levels(img, c)
-    return ChartSquare(corners=c, edges=tuple(edges), dark_level=dark, lit_level=lit, image_shape=(h, w))
-
-
 def _measure_rois(img: np.ndarray, rois, pitch: float, cf: CapturesFile, where: str, angle: float,
                   axis: str | None):
     """Given ROIs (no finder): each measured as it is; on an oblique capture the edges whose
@@ -590,7 +546,7 @@ def _ingest_photo(cf: CapturesFile, i: int, spec: CaptureSpec, in_dir: Path, roi
             f"{k} {v:g} (default {EDGE_CHECKS[k]:g})" for k, v in spec.edge_checks.items()))
     if spec.rois is None:
         try:
-            square = (_given_square(img, corners, roi_size_px) if given
+            square = (chart_square_at(img, corners, roi_size_px=roi_size_px) if given
                       else find_chart_square(img, roi_size_px=roi_size_px))
             if oblique:
                 axis, axis_from, axis_warnings = _foreshortened_axis(cf, spec, square)
@@ -602,7 +558,7 @@ def _ingest_photo(cf: CapturesFile, i: int, spec: CaptureSpec, in_dir: Path, roi
                 # second search of the window can split an unevenly lit square); given corners
                 # are taken as they map
                 in_window = rectified.to_window(square.corners)
-                square_r = (_given_square(work, in_window, roi_size_px) if given
+                square_r = (chart_square_at(work, in_window, roi_size_px=roi_size_px) if given
                             else find_chart_square(work, roi_size_px=roi_size_px, corners=in_window))
             else:
                 work, square_r = img, square

@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import cv2
 import numpy as np
@@ -89,6 +90,7 @@ __all__ = [
     "ChartSquare",
     "EdgeMTF",
     "SquareEdge",
+    "chart_square_at",
     "find_chart_square",
     "measure_chart_square",
     "square_levels",
@@ -647,12 +649,51 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128,
     if own_sides:
         refined = np.array([_intersect(*lines[k - 1][:2], *lines[k][:2]) for k in range(4)])
     corners = refined  # corner k is where sides k - 1 and k meet: the order is kept
+
+    def straightness(k: int, m: np.ndarray, size: int) -> float:
+        # over the span the ROI sees (a gentle bow of the whole side is not a torn edge, and
+        # the estimator fits a line per ROI)
+        p0, p1 = corners[k], corners[(k + 1) % 4]
+        along = (side_pts[k] - m) @ ((p1 - p0) / np.linalg.norm(p1 - p0))
+        near = side_pts[k][np.abs(along) <= size / 2]
+        return _fit_line(near)[2] if len(near) >= 8 else lines[k][2]
+
+    return _square_at(img, corners, roi_size_px, cut, straightness, f"{_API}: the square found")
+
+
+def chart_square_at(image: np.ndarray, corners: np.ndarray, *, roi_size_px: int = 128) -> ChartSquare:
+    """The chart square at ``corners`` given by hand, as :func:`find_chart_square` returns an
+    uncut square it found, without its search and refinement: ghost light can leave the
+    common middle of the square's and the chart's levels off a side's profiles, which the
+    refinement needs. Its ROIs are placed as the finder places them, its levels are
+    :func:`square_levels`', and each side's straightness is 0 (a given side is a line; the
+    estimator fits the edge inside its ROI).
+
+    Args:
+        image: ``(H, W)`` linear image (a photo or a rectified window).
+        corners: ``(4, 2)`` corners ``(x, y)``, top-left first, then clockwise on screen.
+        roi_size_px: wanted ROI side (px), reduced to 60 % of the shortest side.
+
+    Raises:
+        ValueError: the square is too small for a 16 px ROI.
+    """
+    img = np.asarray(image, dtype=np.float64)
+    c = np.asarray(corners, dtype=float)
+    return _square_at(img, c, roi_size_px, np.zeros(4, bool), lambda k, m, size: 0.0,
+                      "airr.mtf.chart.chart_square_at(): the square given")
+
+
+def _square_at(img: np.ndarray, corners: np.ndarray, roi_size_px: int, cut: np.ndarray,
+               straightness: Callable[[int, np.ndarray, int], float], which: str) -> ChartSquare:
+    """The :class:`ChartSquare` at final ``corners``: one ROI per side (``roi_size_px``, at
+    most 60 % of the shortest side) centred on it, moved off a cut neighbour, and its levels."""
+    h, w = img.shape
     dark, lit = square_levels(img, corners)
     sides = np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1)
     size = int(min(roi_size_px, math.floor(0.6 * sides.min())))
     if size < MIN_ROI_PX:
         raise ValueError(
-            f"{_API}: the square found has sides of {sides.min():.0f} px; an edge ROI needs "
+            f"{which} has sides of {sides.min():.0f} px; an edge ROI needs "
             f"{MIN_ROI_PX} px within 60 % of a side"
         )
     edges = []
@@ -669,11 +710,6 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128,
             away = (p1 - p0) / sides[k] * (1.0 if cut[k - 1] else -1.0)
             m = m + max(0.0, min(0.25 * size, 0.5 * sides[k] - 0.7 * size)) * away
         x, y = int(round(m[0] - size / 2)), int(round(m[1] - size / 2))
-        # straightness over the span the ROI sees (a gentle bow of the whole side is not a
-        # torn edge, and the estimator fits a line per ROI)
-        along = (side_pts[k] - m) @ ((p1 - p0) / sides[k])
-        near = side_pts[k][np.abs(along) <= size / 2]
-        rms = _fit_line(near)[2] if len(near) >= 8 else lines[k][2]
         edges.append(
             SquareEdge(
                 name=SIDE_NAMES[k],
@@ -682,7 +718,7 @@ def find_chart_square(image: np.ndarray, *, roi_size_px: int = 128,
                 length_px=float(sides[k]),
                 angle_deg=float(ang),
                 orientation="vertical" if vertical else "horizontal",
-                straightness_px=float(rms),
+                straightness_px=float(straightness(k, m, size)),
                 roi=(x, y, size, size),
                 inside=x >= 0 and y >= 0 and x + size <= w and y + size <= h,
                 cut=bool(cut[k]),

@@ -14,7 +14,8 @@ import pytest
 import yaml
 
 from airr.data import load_dataset
-from airr.data.ingest import EDGE_CHECKS, IngestError, _given_square, ingest, load_captures, square_aspect
+from airr.data.ingest import EDGE_CHECKS, IngestError, ingest, load_captures, square_aspect
+from airr.mtf.chart import chart_square_at
 from airr.mtf.chart import find_chart_square
 from tests.data.photos import DARK, LIT, SIGMA_PX, SURROUND, _apply, _inside, _rect, write_jpeg
 
@@ -296,13 +297,13 @@ def _hand(corners: np.ndarray, **checks) -> dict:
 
 
 def test_a_given_square_is_placed_as_the_finder_places_a_found_one():
-    """_given_square on a found square's corners gives the finder's ROIs, sides, angles,
+    """chart_square_at on a found square's corners gives the finder's ROIs, sides, angles,
     orientations and levels (straightness aside: a given side is a line), in a photo and in
     its rectified window, so that a square given by hand is measured as a found one."""
     img, _ = tilted_photo(20.0)
     for roi in (ROI_PX, 1000):  # the wanted size, and one cut to 60 % of the shortest side
         found = find_chart_square(img, roi_size_px=roi)
-        given = _given_square(img, found.corners, roi)
+        given = chart_square_at(img, found.corners, roi_size_px=roi)
         assert (given.dark_level, given.lit_level, given.image_shape) == \
             (found.dark_level, found.lit_level, found.image_shape)
         assert np.array_equal(given.corners, found.corners) and not given.cut
@@ -311,7 +312,7 @@ def test_a_given_square_is_placed_as_the_finder_places_a_found_one():
                 (f.name, f.roi, f.inside, f.orientation, f.p0, f.p1, f.cut)
             assert (g.length_px, g.angle_deg, g.straightness_px) == pytest.approx((f.length_px, f.angle_deg, 0.0))
     with pytest.raises(ValueError, match=r"the square given has sides of 20 px; an edge ROI needs 16 px"):
-        _given_square(img, np.array([[10.0, 10], [30, 10], [30, 30], [10, 30]]), ROI_PX)
+        chart_square_at(img, np.array([[10.0, 10], [30, 10], [30, 30], [10, 30]]), roi_size_px=ROI_PX)
 
 
 def test_a_low_contrast_square_given_by_hand_needs_min_contrast(tmp_path: Path):
