@@ -156,9 +156,9 @@ def _rounds(
 
     The control-variate correction and the weights are made at one estimate and hold near
     it only: a fit that ends far from where they were made minimises another loss than the
-    chi^2 at its own estimate (from a distant start, a fixed two rounds left a at 0 deg 5 %
-    off, docs/fitting.md, "Rounds until the correction holds"). So the rounds go on until the
-    estimate and its correction agree.
+    chi^2 at its own estimate (from a distant start, a fixed two rounds left the estimates
+    outside their intervals: docs/fitting.md, "Rounds until the correction holds"). So the
+    rounds go on until the estimate and its correction agree.
 
     ``weight_seeds``: with the likelihood loss, the weights of ``points`` are measured at the
     start and after every correction (renders at that many extra seeds); None: no weights.
