@@ -60,7 +60,9 @@ __all__ = [
     "NOT_REPORTED",
     "ROW_COLUMNS",
     "SUMMARY_COLUMNS",
+    "ACCEPTANCE_COLUMNS",
     "CoverageConfig",
+    "acceptance",
     "CoverageTruth",
     "check_coverage",
     "plot_coverage",
@@ -428,6 +430,111 @@ def summarize_coverage(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+ACCEPTANCE_COLUMNS = ("arm", "criterion", "measured", "target", "met", "n")
+#: Tolerances of "recovered": |a error| (relative, at 0 degrees and the oblique angle),
+#: |c_mm error| (relative), |mu error| (absolute).
+RECOVERED = {"a": 0.03, "c_mm": 0.05, "mu": 0.01}
+#: The fit's default bounds (conf/stages/default.yaml): an estimate within 1 % of one must
+#: carry the fit's "not identified" flag, which the rows do not hold, so it is listed.
+DEFAULT_BOUNDS = {"a": (100.0, 20000.0), "c_mm": (0.01, 5.0)}
+
+
+def acceptance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The study's acceptance figures per arm (:data:`ACCEPTANCE_COLUMNS`), each with what it
+    measured, its target and whether it is met (None where the rows cannot tell):
+
+    * the 90 % intervals hold the truth for 80-97 % of (parameter, fit) pairs (c_mm, a at
+      0 degrees, a at the oblique angle, mu at 0 degrees);
+    * identified fits (``c_identified``) recover the truth within :data:`RECOVERED` in at
+      least 90 %;
+    * at most 5 % of fits claim c identified with the truth outside its interval;
+    * per truth (at least 2 seeds), the mean error of a and of c_mm is within 0.5 of the
+      mean stated standard error;
+    * RMS(c_mm) is at most 2 x the CRB at every truth whose CRB is under 5 % of c;
+    * no estimate within 1 % of a default bound (such an estimate needs the fit's flag).
+    """
+    out = []
+    for arm in dict.fromkeys(_arm(r) for r in rows):
+        mine = [r for r in rows if _arm(r) == arm]
+
+        def row(criterion: str, measured: str, target: str, met: bool | None, n: int) -> None:
+            out.append({"arm": arm, "criterion": criterion, "measured": measured, "target": target,
+                        "met": met, "n": n})
+
+        pairs = [r[k] for r in mine for k in ("c_covered", "a_covered", "a_oblique_covered", "mu_covered")
+                 if r.get(k) is not None]
+        held = sum(bool(v) for v in pairs)
+        frac = held / len(pairs) if pairs else None
+        row("90 % intervals hold the truth", "-" if frac is None else f"{held} of {len(pairs)} ({100 * frac:.0f} %)",
+            "80-97 %", None if frac is None else 0.80 <= frac <= 0.97, len(pairs))
+
+        ident = [r for r in mine if r.get("c_identified") is True]
+        rec = [r for r in ident if _recovered(r)]
+        frac = len(rec) / len(ident) if ident else None
+        row("identified fits recover the truth (a 3 %, c 5 %, mu 0.01)",
+            "-" if frac is None else f"{len(rec)} of {len(ident)} ({100 * frac:.0f} %)", ">= 90 %",
+            None if frac is None else frac >= 0.90, len(ident))
+
+        told = [r for r in mine if r.get("c_identified") is not None and r.get("c_covered") is not None]
+        wrong = sum(1 for r in told if r["c_identified"] and not r["c_covered"])
+        frac = wrong / len(told) if told else None
+        row("fits that claim c identified with the truth outside",
+            "-" if frac is None else f"{wrong} of {len(told)} ({100 * frac:.0f} %)", "<= 5 %",
+            None if frac is None else frac <= 0.05, len(told))
+
+        for p, err_key, se_key in (("c_mm", "c_err_mm", "c_stderr_mm"), ("a", "a_err", "a_stderr")):
+            checked, failing = 0, []
+            for t in sorted({int(r["truth"]) for r in mine}):
+                sub = [r for r in mine if int(r["truth"]) == t and r.get(err_key) is not None and r.get(se_key)]
+                if len(sub) < 2:
+                    continue
+                checked += 1
+                mean_err = sum(r[err_key] for r in sub) / len(sub)
+                sigma = sum(r[se_key] for r in sub) / len(sub)
+                if abs(mean_err) > 0.5 * sigma:
+                    failing.append(f"truth {t}: {mean_err / sigma:+.2f} sigma")
+            row(f"per truth, mean {p} error within 0.5 stated sigma",
+                f"{checked - len(failing)} of {checked} truths" + (f" ({'; '.join(failing)})" if failing else ""),
+                "every truth", None if not checked else not failing, checked)
+
+        checked, failing = 0, []
+        for t in sorted({int(r["truth"]) for r in mine}):
+            sub = [r for r in mine if int(r["truth"]) == t and r.get("c_err_mm") is not None and r.get("c_crb_mm")]
+            if not sub or not sum(r["c_crb_mm"] for r in sub) / len(sub) < 0.05 * sub[0]["c_true_mm"]:
+                continue
+            checked += 1
+            rms = math.sqrt(sum(r["c_err_mm"] ** 2 for r in sub) / len(sub))
+            crb = sum(r["c_crb_mm"] for r in sub) / len(sub)
+            if rms > 2.0 * crb:
+                failing.append(f"truth {t}: {rms / crb:.2f}x")
+        row("RMS(c) <= 2 x CRB where the CRB is under 5 %",
+            f"{checked - len(failing)} of {checked} truths" + (f" ({'; '.join(failing)})" if failing else ""),
+            "every such truth", None if not checked else not failing, checked)
+
+        near = []
+        for r in mine:
+            for p, key in (("a", "a_hat"), ("a", "a_oblique_hat"), ("c_mm", "c_hat_mm")):
+                v = r.get(key)
+                lo, hi = DEFAULT_BOUNDS[p]
+                if v is not None and (v <= lo * 1.01 or v >= hi * 0.99):
+                    near.append(f"truth {r['truth']} seed {r['seed']} {key}={v:g}")
+        row("estimates within 1 % of a default bound (each needs the fit's flag)",
+            f"{len(near)}" + (f" ({'; '.join(near)})" if near else ""), "0 unflagged",
+            True if not near else None, len(mine))
+    return out
+
+
+def _recovered(r: dict[str, Any]) -> bool:
+    checks = [(r.get("c_rel_err"), RECOVERED["c_mm"]), (_rel(r, "a_err", "a_true"), RECOVERED["a"]),
+              (_rel(r, "a_oblique_err", "a_oblique_true"), RECOVERED["a"]), (r.get("mu_err"), RECOVERED["mu"])]
+    return all(v is None or abs(v) <= tol for v, tol in checks)
+
+
+def _rel(r: dict[str, Any], err: str, true: str) -> float | None:
+    e, t = r.get(err), r.get(true)
+    return None if e is None or not t else e / t
+
+
 def _arm(row: dict[str, Any]) -> str:
     """A row's arm (rows written before arms existed are the main arm's)."""
     return str(row.get("arm") or "main")
@@ -473,7 +580,8 @@ def plot_coverage(rows: Sequence[dict[str, Any]], path: Path, title: str = "") -
 
 def write_summary(out: Path, progress: Callable[[str], None] = print) -> dict[str, Path]:
     """Reads ``out/coverage_rows/*.csv``; writes ``coverage_rows.csv`` (all rows),
-    ``coverage_summary.csv`` and ``coverage.png`` in ``out``.
+    ``coverage_summary.csv``, ``coverage_acceptance.csv`` (:func:`acceptance`) and
+    ``coverage.png`` in ``out``.
 
     Raises:
         ValueError: no rows.
@@ -489,10 +597,14 @@ def write_summary(out: Path, progress: Callable[[str], None] = print) -> dict[st
         "coverage_rows_csv": write_csv(out / "coverage_rows.csv", map(_cells, rows), ROW_COLUMNS),
         "coverage_summary_csv": write_csv(out / "coverage_summary.csv", map(_cells, summary), SUMMARY_COLUMNS),
         "coverage_png": plot_coverage([r for r in rows if _arm(r) == first], out / "coverage.png"),
+        "coverage_acceptance_csv": write_csv(out / "coverage_acceptance.csv", acceptance(rows), ACCEPTANCE_COLUMNS),
     }
     for s in summary:
         if s["group"].endswith("all") or s["parameter"] == "c_mm":
             progress(_summary_line(s))
+    for a in acceptance(rows):
+        verdict = {True: "met", False: "NOT met", None: "cannot tell"}[a["met"]]
+        progress(f"{a['arm']}: {a['criterion']}: {a['measured']} (target {a['target']}): {verdict}")
     return files
 
 

@@ -13,6 +13,7 @@ from airr.bench.coverage import (
     NOT_REPORTED,
     ROW_COLUMNS,
     CoverageTruth,
+    acceptance,
     plot_coverage,
     read_rows,
     row_from_results,
@@ -98,6 +99,46 @@ def test_summary_maths_on_hand_made_rows():
     assert s[("truth 0", "a")]["rms_over_crb"] == pytest.approx(0.5)
 
 
+def _fit_row(truth, seed, c_err=0.0, a_err=0.0, ident=True, covered=True, crb=0.01, se=0.02, arm="defaults"):
+    """A row of a fit of c 0.5 mm, a 1000 /rad: relative errors, one covered flag for all."""
+    return {"truth": truth, "seed": seed, "arm": arm, "c_true_mm": 0.5, "c_hat_mm": 0.5 * (1 + c_err),
+            "c_err_mm": 0.5 * c_err, "c_rel_err": c_err, "c_stderr_mm": 0.5 * se, "c_crb_mm": 0.5 * crb,
+            "c_covered": covered, "c_identified": ident, "a_true": 1000.0, "a_hat": 1000.0 * (1 + a_err),
+            "a_err": 1000.0 * a_err, "a_stderr": 1000.0 * se, "a_covered": covered, "mu_err": 0.0,
+            "mu_covered": True, "a_oblique_true": 800.0, "a_oblique_hat": 800.0, "a_oblique_err": 0.0,
+            "a_oblique_covered": True}
+
+
+def test_acceptance_figures_meet_and_fail_where_they_should():
+    good = [_fit_row(t, s, c_err=0.004 * (s - 1), a_err=0.002 * (s - 1)) for t in range(2) for s in range(3)]
+    # two misses in 24 pairs: 92 % held, inside 80-97 %
+    good[0]["a_oblique_covered"] = good[1]["mu_covered"] = False
+    met = {a["criterion"]: a for a in acceptance(good)}
+    assert all(a["met"] is True for a in met.values()), met
+    assert met["90 % intervals hold the truth"]["measured"] == "22 of 24 (92 %)"
+
+    every = acceptance([dict(r, a_oblique_covered=True, mu_covered=True) for r in good])
+    assert next(a for a in every if a["criterion"].startswith("90 %"))["met"] is False  # 100 %: too wide
+    bad = [dict(r) for r in good]
+    bad[0].update(c_err_mm=0.5 * 0.08, c_rel_err=0.08, c_covered=False)   # identified, 8 % off, outside
+    bad[3].update(a_err=1000.0 * 0.05)                                     # truth 1 seed 0: a 5 % off
+    for r in bad[3:]:
+        r.update(c_err_mm=0.5 * 0.015, c_rel_err=0.015)                    # truth 1: c +1.5 %, sigma 2 %
+    bad[5]["a_hat"] = 19900.0                                             # within 1 % of a's bound
+    got = {a["criterion"]: a for a in acceptance(bad)}
+    assert got["identified fits recover the truth (a 3 %, c 5 %, mu 0.01)"]["measured"] == "4 of 6 (67 %)"
+    assert got["fits that claim c identified with the truth outside"]["measured"] == "1 of 6 (17 %)"
+    assert got["per truth, mean c_mm error within 0.5 stated sigma"]["met"] is False
+    assert "truth 1: +0.75 sigma" in got["per truth, mean c_mm error within 0.5 stated sigma"]["measured"]
+    assert got["per truth, mean a error within 0.5 stated sigma"]["met"] is False
+    assert got["RMS(c) <= 2 x CRB where the CRB is under 5 %"]["measured"].startswith("1 of 2 truths (truth 0: 4.62x")
+    near = got["estimates within 1 % of a default bound (each needs the fit's flag)"]
+    assert near["met"] is None and "truth 1 seed 2 a_hat=19900" in near["measured"]
+    assert all(got[k]["met"] is False for k in got if k.startswith(("identified", "fits that", "RMS")))
+    one_seed = acceptance(good[:1])
+    assert next(a for a in one_seed if "stated sigma" in a["criterion"])["met"] is None  # one seed: cannot tell
+
+
 def test_arms_are_summarised_apart():
     rows = [dict(_row(0, k, 0.01, -0.02, 0.02, True), arm="defaults") for k in range(2)]
     rows += [dict(_row(0, k, 0.05, 0.04, 0.06, True), arm="analytic") for k in range(2)]
@@ -127,7 +168,8 @@ def test_summary_files_from_rows(tmp_path):
     back = read_rows(tmp_path / "coverage_rows")
     assert back[0]["c_identified"] is True and back[0]["mu_err"] is None and back[0]["c_err_mm"] == pytest.approx(-0.01)
     files = write_summary(tmp_path, progress=lambda s: None)
-    assert sorted(files) == ["coverage_png", "coverage_rows_csv", "coverage_summary_csv"]
+    assert sorted(files) == ["coverage_acceptance_csv", "coverage_png", "coverage_rows_csv", "coverage_summary_csv"]
+    assert (tmp_path / "coverage_acceptance.csv").read_text().startswith("arm,criterion,measured,target,met,n")
     assert (tmp_path / "coverage.png").stat().st_size > 5_000
     text = (tmp_path / "coverage_summary.csv").read_text().splitlines()
     assert text[0].startswith("group,c_over_blur,parameter,n,bias")
