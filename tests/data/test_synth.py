@@ -371,6 +371,7 @@ def _compose_synth(repo_root, overrides):
         return OmegaConf.to_object(compose(config_name="synth", overrides=overrides))
 
 
+@pytest.mark.slow  # two synth runs (~15 s); the quick path keeps the truth files' checks
 def test_app_renders_the_truth_files_angles(repo_root, tmp_path):
     """A truth at 0/15/30 degrees (not the default 0..40 by 10) renders 0/15/30 when
     angles_deg is not given, and only the given ones when it is."""

@@ -91,6 +91,7 @@ def _blurred_mmap_dataset(root, seed: int = 3):
     return truth
 
 
+@pytest.mark.slow  # a three-stage fit (~20 s); the quick path keeps the profiled blur's own checks above
 def test_a_fit_with_camera_blur_recovers_each_capture_blur_and_the_shared_a(tmp_path):
     from airr.data import load_dataset
     from airr.fit import fit

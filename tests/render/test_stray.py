@@ -74,6 +74,7 @@ def test_surface_ghost_is_part_of_eq8_at_0_degrees_only():
     assert shares[20.0] < 0.001 and shares[40.0] < 0.001, shares
 
 
+@pytest.mark.slow  # 4 x 1024 spp of reference (~25 s); the quick path keeps the smoothing's synthetic checks
 def test_a_ghost_render_is_smoothed_to_its_veil():
     """A real ghost render (64² px, 256 spp) is mostly Monte Carlo noise about a smooth veil:
     the polynomial's residual is the render's noise (excess about 1), the smoothed ghost is as
