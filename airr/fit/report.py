@@ -177,10 +177,10 @@ def assemble(
                 f"(threshold {prof.threshold:.3g}; fit.loss={opts.loss} minimises another loss than the chi^2)."
             )
     stage1["c_mm_interval_method"] = method
-    step = cur.step_in_sigma()
-    stage1["gauss_newton_step_sigma"] = [float(v) for v in step]
     c_bound = _c_bound_note(cfg, c_mm)
     on_bound = (_a_bound_note(cfg, 0.0, a0) is not None, c_bound is not None)
+    step = cur.step_in_sigma(held=tuple(k for k, b in enumerate(on_bound) if b))
+    stage1["gauss_newton_step_sigma"] = [float(v) for v in step]
     stalled = [name for name, z, bound in zip(("log a", "log c_mm"), step, on_bound) if abs(z) > CONVERGED_SIGMA
                and not bound]
     stage1["converged"] = not stalled

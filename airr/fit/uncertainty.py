@@ -120,18 +120,29 @@ class Curvature:
     covariance: np.ndarray
     residuals: np.ndarray | None = None  #: ``(M,)`` the whitened residuals at ``x``
 
-    def step_in_sigma(self) -> np.ndarray:
+    def step_in_sigma(self, held: tuple[int, ...] = ()) -> np.ndarray:
         """``(n,)`` the Gauss-Newton step from ``x``, ``-(J^T J)^+ J^T r``, in standard errors.
 
         At a minimum of the chi^2 it is zero; an optimiser stopped short leaves a step that the
         curvature itself says would lower the chi^2. Zeros without residuals.
+
+        ``held``: parameters on a bound. The step is then taken in the others alone, in their
+        standard errors with the held ones fixed (0 for a held one): where the chi^2 falls
+        beyond a bound, the free step would carry the others along a move the bound forbids.
         """
         if self.residuals is None:
             return np.zeros(self.x.size)
-        j = self.jacobian
-        step = -np.linalg.pinv(j.T @ j) @ (j.T @ self.residuals)
-        sigma = self.sigma
-        return np.where(sigma > 0, step / np.where(sigma > 0, sigma, 1.0), 0.0)
+        free = np.array([k not in held for k in range(self.x.size)])
+        out = np.zeros(self.x.size)
+        if not free.any():
+            return out
+        j = self.jacobian[:, free]
+        info = j.T @ j
+        step = -np.linalg.pinv(info) @ (j.T @ self.residuals)
+        cov = np.linalg.pinv(info) * self.scale if held else self.covariance
+        sigma = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        out[free] = np.where(sigma > 0, step / np.where(sigma > 0, sigma, 1.0), 0.0)
+        return out
 
     @property
     def sigma(self) -> np.ndarray:

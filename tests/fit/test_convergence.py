@@ -42,3 +42,19 @@ def test_the_step_is_the_linear_least_squares_answer():
     cur = Curvature(x=x, jacobian=j, chi2=float(r @ r), dof=28, scale=1.0, covariance=cov, residuals=r)
     solution = np.linalg.lstsq(j, y, rcond=None)[0]
     assert cur.step_in_sigma() * cur.sigma == pytest.approx(solution - x, rel=1e-9)
+
+
+def test_a_parameter_on_its_bound_is_held_in_the_step():
+    """Where the chi^2 falls beyond c's bound, the free step would carry a along a move the
+    bound forbids: with c held, a's step is the one at fixed c (here 0: a is at its best)."""
+    jac = np.array([[1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
+    r = np.array([1.0, -1.0, 2.0])  # J_a^T r = 0: a is optimal for the c it has
+    cur = Curvature(x=np.zeros(2), jacobian=jac, chi2=float(r @ r), dof=1, scale=1.0,
+                    covariance=np.linalg.inv(jac.T @ jac), residuals=r)
+    free = cur.step_in_sigma()
+    assert free[0] == pytest.approx(1.0 / np.sqrt(2.0 / 3.0)) and free[1] == pytest.approx(-2.0 / np.sqrt(2.0 / 3.0))
+    assert np.allclose(cur.step_in_sigma(held=(1,)), [0.0, 0.0])
+    r2 = r + np.array([0.5, 0.5, 0.0])  # now a is off its best by -J_a^T r / |J_a|^2 = -0.5
+    held = Curvature(x=np.zeros(2), jacobian=jac, chi2=float(r2 @ r2), dof=1, scale=1.0,
+                     covariance=np.linalg.inv(jac.T @ jac), residuals=r2).step_in_sigma(held=(1,))
+    assert held[0] == pytest.approx(-0.5 / np.sqrt(0.5)) and held[1] == 0.0
