@@ -23,9 +23,14 @@ from airr.render.variant import ensure_variant
 
 ensure_variant()
 
-from airr.render.mitsuba_scene import scene_dict  # noqa: E402
+from airr.render.mitsuba_scene import _EDGE_CACHE_SIZE, _edge_source_key, scene_dict  # noqa: E402
 
 _SOURCE_KEY = "source.emitter.radiance.data"
+#: The slanted-edge display's texture as Dr.Jit holds it, one per display (the key of
+#: :func:`airr.render.mitsuba_scene.source_array`): every loaded scene that shows that display
+#: reads the same tensor instead of a copy of its own (a fit's 14 scenes each held the 4096^2
+#: texture, 64 MB apiece; docs/benchmarks.md, "Memory").
+_EDGE_TEXTURES: LRUCache = LRUCache(_EDGE_CACHE_SIZE)
 
 
 class CompiledScene:
@@ -48,6 +53,17 @@ class CompiledScene:
         self.bsdf = [s for s in self.scene.shapes() if s.id() == device_id][0].bsdf()
         self.source_shape = tuple(self.params[_SOURCE_KEY].shape[:2])
         self._lock = threading.Lock()
+        if source_shape is None and not cfg.source_image:
+            self._share_edge_texture(_edge_source_key(cfg))
+
+    def _share_edge_texture(self, key: tuple) -> None:
+        """Points the source's texture at the display's shared tensor (the first loaded scene's)."""
+        shared = _EDGE_TEXTURES.get(key)
+        if shared is None:
+            _EDGE_TEXTURES.put(key, self.params[_SOURCE_KEY])
+        else:
+            self.params[_SOURCE_KEY] = shared
+            self.params.update()
 
     def _set_parameters(self, a, c_mm, mu) -> None:
         for name, value in (("a", a), ("c_mm", c_mm), ("mu", mu)):

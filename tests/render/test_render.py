@@ -356,3 +356,29 @@ def test_module_refuses_parameters_out_of_range():
         airr.AIRRRenderer(a=-5.0)
     with pytest.raises(ValueError, match=r"airr.AIRRRenderer\(\): mu=1.0 out of range; allowed: 0 < mu < 1"):
         airr.AIRRRenderer(mu=1.0)
+
+
+# --- one display texture for every scene that shows it --------------------------------------
+
+
+def test_scenes_of_one_display_share_its_texture_and_render_as_fresh_loads():
+    """A fit loads a scene per distance and angle, all showing one slanted-edge display: they
+    read one Dr.Jit texture, and a scene that reads the shared one renders (and
+    differentiates) exactly as the same scene loaded on its own."""
+    from airr.render.interop import _SOURCE_KEY, SCENES
+
+    base = SceneConfig(image_size_mm=6.4, resolution=32, spp=16, source_texture_resolution=512)
+    near, far = base.replace(floating_distance_mm=50.0), base.replace(floating_distance_mm=100.0)
+    airr.clear_caches()
+    airr.render_midair(near, A, C_MM, MU)
+    x = torch.tensor(A, requires_grad=True)
+    shared = airr.render_midair(far, x, C_MM, MU)
+    shared.sum().backward()
+    assert SCENES.get(near).params[_SOURCE_KEY].array.index == SCENES.get(far).params[_SOURCE_KEY].array.index
+    other = SCENES.get(base.replace(source_texture_resolution=256))  # another display: its own texture
+    assert other.params[_SOURCE_KEY].array.index != SCENES.get(near).params[_SOURCE_KEY].array.index
+    airr.clear_caches()
+    y = torch.tensor(A, requires_grad=True)
+    alone = airr.render_midair(far, y, C_MM, MU)  # loaded first: its own texture
+    alone.sum().backward()
+    assert torch.equal(shared.detach(), alone.detach()) and x.grad.item() == y.grad.item() != 0.0
