@@ -31,6 +31,7 @@ _SOURCE_KEY = "source.emitter.radiance.data"
 #: reads the same tensor instead of a copy of its own (a fit's 14 scenes each held the 4096^2
 #: texture, 64 MB apiece; docs/benchmarks.md, "Memory").
 _EDGE_TEXTURES: LRUCache = LRUCache(_EDGE_CACHE_SIZE)
+_TEXTURE_LOCK = threading.Lock()  # a fit's worker threads load scenes at once
 
 
 class CompiledScene:
@@ -44,6 +45,11 @@ class CompiledScene:
         src = None
         if source_shape is not None:
             src = np.zeros(source_shape, dtype=np.float32)
+        share = _edge_source_key(cfg) if source_shape is None and not cfg.source_image else None
+        with _TEXTURE_LOCK:
+            shared = None if share is None else _EDGE_TEXTURES.get(share)
+        if shared is not None:
+            src = np.zeros((2, 2), dtype=np.float32)  # a placeholder: the shared texture replaces it
         self.cfg = cfg
         self.scene = mi.load_dict(scene_dict(cfg, source=src, direct_view=direct_view))
         self.integrator = self.scene.integrator()
@@ -51,19 +57,14 @@ class CompiledScene:
         self.params = mi.traverse(self.scene)
         device_id = "plate" if cfg.device == "mmap" else "sheet"  # the shape whose BSDF holds a, c_mm, mu
         self.bsdf = [s for s in self.scene.shapes() if s.id() == device_id][0].bsdf()
-        self.source_shape = tuple(self.params[_SOURCE_KEY].shape[:2])
-        self._lock = threading.Lock()
-        if source_shape is None and not cfg.source_image:
-            self._share_edge_texture(_edge_source_key(cfg))
-
-    def _share_edge_texture(self, key: tuple) -> None:
-        """Points the source's texture at the display's shared tensor (the first loaded scene's)."""
-        shared = _EDGE_TEXTURES.get(key)
-        if shared is None:
-            _EDGE_TEXTURES.put(key, self.params[_SOURCE_KEY])
-        else:
+        if shared is not None:
             self.params[_SOURCE_KEY] = shared
             self.params.update()
+        elif share is not None:
+            with _TEXTURE_LOCK:
+                _EDGE_TEXTURES.put(share, self.params[_SOURCE_KEY])
+        self.source_shape = tuple(self.params[_SOURCE_KEY].shape[:2])
+        self._lock = threading.Lock()
 
     def _set_parameters(self, a, c_mm, mu) -> None:
         for name, value in (("a", a), ("c_mm", c_mm), ("mu", mu)):

@@ -58,19 +58,10 @@ def source_array(cfg: SceneConfig) -> np.ndarray:
     return _EDGE_SOURCES.get_or_build(_edge_source_key(cfg), build)
 
 
-#: Displays each of the caches below holds (the least recently used goes first).
+#: Displays the cache below holds (the least recently used goes first), and airr.render.interop's textures.
 _EDGE_CACHE_SIZE = 4
 #: Slanted-edge textures by :func:`_edge_source_key` (a few at most: 64 MB each at 4096^2).
 _EDGE_SOURCES: LRUCache[np.ndarray] = LRUCache(_EDGE_CACHE_SIZE)
-#: Their emitter bitmaps (:func:`bitmap_from_source`), by the same key.
-_EDGE_BITMAPS: LRUCache[mi.Bitmap] = LRUCache(_EDGE_CACHE_SIZE)
-
-
-def _edge_bitmap(cfg: SceneConfig) -> mi.Bitmap:
-    """The emitter bitmap of the scene's slanted edge, made once per display (loading a scene
-    copies it into the texture and leaves it as it is)."""
-    return _EDGE_BITMAPS.get_or_build(_edge_source_key(cfg), lambda: bitmap_from_source(source_array(cfg)))
-
 
 
 def _edge_source_key(cfg: SceneConfig) -> tuple:
@@ -132,10 +123,10 @@ def scene_dict(
     T = mi.ScalarTransform4f
     L = cfg.floating_distance_mm
     origin, target, up = camera_frame(cfg)
-    bitmap = _edge_bitmap(cfg) if source is None and not cfg.source_image else None
-    if bitmap is None:
-        src = source_array(cfg) if source is None else np.asarray(source, dtype=np.float32)
-        bitmap = bitmap_from_source(src)
+    # (the bitmap is not kept: a loaded scene copies it into its texture, and the scenes of one
+    # display share that texture, airr.render.interop)
+    src = source_array(cfg) if source is None else np.asarray(source, dtype=np.float32)
+    bitmap = bitmap_from_source(src)
     # source: plane x = L facing -x; local x -> world +z, local y -> world +y, normal -> -x
     to_source = T([[0, 0, -1, L], [0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]]) @ T().scale(
         0.5 * cfg.display_size_mm
