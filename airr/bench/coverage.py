@@ -592,17 +592,18 @@ def write_summary(out: Path, progress: Callable[[str], None] = print) -> dict[st
     if not rows:
         raise ValueError(f"{_API}: no rows in {str(out / 'coverage_rows')!r}; run airr-bench bench=coverage out={out} first")
     summary = summarize_coverage(rows)
+    verdicts = acceptance(rows)
     first = _arm(rows[0])
     files = {
         "coverage_rows_csv": write_csv(out / "coverage_rows.csv", map(_cells, rows), ROW_COLUMNS),
         "coverage_summary_csv": write_csv(out / "coverage_summary.csv", map(_cells, summary), SUMMARY_COLUMNS),
         "coverage_png": plot_coverage([r for r in rows if _arm(r) == first], out / "coverage.png"),
-        "coverage_acceptance_csv": write_csv(out / "coverage_acceptance.csv", acceptance(rows), ACCEPTANCE_COLUMNS),
+        "coverage_acceptance_csv": write_csv(out / "coverage_acceptance.csv", verdicts, ACCEPTANCE_COLUMNS),
     }
     for s in summary:
         if s["group"].endswith("all") or s["parameter"] == "c_mm":
             progress(_summary_line(s))
-    for a in acceptance(rows):
+    for a in verdicts:
         verdict = {True: "met", False: "NOT met", None: "cannot tell"}[a["met"]]
         progress(f"{a['arm']}: {a['criterion']}: {a['measured']} (target {a['target']}): {verdict}")
     return files

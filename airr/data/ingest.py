@@ -544,10 +544,16 @@ def _ingest_photo(cf: CapturesFile, i: int, spec: CaptureSpec, in_dir: Path, roi
     if spec.edge_checks:
         warnings.append("edge checks relaxed in captures.yaml: " + ", ".join(
             f"{k} {v:g} (default {EDGE_CHECKS[k]:g})" for k, v in spec.edge_checks.items()))
+
+    def locate(image: np.ndarray, at: np.ndarray | None) -> ChartSquare:
+        """The square in ``image``: taken at the given corners ``at``, else found (refined at ``at``)."""
+        if given:
+            return chart_square_at(image, at, roi_size_px=roi_size_px)
+        return find_chart_square(image, roi_size_px=roi_size_px, corners=at)
+
     if spec.rois is None:
         try:
-            square = (chart_square_at(img, corners, roi_size_px=roi_size_px) if given
-                      else find_chart_square(img, roi_size_px=roi_size_px))
+            square = locate(img, corners if given else None)
             if oblique:
                 axis, axis_from, axis_warnings = _foreshortened_axis(cf, spec, square)
                 warnings.extend(axis_warnings)
@@ -557,9 +563,7 @@ def _ingest_photo(cf: CapturesFile, i: int, spec: CaptureSpec, in_dir: Path, roi
                 # the photo's refined corners mapped into the window, refined there again (a
                 # second search of the window can split an unevenly lit square); given corners
                 # are taken as they map
-                in_window = rectified.to_window(square.corners)
-                square_r = (chart_square_at(work, in_window, roi_size_px=roi_size_px) if given
-                            else find_chart_square(work, roi_size_px=roi_size_px, corners=in_window))
+                square_r = locate(work, rectified.to_window(square.corners))
             else:
                 work, square_r = img, square
         except ValueError as exc:

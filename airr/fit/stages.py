@@ -25,12 +25,11 @@ Each stage takes its typed settings (:mod:`airr.fit.config` dataclasses) and a
 """
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import asdict, dataclass, field
 from typing import Any, Callable
-
-import logging
 
 import numpy as np
 import torch

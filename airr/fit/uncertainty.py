@@ -137,10 +137,9 @@ class Curvature:
         if not free.any():
             return out
         j = self.jacobian[:, free]
-        info = j.T @ j
-        step = -np.linalg.pinv(info) @ (j.T @ self.residuals)
-        cov = np.linalg.pinv(info) * self.scale if held else self.covariance
-        sigma = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        inverse = np.linalg.pinv(j.T @ j)  # with nothing held, covariance / scale
+        step = -inverse @ (j.T @ self.residuals)
+        sigma = np.sqrt(np.clip(np.diag(self.scale * inverse), 0.0, None))
         out[free] = np.where(sigma > 0, step / np.where(sigma > 0, sigma, 1.0), 0.0)
         return out
 
