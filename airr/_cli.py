@@ -47,7 +47,7 @@ def fail(prog: str, message: str, status: int) -> NoReturn:
 def precheck(
     argv: list[str],
     *,
-    conf_dir: str | os.PathLike | Path,
+    conf_dir: str | os.PathLike | Path | None,
     config_name: str,
     job_name: str,
     check: Callable[[Any], Any] | None = None,
@@ -55,14 +55,14 @@ def precheck(
     """Composes the config the way the app will, so a typo or wrong type is one line.
 
     Sweeps and Hydra's own commands (``-m``, ``--help``, ...) are left to Hydra, which
-    composes per job.
+    composes per job. ``conf_dir=None``: the config is in Hydra's ConfigStore only.
 
     Raises:
         BadInput: ``"bad config: ..."`` for a config that does not compose or type-check
             (OmegaConf's type checks), or ``check``'s own ``ValueError`` message (``check``
             receives the config's object form).
     """
-    from hydra import compose, initialize_config_dir
+    from hydra import compose, initialize, initialize_config_dir
     from hydra._internal.utils import get_args_parser
     from omegaconf import OmegaConf
 
@@ -70,7 +70,9 @@ def precheck(
     if args.multirun or args.help or args.hydra_help or args.info or args.shell_completion:
         return
     try:
-        with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3", job_name=job_name):
+        context = (initialize(config_path=None, version_base="1.3", job_name=job_name) if conf_dir is None
+                   else initialize_config_dir(config_dir=str(conf_dir), version_base="1.3", job_name=job_name))
+        with context:
             obj = OmegaConf.to_object(compose(config_name=config_name, overrides=list(args.overrides)))
     except Exception as exc:
         raise BadInput(f"bad config: {one_line(exc)}") from None

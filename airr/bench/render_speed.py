@@ -1,6 +1,6 @@
 """Renderer speed and memory: primal render, gradient pass, peak memory.
 
-    python -m airr.bench.render_speed [--resolution 128] [--spp 64] [--repeats 5]
+    python -m airr.bench.render_speed [resolution=128] [spp=64] [repeats=5]
 
 Prints, after warm-up (kernel compilation excluded), the median primal render time, the
 median time of a gradient pass (forward with the AD graph + backward to a, c_mm, mu) and
@@ -10,31 +10,40 @@ gradient pass <= 3x the primal.
 """
 from __future__ import annotations
 
-import argparse
 import resource
 import statistics
 import time
+from dataclasses import dataclass
 
 import torch
 
 import airr
+from airr.bench.command import run_command
 
 PROG = "python -m airr.bench.render_speed"
+
+
+@dataclass
+class RenderSpeedSettings:
+    """The scene timed: ``resolution`` x ``resolution`` px at ``spp``, ``repeats`` interleaved calls."""
+
+    resolution: int = 128
+    spp: int = 64
+    repeats: int = 5
+    angle: float = 0.0  #: observation angle (deg)
+    floating_distance_mm: float = 100.0
 
 
 def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Prints the figures; ``argv`` defaults to ``sys.argv[1:]``."""
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument("--resolution", type=int, default=128)
-    parser.add_argument("--spp", type=int, default=64)
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--angle", type=float, default=0.0)
-    parser.add_argument("--floating-distance-mm", type=float, default=100.0)
-    args = parser.parse_args(argv)
+def main(argv: list[str] | None = None) -> int:
+    """Prints the figures; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, RenderSpeedSettings, _run, argv, doc=__doc__)
+
+
+def _run(args: RenderSpeedSettings) -> None:
     scene = airr.SceneConfig(
         resolution=args.resolution,
         spp=args.spp,
@@ -69,4 +78,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

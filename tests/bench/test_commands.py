@@ -1,5 +1,6 @@
 """The single benchmarks are modules of airr.bench (``python -m airr.bench.<name>``): each
-imports without a path hack, says how it is run, and the cheap ones run in a tiny form."""
+imports without a path hack, takes its settings as Hydra ``key=value`` overrides of a typed
+schema (airr.bench.command), says how it is run, and the cheap ones run in a tiny form."""
 from __future__ import annotations
 
 import importlib
@@ -9,16 +10,40 @@ import pytest
 
 #: Every single benchmark command; all of them live in airr.bench.
 COMMANDS = ["corner_cube", "default_fit", "display_edge", "jpeg_chain", "mtf_accuracy", "mtf_speed", "mtf_stability",
-            "mtf_stray_paths", "parity", "parity_fit", "real_captures", "reduced_model", "render_speed"]
+            "mtf_stray_paths", "parity", "parity_fit", "precompensation", "real_captures", "real_prediction",
+            "reduced_model", "render_speed", "rendered_bias"]
+
+
+def test_every_benchmark_module_is_listed(repo_root):
+    singles = {p.stem for p in (repo_root / "airr" / "bench").glob("*.py")
+               if p.stem != "command" and ("run_command(PROG" in p.read_text() or "argparse" in p.read_text())}
+    assert singles == set(COMMANDS)
 
 
 @pytest.mark.parametrize("name", COMMANDS)
-def test_help_names_the_module_command(name, capsys):
+def test_help_names_the_module_command_and_its_settings(name, capsys):
+    mod = importlib.import_module(f"airr.bench.{name}")
+    assert mod.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: python -m airr.bench.{name} [KEY=VALUE ...]")
+    assert "settings (defaults; ??? : must be given):" in out
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_a_misspelt_setting_is_one_line_and_exit_status_2(name, capsys):
     mod = importlib.import_module(f"airr.bench.{name}")
     with pytest.raises(SystemExit) as exit_:
-        mod.main(["--help"])
-    assert exit_.value.code == 0
-    assert f"usage: python -m airr.bench.{name}" in capsys.readouterr().out
+        mod.main(["no_such_setting=1"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"python -m airr.bench.{name}: bad config: Could not override 'no_such_setting'")
+    assert err.count("\n") == 1
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_no_benchmark_parses_its_own_arguments(name):
+    source = pathlib.Path(importlib.import_module(f"airr.bench.{name}").__file__).read_text()
+    assert "argparse" not in source and "run_command(PROG" in source
 
 
 def test_no_benchmark_reaches_for_sys_path(repo_root):
