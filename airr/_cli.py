@@ -51,8 +51,9 @@ def precheck(
     config_name: str,
     job_name: str,
     check: Callable[[Any], Any] | None = None,
-) -> None:
-    """Composes the config the way the app will, so a typo or wrong type is one line.
+) -> Any:
+    """Composes the config the way the app will, so a typo or wrong type is one line; returns
+    the config's object form (None for what is left to Hydra).
 
     Sweeps and Hydra's own commands (``-m``, ``--help``, ...) are left to Hydra, which
     composes per job. ``conf_dir=None``: the config is in Hydra's ConfigStore only.
@@ -68,7 +69,7 @@ def precheck(
 
     args, _ = get_args_parser().parse_known_args(argv)
     if args.multirun or args.help or args.hydra_help or args.info or args.shell_completion:
-        return
+        return None
     try:
         context = (initialize(config_path=None, version_base="1.3", job_name=job_name) if conf_dir is None
                    else initialize_config_dir(config_dir=str(conf_dir), version_base="1.3", job_name=job_name))
@@ -81,6 +82,7 @@ def precheck(
             check(obj)
         except ValueError as exc:  # the app's own checks say what is wrong themselves
             raise BadInput(str(exc)) from None
+    return obj
 
 
 def run_reporting_errors(prog: str, body: Callable[[], Any], bad_input: tuple[type[BaseException], ...]) -> None:

@@ -10,8 +10,9 @@ The speed/accuracy sweep of the model settings, ``airr-bench``:
 * :mod:`airr.bench.fit_stability`: the stability of the fit itself (success rates);
 * :mod:`airr.bench.app`: the Hydra app (``python -m airr.bench``).
 
-Single benchmarks, each run as ``python -m airr.bench.<name> [--help]`` (from the repository
-root where it writes under ``data/benchmarks``):
+Single benchmarks, each run as ``python -m airr.bench.<name> [KEY=VALUE ...]`` (Hydra
+overrides of its settings dataclass, :mod:`airr.bench.command`; ``--help`` lists them), from
+the repository root where it writes under ``data/benchmarks``:
 
 * :mod:`airr.bench.render_speed`: primal render and gradient pass time, peak memory;
 * :mod:`airr.bench.display_edge`: gradient bias at the source display's edge against a and size;

@@ -18,13 +18,22 @@ status, and ends with::
     if __name__ == "__main__":
         raise SystemExit(main())
 
-Hydra writes nothing of its own (no ``outputs/`` folder, no log files) and leaves the working
-directory alone, so relative paths in the settings are relative to where the command started.
+A single run writes nothing of Hydra's own (no ``outputs/`` folder, no log files) and leaves
+the working directory alone, so relative paths in the settings are relative to where the
+command started. A sweep (``-m``) keeps Hydra's record of it, ``multirun/DATE/TIME/multirun.yaml``
+(``hydra.sweep.dir=DIR`` puts it elsewhere); its jobs run one after another in this process.
+
+A ``ValueError`` (the ``bad_input`` default) is bad input, exit status 2: a benchmark checks its
+settings in ``check``, before anything is measured, so what reaches the body as a
+``ValueError`` is input the measurement cannot use (a dataset without an edge, a folder without
+the file it needs).
 """
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import sys
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 from airr._cli import BadInput, fail, precheck, run_reporting_errors
 
@@ -70,8 +79,9 @@ def run_command(
         schema: the settings dataclass; every field has a default or is ``MISSING``.
         body: takes the settings (an instance of ``schema``) and returns an exit status.
         argv: the arguments; ``None``: ``sys.argv[1:]``.
-        check: called with the settings before Hydra runs; a ``ValueError`` it raises is one
-            line with exit status 2, before anything is measured or written.
+        check: called with the settings before Hydra runs (under ``-m``, at the start of each
+            job); a ``ValueError`` it raises is one line with exit status 2, before anything is
+            measured or written.
         bad_input: the errors of ``body`` reported as bad input (status 2); any other failure
             is one line with status 1 (``AIRR_DEBUG=1`` shows the traceback).
         doc: what ``--help`` prints above the settings (the module's docstring).
@@ -86,23 +96,70 @@ def run_command(
         return 0
     name = command_name(prog)
     ConfigStore.instance().store(name=name, node=schema)
+    groups = _HiddenGroups(ConfigStore.instance(), [f.name for f in dataclasses.fields(schema)])
     try:
-        precheck(argv, conf_dir=None, config_name=name, job_name=name, check=check)
+        with groups.hidden():
+            settings = precheck(argv, conf_dir=None, config_name=name, job_name=name)
+        if settings is not None and check is not None:
+            check(settings)
     except BadInput as exc:
         fail(prog, str(exc), 2)
+    except ValueError as exc:  # the command's own checks say what is wrong themselves
+        fail(prog, str(exc), 2)
+    checked = settings is not None  # a sweep's jobs (-m) are left to Hydra: each is checked in its job
     statuses: list[int] = []
 
     def job(cfg: DictConfig) -> None:
-        def once() -> None:
-            statuses.append(int(body(OmegaConf.to_object(cfg)) or 0))
+        settings = OmegaConf.to_object(cfg)
 
-        run_reporting_errors(prog, once, bad_input)
+        def once() -> None:
+            if check is not None and not checked:
+                check(settings)
+            statuses.append(int(body(settings) or 0))
+
+        with groups.shown():  # the body may compose another app's config (airr-fit's)
+            run_reporting_errors(prog, once, bad_input)
 
     app = hydra.main(version_base="1.3", config_path=None, config_name=name)(job)
     saved = sys.argv
     sys.argv = [prog, *argv, *_QUIET]
     try:
-        app()
+        with groups.hidden():
+            app()
     finally:
         sys.argv = saved
     return max(statuses, default=0)
+
+
+class _HiddenGroups:
+    """The ConfigStore's config groups named like a setting, taken out while a command's
+    settings are composed.
+
+    The ConfigStore is global: once ``airr.fit`` is imported, its groups (``mtf``, ``model``,
+    ``data``, ...) are on every app's search path, and Hydra reads ``mtf=exact`` as a choice in
+    the group ``mtf`` rather than as the setting ``mtf``.
+    """
+
+    def __init__(self, store: Any, names: list[str]) -> None:
+        self._repo = store.repo
+        self._names = names
+        self._taken: dict[str, Any] = {}
+
+    @contextlib.contextmanager
+    def hidden(self) -> Iterator[None]:
+        self._taken = {n: self._repo.pop(n) for n in self._names if isinstance(self._repo.get(n), dict)}
+        try:
+            yield
+        finally:
+            self._repo.update(self._taken)
+            self._taken = {}
+
+    @contextlib.contextmanager
+    def shown(self) -> Iterator[None]:
+        taken = dict(self._taken)
+        self._repo.update(taken)
+        try:
+            yield
+        finally:
+            for n in taken:
+                self._repo.pop(n, None)

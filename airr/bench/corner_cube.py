@@ -1,25 +1,35 @@
 """Throughput of the corner-cube ray simulation and of the ray-shift table lookups.
 
-    python -m airr.bench.corner_cube                 # prints rays/s and samples/s
-    python -m airr.bench.corner_cube --record out.json
+    python -m airr.bench.corner_cube                      # prints rays/s and samples/s
+    python -m airr.bench.corner_cube record=out.json      # and writes them to out.json
+    python -m airr.bench.corner_cube n_rays=100000 repeat=1
 
-Each figure is the best of ``--repeat`` runs (wall clock, one process, NumPy's threads).
+Each figure is the best of ``repeat`` runs (wall clock, one process, NumPy's threads).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
-import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
+from airr.bench.command import run_command
 from airr.optics import RayShiftTable, simulate_ray_shift
 from airr.optics.corner_cube import simulate_shift_magnitudes
 
 PROG = "python -m airr.bench.corner_cube"
+
+
+@dataclass
+class CornerCubeSettings:
+    """How many rays per call, how many runs each figure is the best of, and where to record."""
+
+    n_rays: int = 1_000_000  #: rays per simulation call
+    repeat: int = 3  #: runs per figure (the best is kept)
+    record: str | None = None  #: also write the figures to this JSON file
 
 
 def _best(fn, repeat: int) -> float:
@@ -32,11 +42,18 @@ def _best(fn, repeat: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument("--n-rays", type=int, default=1_000_000)
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--record", default=None, help="also write the figures to this JSON file")
-    args = parser.parse_args(argv)
+    """Prints the throughputs; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, CornerCubeSettings, _run, argv, check=_check, doc=__doc__)
+
+
+def _check(s: CornerCubeSettings) -> None:
+    """Refuses ``n_rays`` or ``repeat`` below 1."""
+    for key in ("n_rays", "repeat"):
+        if getattr(s, key) < 1:
+            raise ValueError(f"{key}={getattr(s, key)}: must be at least 1")
+
+
+def _run(args: CornerCubeSettings) -> int:
     n = args.n_rays
     results: dict[str, float] = {}
 
@@ -89,4 +106,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

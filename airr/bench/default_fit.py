@@ -1,13 +1,18 @@
 """Benchmark of ``airr-fit``: wall time of the default run and its accuracy against the truth.
 
-    python -m airr.bench.default_fit                      # default airr-fit on data/synthetic
-    python -m airr.bench.default_fit --synth              # + a fresh airr-synth dataset, other truth
-    python -m airr.bench.default_fit --synth --weak       # + also the weakly identified truth
-    python -m airr.bench.default_fit -- optim.gradient=autograd   # extra airr-fit overrides
-    python -m airr.bench.default_fit --mtf exact          # the paper's MTF path (search) instead
-    python -m airr.bench.default_fit --model analytic     # model=analytic (0 deg; oblique: rendered)
-    python -m airr.bench.default_fit --model auto         # model=auto (per capture, within tolerance)
-    python -m airr.bench.default_fit --record out.json    # also write the figures as JSON
+    python -m airr.bench.default_fit                        # default airr-fit on data/synthetic
+    python -m airr.bench.default_fit synth=true             # + a fresh airr-synth dataset, other truth
+    python -m airr.bench.default_fit synth=true weak=true   # + also the weakly identified truth
+    python -m airr.bench.default_fit 'fit_overrides=["optim.gradient=autograd"]'   # extra airr-fit overrides
+    python -m airr.bench.default_fit mtf=exact              # the paper's MTF path (search) instead
+    python -m airr.bench.default_fit model=analytic         # model=analytic (0 deg; oblique: rendered)
+    python -m airr.bench.default_fit model=auto             # model=auto (per capture, within tolerance)
+    python -m airr.bench.default_fit record=out.json        # also write the figures as JSON
+
+``fit_overrides`` is a list of airr-fit overrides; each one is quoted inside the list (Hydra's
+grammar reads an unquoted ``=`` there as an error), e.g.
+``'fit_overrides=["render.spp=8","render.resolution=null"]'``; airr-fit refuses a bad one
+before it fits (exit status 2, one line).
 
 Each fit runs as the user would (``python -m airr.fit``, a fresh process, no checkpoint to
 resume; the child imports the same airr as this process). Prints the wall time, the child's CPU time (every thread: on a quiet machine the wall time
@@ -17,7 +22,6 @@ tolerances (a within 3 %, c_mm within 5 %, mu within 0.01).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import pathlib
@@ -26,10 +30,13 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass, field
 
 import yaml
 
 import airr
+from airr._resources import data_path
+from airr.bench.command import run_command
 
 PROG = "python -m airr.bench.default_fit"
 #: The folder that holds the imported ``airr`` package: put first on the children's path.
@@ -58,6 +65,20 @@ angles:
   - {observation_angle_deg: 40, a: 860, mu: 0.64}
 """
 TOL = {"a_rel": 0.03, "c_rel": 0.05, "mu_abs": 0.01}
+MTF_CHOICES = ("surrogate", "exact")
+MODEL_CHOICES = ("rendered", "analytic", "auto")
+
+
+@dataclass
+class DefaultFitSettings:
+    """Which fits run (the bundled dataset always; ``synth``/``weak`` add fresh ones) and how."""
+
+    synth: bool = False  #: also fit a fresh airr-synth dataset (other truth)
+    mtf: str = "surrogate"  #: airr-fit's mtf= (surrogate or exact)
+    model: str = "rendered"  #: airr-fit's model= (rendered, analytic or auto)
+    weak: bool = False  #: with synth=true: also the weakly identified truth
+    record: str | None = None  #: write the figures to this JSON file
+    fit_overrides: list[str] = field(default_factory=list)  #: extra airr-fit overrides (key=value each)
 
 
 def _env() -> dict:
@@ -83,7 +104,10 @@ def fit(root: pathlib.Path | None, out: pathlib.Path, extra: list[str]) -> tuple
     proc = subprocess.run(args, cwd=out.parent, env=_env(), capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
-        sys.exit(f"{PROG}: airr-fit failed ({proc.returncode}): {proc.stderr.strip().splitlines()[-1:]}")
+        msg = f"airr-fit failed ({proc.returncode}): {proc.stderr.strip().splitlines()[-1:]}"
+        if proc.returncode == 2:  # airr-fit refused its input: bad input here too (exit status 2)
+            raise ValueError(msg)
+        raise SystemExit(f"{PROG}: {msg}")
     res = json.loads((out / "results.json").read_text())
     res["cpu_s"] = _children_cpu_s() - cpu0
     return wall, res
@@ -129,24 +153,33 @@ def report(name: str, wall: float, cmp: dict, res: dict) -> None:
         print(f"  model {name!r} at (deg/mm) {', '.join(where)}")
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Runs the fits and prints the figures; ``argv`` defaults to ``sys.argv[1:]``."""
-    from airr.fit.data import bundled_dataset_root
+def _fit_args(s: DefaultFitSettings) -> list[str]:
+    """The overrides every airr-fit child gets (beside its run folder and dataset)."""
+    return [f"mtf={s.mtf}", f"model={s.model}", *s.fit_overrides]
 
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    ap.add_argument("--synth", action="store_true", help="also fit a fresh airr-synth dataset (other truth)")
-    ap.add_argument("--mtf", default="surrogate", choices=["surrogate", "exact"])
-    ap.add_argument("--model", default="rendered", choices=["rendered", "analytic", "auto"])
-    ap.add_argument("--weak", action="store_true", help="with --synth: also the weakly identified truth")
-    ap.add_argument("--record", help="write the figures to this JSON file")
-    ap.add_argument("overrides", nargs="*", help="extra airr-fit overrides (after --)")
-    ns = ap.parse_args(argv)
-    extra = [f"mtf={ns.mtf}", f"model={ns.model}", *ns.overrides]
+
+def check(s: DefaultFitSettings) -> None:
+    """Refuses a setting out of its choices (ValueError), before anything runs."""
+    if s.mtf not in MTF_CHOICES:
+        raise ValueError(f"mtf={s.mtf!r}: must be one of {', '.join(MTF_CHOICES)}")
+    if s.model not in MODEL_CHOICES:
+        raise ValueError(f"model={s.model!r}: must be one of {', '.join(MODEL_CHOICES)}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Runs the fits and prints the figures; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, DefaultFitSettings, _run, argv, check=check, doc=__doc__)
+
+
+def _run(ns: DefaultFitSettings) -> None:
+    # Not airr.fit's bundled_dataset_root: importing airr.fit registers its config groups (mtf,
+    # model, ...) in Hydra's ConfigStore, and a later job of a sweep would read mtf=... as one.
+    extra = _fit_args(ns)
     figures = {"date": time.strftime("%Y-%m-%dT%H:%M:%S"), "cpu_count": os.cpu_count(), "mtf": ns.mtf,
-               "model": ns.model, "overrides": ns.overrides, "runs": {}}
+               "model": ns.model, "overrides": ns.fit_overrides, "runs": {}}
     with tempfile.TemporaryDirectory(prefix="airr_default_fit_") as tmp:
         tmp = pathlib.Path(tmp)
-        truth = yaml.safe_load((bundled_dataset_root() / "ground_truth.yaml").read_text())
+        truth = yaml.safe_load((data_path("synthetic") / "ground_truth.yaml").read_text())
         load0 = os.getloadavg()[0]
         wall, res = fit(None, tmp / "bundled", extra)
         cmp = compare(res, truth)
@@ -163,7 +196,7 @@ def main(argv: list[str] | None = None) -> None:
                                   f"truth_file={tmp / f'{name}.yaml'}", "seed=7"],
                                  cwd=tmp, env=_env(), capture_output=True, text=True)
             if syn.returncode != 0:
-                sys.exit(f"{PROG}: airr-synth failed: {syn.stderr.strip().splitlines()[-1:]}")
+                raise SystemExit(f"{PROG}: airr-synth failed: {syn.stderr.strip().splitlines()[-1:]}")
             print(f"\n(airr-synth: {time.perf_counter() - t0:.0f} s)")
             load0 = os.getloadavg()[0]
             wall, res = fit(tmp / name, tmp / f"{name}_fit", extra)
@@ -177,4 +210,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

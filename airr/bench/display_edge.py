@@ -7,25 +7,34 @@ term. This prints |AD - FD| / |FD| for a fixed image loss (MSE to a reference re
 central finite differences on the same seed, beside the lobe's reach and the display margin
 (render_midair warns when reach > margin).
 
-    python -m airr.bench.display_edge [--spp 256]
+    python -m airr.bench.display_edge [spp=256] [floating_distance_mm=250]
 """
 from __future__ import annotations
 
-import argparse
 import time
+from dataclasses import dataclass
 
+from airr.bench.command import run_command
 from airr.render.diagnostics import display_edge_gradient_check
 from airr.scene import SceneConfig
 
 PROG = "python -m airr.bench.display_edge"
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Prints the table; ``argv`` defaults to ``sys.argv[1:]``."""
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument("--spp", type=int, default=256)
-    parser.add_argument("--floating-distance-mm", type=float, default=250.0)
-    args = parser.parse_args(argv)
+@dataclass
+class DisplayEdgeSettings:
+    """The scene of the check: ``spp`` per pixel at floating distance ``floating_distance_mm``."""
+
+    spp: int = 256
+    floating_distance_mm: float = 250.0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Prints the table; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, DisplayEdgeSettings, _run, argv, doc=__doc__)
+
+
+def _run(args: DisplayEdgeSettings) -> None:
     base = SceneConfig(image_size_mm=3.2, resolution=32, spp=args.spp, floating_distance_mm=args.floating_distance_mm)
     print(f"# gradient bias at the display edge: L = {base.floating_distance_mm:g} mm, R = {base.path_length_mm:g} mm, "
           f"K = {base.k_lobes:g}, {base.resolution}^2 px, {args.spp} spp")
@@ -42,4 +51,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -1,9 +1,10 @@
 """Synthetic check of the real-capture chain: a rendered chart square through 8-bit sRGB JPEG
 against the same render as 16-bit linear PNG, both through airr-ingest.
 
-    python -m airr.bench.jpeg_chain [--spp 32] [--resolution 600] [--quality 95] [--out DIR]
-    python -m airr.bench.jpeg_chain --fit [--distances 50 150 250] [--spp 32] [--seed 0 [1 ...]] [--single-edge]
-                                    [--out DIR] [--csv FILE]
+    python -m airr.bench.jpeg_chain [spp=32] [resolution=600] [quality=95] [out=DIR]
+    python -m airr.bench.jpeg_chain fit=true ['distances=[50,150,250]'] [spp=32] ['seed=[0,1,...]']
+                                    [single_edge=true] [chart_mm=24] [square_mm=10] [a=1200] [c_mm=0.5]
+                                    [out=DIR] [csv=FILE]
 
 The source display shows a lit chart (24 mm, level 1) with a 10 mm dark square (level 0.05)
 turned by 6 deg, on a dark surround (0.01). ``airr.render_midair`` renders the mid-air image
@@ -13,34 +14,38 @@ sRGB-encoded 8-bit JPEG; each is ingested (``encoding: linear`` / ``srgb``) and 
 MTFs are compared with the reported uncertainty (spread between the four edges). Prints
 what it measured; the figures are in docs/real-captures.md.
 
-``--fit`` (:func:`run_fit`) goes on to the parameters: the chart is rendered at each of
-``--distances`` (0 deg, same truth), both encodings are ingested into one dataset each (four
-edge captures per distance, as a real photo gives), every capture gets its own source image
+``fit=true`` (:func:`run_fit`) goes on to the parameters: the chart (a lit ``chart_mm`` square
+with a dark ``square_mm`` one) is rendered at each of ``distances`` (0 deg, the truth ``a``,
+``c_mm``), both encodings are ingested into one dataset each (four edge captures per
+distance, as a real photo gives), every capture gets its own source image
 (:func:`add_capture_sources`: the chart as it shows at that capture's field, which the fit
-renders instead of a single edge; ``--single-edge`` leaves them out) and ``airr.fit.fit``
-fits each; it prints
-a and c_mm with their intervals for both, against the truth and against each other. Several
-``--seed`` values repeat it per seed and end with a summary (how many intervals hold the
-truth, RMS errors against the stated sigma); ``--csv`` writes one row per seed and encoding
-(:func:`fit_rows`; data/benchmarks/jpeg_chain_fit.csv). ``--out`` (relative to the current
-folder) keeps the PNG, JPEG and ingested datasets (one sub-folder per seed when there are
-several); without it they go to a temporary folder, removed at the end.
+renders instead of a single edge; ``single_edge=true`` leaves them out) and ``airr.fit.fit``
+fits each; it prints a and c_mm with their intervals for both, against the truth and against
+each other. Several ``seed`` values (a list: ``'seed=[0,1,2]'``, quoted for the shell) repeat
+it per seed and end with a summary (how many intervals hold the truth, RMS errors against
+the stated sigma); ``csv=FILE`` writes one row per seed and encoding (:func:`fit_rows`;
+data/benchmarks/jpeg_chain_fit.csv). ``out`` (relative to the current folder) keeps the PNG,
+JPEG and ingested datasets (one sub-folder per seed when there are several); without it they
+go to a temporary folder, removed at the end. ``csv`` and several seeds need ``fit=true``,
+and the truth must be finite and > 0: refused before anything is rendered.
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import csv
 import math
 import tempfile
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
 import torch
 import yaml
+
+from airr.bench.command import run_command
 
 PROG = "python -m airr.bench.jpeg_chain"
 
@@ -129,6 +134,46 @@ def run(spp: int = 32, resolution: int = 600, quality: int = 95, out: Path | Non
 TRUTH = {"a": 1200.0, "c_mm": 0.5, "mu": 0.8}
 
 
+@dataclass
+class JpegChainSettings:
+    """The chain's renders (``spp``, ``resolution`` px, JPEG ``quality``) and, with ``fit``,
+    the fit's chart, distances, seeds and truth."""
+
+    spp: int = 32
+    resolution: int = 600
+    quality: int = 95
+    out: str | None = None  #: folder to keep the images and datasets in (default: a temporary one)
+    fit: bool = False  #: also fit a and c_mm on both ingested datasets
+    chart_mm: float = 24.0  #: side of the fit's lit chart (mm)
+    square_mm: float = 10.0  #: side of the fit's dark square (mm)
+    distances: list[float] = field(default_factory=lambda: [50.0, 150.0, 250.0])  #: the fit's floating distances (mm)
+    seed: list[int] = field(default_factory=lambda: [0])  #: the renders' Monte Carlo seed(s); several need ``fit``
+    csv: str | None = None  #: with ``fit``: one row per seed and encoding to this file
+    a: float = TRUTH["a"]  #: the fit's true a (1/rad)
+    c_mm: float = TRUTH["c_mm"]  #: the fit's true c_mm (mm)
+    single_edge: bool = False  #: the fit renders the scene's single edge, not each capture's own chart
+
+
+def _check_truth(truth: dict) -> None:
+    for name, v in truth.items():
+        if not (math.isfinite(float(v)) and float(v) > 0):
+            raise ValueError(f"{PROG}: truth {name}={v!r} must be a finite number > 0.")
+
+
+def _check(s: JpegChainSettings) -> None:
+    """Refuses settings that do not go together before anything is rendered."""
+    if s.csv and not s.fit:
+        raise ValueError(f"csv={s.csv!r} needs fit=true (it holds the fit's rows)")
+    if not s.seed:
+        raise ValueError("seed=[] is empty; allowed: one seed or more, e.g. seed=[0]")
+    if len(s.seed) > 1 and not s.fit:
+        raise ValueError(f"several seed values (seed={s.seed}) need fit=true")
+    if s.fit:
+        if not s.distances:
+            raise ValueError("distances=[] is empty; allowed: one floating distance (mm) or more")
+        _check_truth({"a": s.a, "c_mm": s.c_mm})
+
+
 def _encode(v: np.ndarray, d: Path, stem: str, encoding: str, quality: int) -> str:
     """Writes the display-referred linear image ``v`` (0..1) as 16-bit PNG or sRGB JPEG."""
     if encoding == "linear":
@@ -182,9 +227,7 @@ def run_fit(
     from airr.scene import SceneConfig
 
     truth = {**TRUTH, **(truth or {})}
-    for name, v in truth.items():
-        if not (math.isfinite(float(v)) and float(v) > 0):
-            raise ValueError(f"{PROG}: truth {name}={v!r} must be a finite number > 0.")
+    _check_truth(truth)
     ensure_variant()
     t0 = time.perf_counter()
     with _work_dir(out, "jpeg_chain_fit_") as work:
@@ -322,26 +365,12 @@ def _print_fit(r: dict, rows: list[dict]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
-    ap.add_argument("--spp", type=int, default=32)
-    ap.add_argument("--resolution", type=int, default=600)
-    ap.add_argument("--quality", type=int, default=95)
-    ap.add_argument("--out", default=None, help="folder to keep the images and datasets in (default: a temporary one)")
-    ap.add_argument("--fit", action="store_true", help="also fit a and c_mm on both ingested datasets")
-    ap.add_argument("--chart-mm", type=float, default=24.0, help="side of --fit's lit chart (mm)")
-    ap.add_argument("--square-mm", type=float, default=10.0, help="side of --fit's dark square (mm)")
-    ap.add_argument("--distances", type=float, nargs="+", default=[50.0, 150.0, 250.0],
-                    help="floating distances (mm) of --fit's renders")
-    ap.add_argument("--seed", type=int, nargs="+", default=[0],
-                    help="Monte Carlo seed(s) of the renders; several: --fit repeats per seed and summarises")
-    ap.add_argument("--csv", default=None, help="--fit: write one row per seed and encoding to this file")
-    ap.add_argument("--a", type=float, default=TRUTH["a"], help="--fit's true a (1/rad)")
-    ap.add_argument("--c-mm", type=float, default=TRUTH["c_mm"], help="--fit's true c_mm (mm)")
-    ap.add_argument("--single-edge", action="store_true",
-                    help="--fit renders the scene's single edge, not each capture's own chart pattern")
-    args = ap.parse_args(argv)
-    if args.csv and not args.fit:
-        ap.error("--csv needs --fit")
+    """Runs the chain (and with ``fit=true`` the fits); ``argv`` (``key=value`` overrides)
+    defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, JpegChainSettings, _run, argv, check=_check, doc=__doc__)
+
+
+def _run(args: JpegChainSettings) -> int:
     if args.fit:
         rows = []
         for seed in args.seed:
@@ -363,8 +392,6 @@ def main(argv: list[str] | None = None) -> int:
                 w.writerows({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in x.items()} for x in rows)
             print(f"wrote {path}")
         return 0
-    if len(args.seed) > 1:
-        ap.error("several --seed values need --fit")
     r = run(args.spp, args.resolution, args.quality, Path(args.out) if args.out else None, seed=args.seed[0])
     for k in ("linear16", "srgb8"):
         x = r[k]

@@ -1,9 +1,10 @@
 """Accuracy of the MTF estimators against analytic truth.
 
-Run from the repository root: ``python -m airr.bench.mtf_accuracy`` (about a minute on 2 cores).
-Writes ``data/benchmarks/mtf_accuracy.csv`` (one row per edge and estimator) and
-``data/benchmarks/mtf_accuracy.png`` (``--out``: another folder; relative to the current one),
-and prints the figures against the targets.
+    python -m airr.bench.mtf_accuracy [out=data/benchmarks] [noisy_seeds=2]
+
+Run from the repository root. Writes ``data/benchmarks/mtf_accuracy.csv`` (one row per edge and
+estimator) and ``data/benchmarks/mtf_accuracy.png`` (``out``: another folder; relative to the
+current one), and prints the figures against the targets.
 
 Edges: 128 x 128, Gaussian blur sigma 0.5 to 4 px, angles 2 to 30 degrees (26.57 = atan 1/2
 left out), vertical and horizontal, exact pixel integrals (:func:`airr.mtf.edge_image`).
@@ -19,14 +20,15 @@ the surrogate with its own torch fit (the default now).
 """
 from __future__ import annotations
 
-import argparse
 import pathlib
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 
 from airr.bench.charts import save_figure, write_csv
+from airr.bench.command import run_command
 from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf
 
 PROG = "python -m airr.bench.mtf_accuracy"
@@ -35,6 +37,14 @@ ANGLES = [2.0, 3.5, 5.0, 6.5, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0, 22.0, 24.
 SIGMAS = [0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0]
 ORIENTATIONS = ["vertical", "horizontal"]
 TARGETS = {"max_err_median": 0.005, "max_err_worst": 0.01, "mtf50_median_pct": 0.25, "noisy_mtf50_median_pct": 1.0}
+
+
+@dataclass
+class MtfAccuracySettings:
+    """Where the CSV and the chart go, and how many noise realisations each noisy edge gets."""
+
+    out: str = "data/benchmarks"  #: folder for mtf_accuracy.csv and .png
+    noisy_seeds: int = 2  #: noise realisations per noisy edge
 
 
 def truth_mtf50(angle: float, sigma: float) -> float:
@@ -71,11 +81,18 @@ def measure(img: np.ndarray, angle: float, sigma: float, estimator: str) -> tupl
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="data/benchmarks",
-                    help="folder for mtf_accuracy.csv and .png (default: data/benchmarks)")
-    ap.add_argument("--noisy-seeds", type=int, default=2, help="noise realisations per noisy edge")
-    args = ap.parse_args(argv)
+    """Measures and writes; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``.
+    Exit status 0 when the targets were met, 1 when not."""
+    return run_command(PROG, MtfAccuracySettings, _run, argv, check=_check, doc=__doc__)
+
+
+def _check(s: MtfAccuracySettings) -> None:
+    """Refuses a ``noisy_seeds`` below 1 (the noisy figures need at least one realisation)."""
+    if s.noisy_seeds < 1:
+        raise ValueError(f"noisy_seeds={s.noisy_seeds}: must be at least 1")
+
+
+def _run(args: MtfAccuracySettings) -> int:
     out = pathlib.Path(args.out)  # (the writers make it)
     rng = np.random.default_rng(2026)
     rows = []

@@ -1,10 +1,12 @@
 """Speed of the MTF estimators.
 
-Run from the repository root: ``python -m airr.bench.mtf_speed``. Prints and writes
-``data/benchmarks/mtf_speed.csv`` (``--out``: another folder; relative to the current one).
+    python -m airr.bench.mtf_speed [repeats=200] [out=data/benchmarks] [against=REV]
+
+Run from the repository root. Prints and writes ``data/benchmarks/mtf_speed.csv`` (``out``:
+another folder; relative to the current one).
 
 * exact: :func:`airr.slanted_edge_mtf` on 128 x 128 ROIs (five edges, noise std 0.01),
-  median wall time per call over ``--repeats`` calls each (target: at most 3 ms).
+  median wall time per call over ``repeats`` calls each (target: at most 3 ms).
 * surrogate: forward and backward of :func:`airr.surrogate_mtf` on a batch of 16 ROIs,
   float32, 257 frequencies, with the geometry supplied (the optimisation loop's case;
   target: at most 50 ms) and with its own detached fit done inside the call (target: at most
@@ -14,10 +16,13 @@ Run from the repository root: ``python -m airr.bench.mtf_speed``. Prints and wri
   "after" is the surrogate's own batched torch fit. Both run in this process, interleaved,
   so they see the same machine load.
 
-``--against REV`` also times the surrogate's own fit as it is at git revision ``REV`` (its
+``against=REV`` also times the surrogate's own fit as it is at git revision ``REV`` (its
 ``airr/mtf/_torch_geometry.py`` and ``airr/mtf/surrogate.py``, loaded beside this tree's),
 interleaved with this tree's in the same blocks, and prints how far the two MTFs and
-gradients differ: a speed change measured under the same load.
+gradients differ: a speed change measured under the same load. A revision that cannot be read
+is refused before anything is timed or written. A revision with characters outside Hydra's
+plain values, or one that reads as a number, is quoted for Hydra as well as for the shell:
+``'against="HEAD~1"'``, ``'against="12e4567"'`` (unquoted, ``12e4567`` is the float ``inf``).
 
 The machine's load average is printed too: other processes on a shared 2-core CPU inflate
 wall-time medians; the minimum and the process CPU time show the uncontended cost. On an
@@ -28,7 +33,6 @@ without that (the variable must be set before torch is imported).
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import importlib.util
 import os
@@ -37,15 +41,29 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from types import ModuleType
 
 import numpy as np
 import torch
 
 from airr._resources import checkout_root
+from airr.bench.command import run_command
 from airr.mtf import edge_image, fit_edge_geometry, slanted_edge_mtf, surrogate_mtf
 
 PROG = "python -m airr.bench.mtf_speed"
+
+#: The files of the surrogate's own fit that ``against`` loads from another revision.
+_FIT_FILES = (("tg", "airr/mtf/_torch_geometry.py"), ("su", "airr/mtf/surrogate.py"))
+
+
+@dataclass
+class MtfSpeedSettings:
+    """What is timed and where the CSV goes."""
+
+    repeats: int = 200  #: calls per exact ROI; the surrogate cases take a quarter (at least 20)
+    out: str = "data/benchmarks"  #: folder for mtf_speed.csv
+    against: str | None = None  #: git revision REV: also time the surrogate's own fit as it is there
 
 
 def _times(fn, repeats: int, warmup: int = 3) -> tuple[np.ndarray, np.ndarray]:
@@ -61,23 +79,35 @@ def _times(fn, repeats: int, warmup: int = 3) -> tuple[np.ndarray, np.ndarray]:
     return wall * 1e3, cpu * 1e3
 
 
-def _surrogate_at(rev: str) -> ModuleType:
-    """``airr.mtf.surrogate`` as it is at git revision ``rev``, with that revision's torch fit."""
+def _sources_at(rev: str) -> dict[str, str]:
+    """The text of the surrogate's fit files (:data:`_FIT_FILES`) at git revision ``rev``.
+
+    Raises:
+        ValueError: airr is not run from its git checkout, or a file cannot be read at ``rev``.
+    """
     root = checkout_root()
     if root is None:  # an installed package: no git history beside it
-        raise SystemExit(f"{PROG}: --against {rev!r} needs airr run from its git checkout (or an editable "
+        raise ValueError(f"against={rev!r} needs airr run from its git checkout (or an editable "
                          "install); this airr is an installed package")
+    texts = {}
+    for name, rel in _FIT_FILES:
+        try:
+            texts[name] = subprocess.run(["git", "-C", str(root), "show", f"{rev}:{rel}"], check=True,
+                                         capture_output=True, text=True).stdout
+        except (OSError, subprocess.CalledProcessError) as e:
+            detail = getattr(e, "stderr", "") or str(e)
+            raise ValueError(f"against={rev!r}: cannot read {rel} there ({' '.join(detail.split())})") from None
+    return texts
+
+
+def _surrogate_at(rev: str) -> ModuleType:
+    """``airr.mtf.surrogate`` as it is at git revision ``rev``, with that revision's torch fit."""
+    texts = _sources_at(rev)
     mods = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for name, rel in (("tg", "airr/mtf/_torch_geometry.py"), ("su", "airr/mtf/surrogate.py")):
-            try:
-                text = subprocess.run(["git", "-C", str(root), "show", f"{rev}:{rel}"], check=True,
-                                      capture_output=True, text=True).stdout
-            except (OSError, subprocess.CalledProcessError) as e:
-                detail = getattr(e, "stderr", "") or str(e)
-                raise SystemExit(f"{PROG}: --against {rev!r}: cannot read {rel} there ({' '.join(detail.split())})")
+        for name, _ in _FIT_FILES:
             path = pathlib.Path(tmp) / f"{name}.py"
-            path.write_text(text)
+            path.write_text(texts[name])
             spec = importlib.util.spec_from_file_location(f"_airr_at_{name}", path)
             mod = importlib.util.module_from_spec(spec)
             sys.modules[spec.name] = mod
@@ -87,13 +117,22 @@ def _surrogate_at(rev: str) -> ModuleType:
     return mods["su"]
 
 
+def _check(s: MtfSpeedSettings) -> None:
+    """Refuses ``repeats`` below 1 and a revision ``against`` that cannot be read, before anything
+    is timed or written."""
+    if s.repeats < 1:
+        raise ValueError(f"repeats={s.repeats}: must be at least 1")
+    if s.against:
+        _sources_at(s.against)
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=200)
-    ap.add_argument("--out", default="data/benchmarks", help="folder for mtf_speed.csv (default: data/benchmarks)")
-    ap.add_argument("--against", metavar="REV", default=None,
-                    help="also time the surrogate's own fit at git revision REV, interleaved with this tree's")
-    args = ap.parse_args(argv)
+    """Times the estimators; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``.
+    Exit status 0 when the targets were met, 1 when not (on a loaded machine, load can do that)."""
+    return run_command(PROG, MtfSpeedSettings, _run, argv, check=_check, doc=__doc__)
+
+
+def _run(args: MtfSpeedSettings) -> int:
     old = _surrogate_at(args.against) if args.against else None
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,8 +1,9 @@
 """Stability map of the MTF estimators: where each one fails, and that it says so.
 
-Run from the repository root: ``python -m airr.bench.mtf_stability`` (under a minute on 2 cores).
-Writes ``data/benchmarks/mtf_stability.csv`` and ``data/benchmarks/mtf_stability.png``
-(``--out``: another folder; relative to the current one).
+    python -m airr.bench.mtf_stability [out=data/benchmarks]
+
+Run from the repository root. Writes ``data/benchmarks/mtf_stability.csv`` and
+``data/benchmarks/mtf_stability.png`` (``out``: another folder; relative to the current one).
 
 Baseline edge: 128 x 128, 5 deg, Gaussian sigma 1 px, levels 0.1 / 0.9, noise-free. Each
 sweep changes one thing:
@@ -23,17 +24,25 @@ estimator that sees only the ROI.
 """
 from __future__ import annotations
 
-import argparse
 import pathlib
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 
 from airr.bench.charts import save_figure, write_csv
+from airr.bench.command import run_command
 from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf
 
 PROG = "python -m airr.bench.mtf_stability"
+
+
+@dataclass
+class MtfStabilitySettings:
+    """Where the CSV and the chart go."""
+
+    out: str = "data/benchmarks"  #: folder for mtf_stability.csv and .png
 
 
 def truth_mtf50(angle: float, width: float, psf: str) -> float:
@@ -59,7 +68,7 @@ def _cases() -> list[dict]:
     return cases
 
 
-def _run(est: str, img: np.ndarray, c: dict, t50: float) -> dict:
+def _measure(est: str, img: np.ndarray, c: dict, t50: float) -> dict:
     try:
         if est == "exact":
             r = slanted_edge_mtf(img)
@@ -85,10 +94,12 @@ def _run(est: str, img: np.ndarray, c: dict, t50: float) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="data/benchmarks",
-                    help="folder for mtf_stability.csv and .png (default: data/benchmarks)")
-    args = ap.parse_args(argv)
+    """Measures and writes; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``.
+    Exit status 0 when no failure was silent, 1 when one was."""
+    return run_command(PROG, MtfStabilitySettings, _run, argv, doc=__doc__)
+
+
+def _run(args: MtfStabilitySettings) -> int:
     out = pathlib.Path(args.out)  # (the writers make it)
     rng = np.random.default_rng(12233)
     rows = []
@@ -99,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             img = edge_image((c["size"], c["size"]), c["angle"], width_px=c["width"], psf=c["psf"], low=c["low"],
                              high=c["high"], noise_std=c["noise"], rng=rng)
             for est in ("exact", "surrogate"):
-                r = _run(est, img, c, t50)
+                r = _measure(est, img, c, t50)
                 rows.append(dict(sweep=c["sweep"], value=c["value"], estimator=est, seed=seed, **r))
     write_csv(out / "mtf_stability.csv", rows, digits=5, nan="nan")
     print(f"mtf_stability: {len(rows)} measurements in {time.time() - t0:.0f} s")

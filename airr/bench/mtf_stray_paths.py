@@ -1,22 +1,25 @@
 """What the stray paths do to the MTF of notebook 3's scenes, with measured noise floors.
 
+    python -m airr.bench.mtf_stray_paths [out=data/benchmarks] [scenes=[2]] [spp=256]
+        [ghost_spp=512] [ghost_seeds=4] [seeds=16] [stray_spp=1024]
+
 Run from the repository root: ``OMP_WAIT_POLICY=PASSIVE python -m airr.bench.mtf_stray_paths``
 (the committed ``data/benchmarks/mtf_stray_paths.csv``; its run time and results:
-docs/benchmarks.md, "Notebooks and the model-term ablation"; ``--out``: another folder,
+docs/benchmarks.md, "Notebooks and the model-term ablation"; ``out``: another folder,
 relative to the current one).
-``--scenes 0,1,2`` runs every scene of ``conf/notebooks/full.yaml``; the default is the oblique
-one (index 2), the only one where the other beam-splitter branch carries light (at 0 degrees
-what it carries is within the stray render's noise, which bounds its MTF change to about that
-fraction of the edge step).
+``scenes=[0,1,2]`` runs every scene of ``conf/notebooks/full.yaml`` (indices into its
+``ablation.scenes``); the default is the oblique one (``[2]``), the only one where the other
+beam-splitter branch carries light (at 0 degrees what it carries is within the stray render's
+noise, which bounds its MTF change to about that fraction of the edge step).
 
 For each scene (``ablation.scenes``, a and mu from its truth, 128 px over 12.8 mm), two rows
 (``airr.render.stray``):
 
 * ``surface reflection``: MTF(I + G) - MTF(I) with common random numbers, I the
-  image-forming render (``--spp``) and G the surface ghost (stray paths at mu = 0,
-  ``--ghost-spp``), over ``--ghost-seeds`` seeds; the floor is the standard error of the mean;
+  image-forming render (``spp``) and G the surface ghost (stray paths at mu = 0,
+  ``ghost_spp``), over ``ghost_seeds`` seeds; the floor is the standard error of the mean;
 * ``stray paths``: the full stray render (surface ghost and the other beam-splitter branch)
-  against the image-forming render, both averaged over ``--seeds`` seeds at ``--stray-spp``;
+  against the image-forming render, both averaged over ``seeds`` seeds at ``stray_spp``;
   the floor from the two halves of the seeds.
 
 Columns: ``max_abs_delta`` (max over 0 <= f <= 1 lp/mm of |Delta MTF|), ``f_at_max``,
@@ -27,18 +30,32 @@ band), ``bound`` (max of |Delta| + 2 SE: an upper bound of the true change), ``d
 """
 from __future__ import annotations
 
-import argparse
 import pathlib
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from airr._resources import CONF_DIR
 from airr.bench.charts import write_csv
+from airr.bench.command import run_command
+from airr.bench.fitting import compose
 from airr.scene import config_from_mapping
 from airr.render.stray import stray_path_effect, surface_reflection_effect
 
 PROG = "python -m airr.bench.mtf_stray_paths"
+
+
+@dataclass
+class MtfStrayPathsSettings:
+    """The scenes measured, their sample budgets, and where the CSV goes."""
+
+    out: str = "data/benchmarks"  #: folder for mtf_stray_paths.csv
+    spp: int = 256  #: image-forming renders of the surface term
+    ghost_spp: int = 512  #: the surface ghost's renders
+    ghost_seeds: int = 4  #: seeds of the surface term
+    seeds: int = 16  #: seeds of the stray paths; even: two halves give the floor
+    stray_spp: int = 1024  #: the stray and image-forming renders of the stray paths
+    scenes: list[int] = field(default_factory=lambda: [2])  #: indices into ablation.scenes of conf/notebooks/full.yaml
 
 
 def row_of(scene_name: str, e) -> dict:
@@ -51,22 +68,33 @@ def row_of(scene_name: str, e) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="data/benchmarks", help="folder for mtf_stray_paths.csv (default: data/benchmarks)")
-    ap.add_argument("--spp", type=int, default=256, help="image-forming renders of the surface term")
-    ap.add_argument("--ghost-spp", type=int, default=512)
-    ap.add_argument("--ghost-seeds", type=int, default=4)
-    ap.add_argument("--seeds", type=int, default=16, help="even: two halves give the floor")
-    ap.add_argument("--stray-spp", type=int, default=1024)
-    ap.add_argument("--scenes", default="2", help="comma-separated indices into ablation.scenes")
-    args = ap.parse_args(argv)
-    from hydra import compose, initialize_config_dir
+    """Measures and writes; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, MtfStrayPathsSettings, _run, argv, check=_check, doc=__doc__)
 
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="notebooks/full")
+
+def _scene_specs(cfg, scenes: list[int]) -> list:
+    """The entries ``scenes`` of ``cfg.ablation.scenes``.
+
+    Raises:
+        ValueError: ``scenes`` is empty or has an index outside ``ablation.scenes``.
+    """
+    every = list(cfg.ablation.scenes)
+    if not scenes or any(not 0 <= i < len(every) for i in scenes):
+        raise ValueError(f"scenes={scenes}: must be a non-empty list of indices into ablation.scenes of "
+                         f"conf/notebooks/full.yaml, 0 to {len(every) - 1}")
+    return [every[i] for i in scenes]
+
+
+def _check(s: MtfStrayPathsSettings) -> None:
+    """Refuses scene indices outside ``ablation.scenes`` and an empty list, before anything renders."""
+    _scene_specs(compose("notebooks/full"), s.scenes)
+
+
+def _run(args: MtfStrayPathsSettings) -> int:
+    cfg = compose("notebooks/full")
     base = config_from_mapping(cfg.scene)
     truth = {t.observation_angle_deg: t for t in cfg.truth.angles}
-    specs = [list(cfg.ablation.scenes)[int(i)] for i in args.scenes.split(",")]
+    specs = _scene_specs(cfg, args.scenes)  # (again: under -m, Hydra runs each job without the check)
     rows, t0 = [], time.time()
     for spec in specs:
         scene = base.replace(**spec)

@@ -3,7 +3,7 @@
 Run:
 
     python -m airr.bench.parity                      # 16 seeds x 2048 spp per case
-    python -m airr.bench.parity --seeds 8 --spp 1024
+    python -m airr.bench.parity seeds=8 spp=1024
 
 For each case (the fit's scene: 64 px over 12.8 mm, d_rr = 400 mm, L = 50 mm; airr-synth's:
 the same at 128 px and L = 50 / 250 mm) it prints the statistics of
@@ -14,12 +14,13 @@ asserted (tests/reduced/test_against_renderer.py does that).
 """
 from __future__ import annotations
 
-import argparse
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 
+from airr.bench.command import run_command
 from airr.reduced import render_midair_analytic
 from airr.reduced.gain import retro_gain_map
 from airr.reduced.otf import luminance_factor
@@ -42,11 +43,28 @@ CASES = [
 PROG = "python -m airr.bench.parity"
 
 
+@dataclass
+class ParitySettings:
+    """Each case is rendered at ``seeds`` seeds of ``spp`` samples per pixel."""
+
+    seeds: int = 16
+    spp: int = 2048
+
+
+def check(s: ParitySettings) -> None:
+    """Refuses what :func:`~airr.render.parity.parity_statistics` or the renderer would, before rendering."""
+    if s.seeds < 5:
+        raise ValueError(f"seeds={s.seeds}: must be >= 5 (the statistics need 5 seeds at least)")
+    if s.spp < 1:
+        raise ValueError(f"spp={s.spp}: must be >= 1")
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=16)
-    ap.add_argument("--spp", type=int, default=2048)
-    args = ap.parse_args(argv)
+    """Prints the statistics; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, ParitySettings, _run, argv, check=check, doc=__doc__)
+
+
+def _run(args: ParitySettings) -> int:
     for label, fields, a, c, mu in CASES:
         scene = SceneConfig(**fields)
         t0 = time.perf_counter()

@@ -1,9 +1,9 @@
 """Image-level fit of (c, mu) and (a, c, mu) with the reduced model on averaged renders.
 
-Run (about 1-2 minutes on 2 cores):
+Run:
 
     python -m airr.bench.parity_fit                 # 12 seeds x 1280 spp
-    python -m airr.bench.parity_fit --seeds 16 --spp 2048
+    python -m airr.bench.parity_fit seeds=16 spp=2048
 
 The weak-shift case of the fit's scene (64² px over 12.8 mm, d_rr = 400 mm, L = 50 mm,
 4096-texel source, 0.2 mm source blur; a 1400, c 0.18 mm, mu 0.85: c a / (pi R) = 0.18,
@@ -16,14 +16,15 @@ R T mu (2/3) (1 - F0)² and with the per-pixel gain (airr.reduced.gain). Nothing
 """
 from __future__ import annotations
 
-import argparse
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 from scipy.ndimage import uniform_filter1d
 from scipy.optimize import least_squares
 
+from airr.bench.command import run_command
 from airr.reduced import render_midair_analytic
 from airr.reduced.gain import retro_gain_map
 from airr.reduced.otf import luminance_factor
@@ -38,11 +39,28 @@ TRUTH = (1400.0, 0.18, 0.85)
 PROG = "python -m airr.bench.parity_fit"
 
 
+@dataclass
+class ParityFitSettings:
+    """The weak-shift case is rendered at ``seeds`` seeds of ``spp`` samples per pixel."""
+
+    seeds: int = 12
+    spp: int = 1280
+
+
+def check(s: ParityFitSettings) -> None:
+    """Refuses settings the weights cannot be made from, before rendering."""
+    if s.seeds < 2:
+        raise ValueError(f"seeds={s.seeds}: must be >= 2 (the weights are the seeds' standard error)")
+    if s.spp < 1:
+        raise ValueError(f"spp={s.spp}: must be >= 1")
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=12)
-    ap.add_argument("--spp", type=int, default=1280)
-    args = ap.parse_args(argv)
+    """Prints the fits; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, ParityFitSettings, _run, argv, check=check, doc=__doc__)
+
+
+def _run(args: ParityFitSettings) -> int:
     a0, c0, mu0 = TRUTH
     t0 = time.perf_counter()
     imgs = np.stack([render_midair(SCENE, a0, c0, mu0, spp=args.spp, seed=5000 + k).numpy().astype(np.float64)

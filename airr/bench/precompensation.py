@@ -1,24 +1,30 @@
 """Prediction and precompensation of a chart and a natural picture under a fit's results.
 
-    python -m airr.bench.precompensation --results outputs/fit/results.json \\
-        --out data/benchmarks/precompensation.csv
+    python -m airr.bench.precompensation results=outputs/fit/results.json \\
+        out=data/benchmarks/precompensation.csv [distance_mm=150] [angle_deg=0] [n=256] [spp=64]
 
 For each picture (:func:`airr.use.samples.chart_picture`, :func:`~airr.use.samples.dead_leaves_picture`,
-``--n`` px a side, 0.1 mm pixels): the time of one prediction (the renderer at ``--spp``),
-then :func:`airr.use.precompensate` (defaults: the reduced model at 0 degrees, Adam) and its
-check, the renderer at ``--check-spp`` with a fresh seed: scale-free RMSE against the
-intended picture before and after, the check's Monte Carlo floor, MTF50 of the picture's
-edge before and after, the times. Prints a table and writes it as CSV; nothing is asserted
-(tests/use does that).
+``n`` px a side, ``pitch_mm`` pixels): the time of one prediction (the renderer at ``spp``),
+then :func:`airr.use.precompensate` (defaults: the reduced model at ``angle_deg``, Adam,
+``iterations`` steps, ``regularization_weight``) and its check, the renderer at ``check_spp``
+with a fresh seed: scale-free RMSE against the intended picture before and after, the
+check's Monte Carlo floor, MTF50 of the picture's edge before and after, the times. Prints a
+table and writes it as CSV (``out``); nothing is asserted (tests/use does that). ``results``
+(a fit's results.json) must be given; one that cannot be read, or without a fit at
+``angle_deg``, is refused before anything is rendered.
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import os
 import platform
 import time
+from dataclasses import dataclass
 from pathlib import Path
+
+from omegaconf import MISSING
+
+from airr.bench.command import run_command
 
 PROG = "python -m airr.bench.precompensation"
 COLUMNS = ("picture", "px", "width_mm", "floating_distance_mm", "observation_angle_deg", "optimisation_model",
@@ -27,21 +33,40 @@ COLUMNS = ("picture", "px", "width_mm", "floating_distance_mm", "observation_ang
            "predict_s", "optimise_s", "check_s", "load_1min")
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Runs the benchmark; ``argv`` defaults to ``sys.argv[1:]``."""
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument("--results", required=True, help="a fit's results.json")
-    parser.add_argument("--n", type=int, default=256, help="picture side (px)")
-    parser.add_argument("--pitch-mm", type=float, default=0.1, help="picture pixel pitch on the display (mm)")
-    parser.add_argument("--distance-mm", type=float, default=150.0)
-    parser.add_argument("--angle-deg", type=float, default=0.0)
-    parser.add_argument("--iterations", type=int, default=60)
-    parser.add_argument("--regularization-weight", type=float, default=1e-3)
-    parser.add_argument("--spp", type=int, default=64, help="the prediction's renderer spp")
-    parser.add_argument("--check-spp", type=int, default=256)
-    parser.add_argument("--out", default=None, help="CSV to write")
-    args = parser.parse_args(argv)
+@dataclass
+class PrecompensationSettings:
+    """The fit (``results``), the pictures (``n`` px at ``pitch_mm``), where they are seen, the
+    optimisation and the renderers' samples."""
 
+    results: str = MISSING  #: a fit's results.json
+    n: int = 256  #: picture side (px)
+    pitch_mm: float = 0.1  #: picture pixel pitch on the display (mm)
+    distance_mm: float = 150.0
+    angle_deg: float = 0.0
+    iterations: int = 60
+    regularization_weight: float = 1e-3
+    spp: int = 64  #: the prediction's renderer spp
+    check_spp: int = 256
+    out: str | None = None  #: CSV to write
+
+
+def _check(s: PrecompensationSettings) -> None:
+    """Refuses a results file that cannot be read or has no fit at ``angle_deg``, before anything is rendered."""
+    from airr.use.fit_results import load_fit_results
+
+    fit = load_fit_results(s.results)  # PredictionError (a ValueError) naming results='...'
+    try:
+        fit.at(s.angle_deg)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("observation_angle_deg=", "angle_deg=", 1)) from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Runs the benchmark; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, PrecompensationSettings, _run, argv, check=_check, doc=__doc__)
+
+
+def _run(args: PrecompensationSettings) -> None:
     from airr.use import precompensate, predict
     from airr.use.samples import chart_picture, dead_leaves_picture
 
@@ -81,4 +106,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -1,29 +1,32 @@
 """Measurements on the real captures: mean MTF against floating distance, the tone curve's
 effect, and the two L = 300 mm shots (figures for docs/real-captures.md).
 
-    python -m airr.bench.real_captures DATASET [--photos DIR] [--out DIR]
+    python -m airr.bench.real_captures dataset=DATASET [photos=DIR] [out=DIR]
 
-DATASET is a folder airr-ingest wrote (its ingest.json is read): the bundled
-data/real/uec-2024-09-06/dataset or one ingested from the full photos. With ``--photos``
-(the input folder, captures.yaml and the files), each photo at 0 deg is decoded three ways
-(inverse sRGB, a pure 2.2 power law, and no linearisation) and measured on the same square,
-to show how much the tone-curve assumption moves MTF50 and the mean MTF. Run from the
-repository root, it writes data/real/uec-2024-09-06/mean_mtf_vs_distance.csv and
-docs/figures/real_mean_mtf_vs_distance.png (``--out``: another folder to write those two
-paths under; relative to the current one).
+``dataset`` (must be given) is a folder airr-ingest wrote (its ingest.json is read): the
+bundled data/real/uec-2024-09-06/dataset or one ingested from the full photos; a folder
+without ingest.json is refused before anything is written. With ``photos`` (the input
+folder, captures.yaml and the files), each photo at 0 deg is decoded three ways (inverse
+sRGB, a pure 2.2 power law, and no linearisation) and measured on the same square, to show
+how much the tone-curve assumption moves MTF50 and the mean MTF. Run from the repository
+root, it writes data/real/uec-2024-09-06/mean_mtf_vs_distance.csv and
+docs/figures/real_mean_mtf_vs_distance.png (``out``: another folder to write those two paths
+under; relative to the current one).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from omegaconf import MISSING
+
+from airr.bench.command import run_command
 
 PROG = "python -m airr.bench.real_captures"
-#: Where the two outputs go, under ``--out``.
+#: Where the two outputs go, under ``out``.
 CSV_PATH = Path("data/real/uec-2024-09-06/mean_mtf_vs_distance.csv")
 FIGURE_PATH = Path("docs/figures/real_mean_mtf_vs_distance.png")
 
@@ -42,15 +45,30 @@ def weighted_line(x: np.ndarray, y: np.ndarray, s: np.ndarray) -> dict:
             "dof": dof}
 
 
+@dataclass
+class RealCapturesSettings:
+    """The ingested ``dataset``, optionally its input ``photos``, and where the outputs go."""
+
+    dataset: str = MISSING  #: a folder airr-ingest wrote (its ingest.json is read)
+    photos: str | None = None  #: the ingest input folder: also compare tone curves
+    out: str = "."  #: folder the two outputs are written under (default: the current one)
+
+
+def _check(s: RealCapturesSettings) -> None:
+    """Refuses a dataset without ingest.json, or photos that are not a folder, before anything is written."""
+    if not (Path(s.dataset) / "ingest.json").is_file():
+        raise ValueError(f"dataset={s.dataset!r} has no ingest.json; allowed: a folder airr-ingest wrote")
+    if s.photos is not None and not Path(s.photos).is_dir():
+        raise ValueError(f"photos={s.photos!r} is not a folder; allowed: the ingest input folder (captures.yaml and the photos)")
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
-    ap.add_argument("dataset", help="a folder airr-ingest wrote (its ingest.json is read)")
-    ap.add_argument("--photos", default=None, help="the ingest input folder: also compare tone curves")
-    ap.add_argument("--out", default=".", help="folder the two outputs are written under (default: the current one)")
-    args = ap.parse_args(argv)
+    """Measures and writes the two outputs; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, RealCapturesSettings, _run, argv, check=_check, doc=__doc__)
+
+
+def _run(args: RealCapturesSettings) -> int:
     manifest = Path(args.dataset) / "ingest.json"
-    if not manifest.is_file():
-        sys.exit(f"{PROG}: DATASET {args.dataset!r} has no ingest.json; allowed: a folder airr-ingest wrote")
     recs = json.loads(manifest.read_text())["images"]
     zero = sorted((r for r in recs if r["observation_angle_deg"] == 0), key=lambda r: (r["floating_distance_mm"], r["file"]))
     rows = []

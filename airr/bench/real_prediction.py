@@ -1,53 +1,71 @@
 """The fitted model's mean MTF against the floating distance, beside the photos' own.
 
-    python -m airr.bench.real_prediction DATASET RESULTS [RESULTS ...] [--spp N] [--seed S] [--out DIR]
+    python -m airr.bench.real_prediction dataset=DATASET 'results=[RESULTS,...]' [spp=N] [seed=S] [f_max=F] [out=DIR]
+    python -m airr.bench.real_prediction dataset=data/real/uec-2024-09-06/dataset \\
+        "results=['fit=data/benchmarks/real_mmap_fit/results.json','other=RESULTS']"
 
-DATASET: a folder airr-ingest wrote (the bundled ``data/real/uec-2024-09-06/dataset``).
-RESULTS: ``results.json`` of airr-fit runs on it, each with an optional label
-(``LABEL=PATH``). For every 0-degree floating distance the dataset has, each fit's a(0 deg)
-and c_mm are rendered in the dataset's own scene (its device, pitch and grid) at ``--spp``
-samples with a fresh seed, and the render's slanted edge is measured with the same ISO
-estimator as every capture; the captures are measured again the same way (each edge, then
-their mean at that distance). The prediction carries no per-photo term: a fit run with
-``fit.camera_blur`` is shown twice, as the device alone and with the median of its
-capture blurs as one camera blur for every photo (the photos' focus, which the model
-cannot know in advance, is the rest).
+``dataset`` (must be given): a folder airr-ingest wrote (the bundled
+``data/real/uec-2024-09-06/dataset``). ``results`` (must be given, a list): ``results.json``
+of airr-fit runs on it, each with an optional label (``LABEL=PATH``; the label is the text
+before the last ``=``, default the results' folder name). Hydra reads an unquoted ``=``
+inside a list as a syntax error, so an element with a label (or with parentheses, brackets
+or commas) is quoted inside the list and the whole override again for the shell, as above:
+``"results=['plate (camera-blur fit)=PATH']"``; plain paths need no inner quotes
+(``'results=[a/results.json,b/results.json]'``). For every 0-degree floating distance the
+dataset has, each fit's a(0 deg) and c_mm are rendered in the dataset's own scene (its
+device, pitch and grid) at ``spp`` samples with a fresh seed, and the render's slanted edge
+is measured with the same ISO estimator as every capture; the captures are measured again
+the same way (each edge, then their mean at that distance). The prediction carries no
+per-photo term: a fit run with ``fit.camera_blur`` is shown twice, as the device alone and
+with the median of its capture blurs as one camera blur for every photo (the photos' focus,
+which the model cannot know in advance, is the rest).
 
 Prints the table and each prediction's mean absolute percentage error (MAPE) over the
-distances, for the mean MTF below ``--f-max`` (0.6 lp/mm, the lab's band); writes
-``CSV_PATH`` and ``FIGURE_PATH`` under ``--out``.
+distances, for the mean MTF below ``f_max`` (0.6 lp/mm, the lab's band); writes
+``CSV_PATH`` and ``FIGURE_PATH`` under ``out``. A results entry that is not a file or has no
+0-degree a, and ``spp`` < 1 or ``f_max`` <= 0, are refused before anything is rendered.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from omegaconf import MISSING
+
+from airr.bench.command import run_command
 
 PROG = "python -m airr.bench.real_prediction"
 CSV_PATH = Path("data/real/uec-2024-09-06/model_mean_mtf.csv")
 FIGURE_PATH = Path("docs/figures/real_model_mean_mtf.png")
 
 
-def _fail(msg: str) -> None:
-    sys.exit(f"{PROG}: {msg}")
+@dataclass
+class RealPredictionSettings:
+    """The ingested ``dataset``, the fits to predict from (``results``) and the renders' settings."""
+
+    dataset: str = MISSING  #: a folder airr-ingest wrote
+    results: list[str] = MISSING  #: results.json of airr-fit runs (LABEL=PATH to name one)
+    spp: int = 1024  #: samples per pixel of each prediction's render
+    seed: int = 12345  #: the renders' seed (not the fit's)
+    f_max: float = 0.6  #: mean MTF over 0 < f <= this (lp/mm)
+    out: str = "."  #: folder the two outputs are written under
 
 
-def _predictions(args: argparse.Namespace) -> list[tuple[str, float, float, float]]:
-    """``(label, a, c_mm, camera sigma mm)`` per prediction to draw."""
+def _predictions(results: list[str]) -> list[tuple[str, float, float, float]]:
+    """``(label, a, c_mm, camera sigma mm)`` per prediction to draw, from the ``results`` entries."""
     out = []
-    for item in args.results:
+    for item in results:
         label, _, path = item.rpartition("=") if "=" in item else ("", "", item)
         p = Path(path)
         if not p.is_file():
-            _fail(f"RESULTS {path!r} is not a file; allowed: an airr-fit results.json")
+            raise ValueError(f"results entry {path!r} is not a file; allowed: an airr-fit results.json")
         doc = json.loads(p.read_text())
         zero = [e for e in doc.get("angles", []) if abs(float(e["observation_angle_deg"])) < 1e-9]
         if not zero:
-            _fail(f"RESULTS {path!r} has no 0-degree a")
+            raise ValueError(f"results entry {path!r} has no 0-degree a")
         a, c = float(zero[0]["a"]), float(doc["c_mm"])
         label = label or p.parent.name
         blur = doc.get("uncertainty", {}).get("camera_blur")
@@ -58,18 +76,22 @@ def _predictions(args: argparse.Namespace) -> list[tuple[str, float, float, floa
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
-    ap.add_argument("dataset")
-    ap.add_argument("results", nargs="+", help="results.json of airr-fit runs (LABEL=PATH to name one)")
-    ap.add_argument("--spp", type=int, default=1024, help="samples per pixel of each prediction's render")
-    ap.add_argument("--seed", type=int, default=12345, help="the renders' seed (not the fit's)")
-    ap.add_argument("--f-max", type=float, default=0.6, help="mean MTF over 0 < f <= this (lp/mm)")
-    ap.add_argument("--out", default=".", help="folder the two outputs are written under")
-    args = ap.parse_args(argv)
-    if args.spp < 1 or not (args.f_max > 0):
-        _fail(f"--spp {args.spp} and --f-max {args.f_max} must be >= 1 and > 0")
+def _check(s: RealPredictionSettings) -> None:
+    """Refuses bad settings and results entries before anything is rendered."""
+    if s.spp < 1 or not (s.f_max > 0):
+        raise ValueError(f"spp={s.spp} and f_max={s.f_max} must be >= 1 and > 0")
+    if not s.results:
+        raise ValueError("results=[] is empty; allowed: one airr-fit results.json or more (LABEL=PATH to name one)")
+    _predictions(s.results)
 
+
+def main(argv: list[str] | None = None) -> int:
+    """Measures, predicts and writes the two outputs; ``argv`` (``key=value`` overrides) defaults
+    to ``sys.argv[1:]``."""
+    return run_command(PROG, RealPredictionSettings, _run, argv, check=_check, doc=__doc__)
+
+
+def _run(args: RealPredictionSettings) -> int:
     import airr
     from airr.data import load_dataset
     from airr.fit.data import from_dataset
@@ -78,9 +100,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         ds = load_dataset(args.dataset)
     except Exception as err:  # noqa: BLE001 - any reason a folder is not a dataset, in one line
-        _fail(f"DATASET {args.dataset!r}: {' '.join(str(err).split())}")
+        raise ValueError(f"dataset={args.dataset!r}: {' '.join(str(err).split())}") from None
     data = from_dataset(ds)
-    preds = _predictions(args)
+    preds = _predictions(args.results)
     distances = data.distances(0.0)
     measured = {}
     for d in distances:

@@ -1,23 +1,34 @@
-"""Timing (and, with --accuracy, sampling error) of the reduced model at the default scene.
+"""Timing (and, with accuracy=true, sampling error) of the reduced model at the default scene.
 
-    python -m airr.bench.reduced_model              # forward, forward+backward (128x128)
-    python -m airr.bench.reduced_model --accuracy   # error of the automatic oversampling
+    python -m airr.bench.reduced_model                  # forward, forward+backward (128x128)
+    python -m airr.bench.reduced_model accuracy=true    # error of the automatic oversampling
+    python -m airr.bench.reduced_model threads=2        # torch's intra-op threads
 
 Prints the figures; nothing is asserted (tests/reduced does that).
 """
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import time
+from dataclasses import dataclass
 
 import torch
 
+from airr.bench.command import run_command
 from airr.reduced import auto_oversample, psf_reach_mm, render_midair_analytic
 from airr.scene import SceneConfig
 
 PROG = "python -m airr.bench.reduced_model"
+
+
+@dataclass
+class ReducedModelSettings:
+    """``repeats`` timed calls each (best of); ``accuracy`` adds the sampling error."""
+
+    repeats: int = 5
+    accuracy: bool = False  #: also print the sampling error
+    threads: int | None = None  #: torch intra-op threads (null: torch's default)
 
 
 def _best_of(fn, repeats: int) -> tuple[float, float]:
@@ -93,13 +104,12 @@ def bench_accuracy() -> None:
         print(f"  {name:24s} float32 vs float64 (auto): max {float((img32 - img64).abs().max() / img64.max()):.1e}")
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Prints the figures; ``argv`` defaults to ``sys.argv[1:]``."""
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--accuracy", action="store_true", help="also print the sampling error")
-    parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads")
-    args = parser.parse_args(argv)
+def main(argv: list[str] | None = None) -> int:
+    """Prints the figures; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, ReducedModelSettings, _run, argv, doc=__doc__)
+
+
+def _run(args: ReducedModelSettings) -> None:
     if args.threads:
         torch.set_num_threads(args.threads)
     bench_timing(args.repeats)
@@ -108,4 +118,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

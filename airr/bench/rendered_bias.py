@@ -11,12 +11,14 @@ common-random-number differences, and reports the Gauss-Newton step from the tru
     delta = -(J^T J)^-1 J^T r(theta*),
 
 which is where a converged fit lands to first order (in % of a and c_mm), with the curvature's
-standard errors and each distance's share of delta. Each ``--set`` is one fit override; the
-same dataset is measured under each, so two settings compare without the captures' noise
-between them.
+standard errors and each distance's share of delta. ``fit_overrides`` are the fit's airr-fit
+overrides (each one quoted inside the list: Hydra's grammar refuses an unquoted ``=`` there);
+the same dataset is measured under each setting, so two settings compare without the
+captures' noise between them.
 
-    python -m airr.bench.rendered_bias DATASET --a 1250 --c-mm 0.7
-    python -m airr.bench.rendered_bias DATASET --a 1250 --c-mm 0.7 --set render.resolution=null --set render.seed=2
+    python -m airr.bench.rendered_bias dataset=DATASET a=1250 c_mm=0.7
+    python -m airr.bench.rendered_bias dataset=DATASET a=1250 c_mm=0.7 'fit_overrides=["render.resolution=null","render.seed=2"]'
+    python -m airr.bench.rendered_bias dataset=DATASET a=1250 c_mm=0.7 json=true   # one JSON line
 
 Noise-free captures: ``airr-synth truth_file=T out=DATASET spp=2048 noise.shot_noise=false
 noise.read_noise_e=0`` (and ``scene.surface_reflection=false`` without the surface ghost).
@@ -24,19 +26,22 @@ docs/fitting.md, "The rendered path's bias", has what it found.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
 import time
 import warnings
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Sequence
 
 import numpy as np
 import torch
+from omegaconf import MISSING
 
-__all__ = ["BiasResult", "linearised_bias", "main"]
+from airr.bench.command import run_command
+
+__all__ = ["BiasResult", "RenderedBiasSettings", "linearised_bias", "main"]
+
+PROG = "python -m airr.bench.rendered_bias"
 
 #: Step in log a and log c_mm of the central differences.
 STEP = 0.01
@@ -107,22 +112,42 @@ def linearised_bias(root: str, a: float, c_mm: float, overrides: Sequence[str] =
     )
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m airr.bench.rendered_bias", description=__doc__.split("\n\n")[0])
-    p.add_argument("dataset", help="dataset folder (manifest.yaml)")
-    p.add_argument("--a", type=float, required=True, help="the truth's a at 0 deg (1/rad)")
-    p.add_argument("--c-mm", type=float, required=True, help="the truth's c_mm (mm)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="an airr-fit override of this measurement (repeat for more)")
-    p.add_argument("--json", action="store_true", help="print the result as one JSON line")
-    args = p.parse_args(argv)
-    if not (args.a > 0 and args.c_mm > 0):
-        p.error(f"--a={args.a!r} and --c-mm={args.c_mm!r} must be > 0")
-    res = linearised_bias(args.dataset, args.a, args.c_mm, args.set)
+@dataclass
+class RenderedBiasSettings:
+    """The dataset, its truth at 0 degrees, and the airr-fit overrides it is measured under."""
+
+    dataset: str = MISSING  #: dataset folder (manifest.yaml)
+    a: float = MISSING  #: the truth's a at 0 deg (1/rad)
+    c_mm: float = MISSING  #: the truth's c_mm (mm)
+    fit_overrides: list[str] = field(default_factory=list)  #: airr-fit overrides of this measurement (key=value each)
+    json: bool = False  #: print the result as one JSON line
+
+
+def check(s: RenderedBiasSettings) -> None:
+    """Refuses a truth that is not positive, or overrides the fit's config refuses (ValueError)."""
+    if not (s.a > 0 and s.c_mm > 0):
+        raise ValueError(f"a={s.a!r} and c_mm={s.c_mm!r} must be > 0")
+    from omegaconf import OmegaConf
+
+    from airr.fit.core import typed_config
+
+    try:
+        typed_config(OmegaConf.from_dotlist(list(s.fit_overrides)))
+    except Exception as err:  # a malformed override, an unknown key, a wrong type
+        raise ValueError(f"fit_overrides={s.fit_overrides!r}: {' '.join(str(err).split())}") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Prints the bias; ``argv`` (``key=value`` overrides) defaults to ``sys.argv[1:]``."""
+    return run_command(PROG, RenderedBiasSettings, _run, argv, check=check, doc=__doc__)
+
+
+def _run(args: RenderedBiasSettings) -> int:
+    res = linearised_bias(args.dataset, args.a, args.c_mm, args.fit_overrides)
     if args.json:
         print(json.dumps(asdict(res)))
     else:
-        print(f"rendered_bias {args.dataset} {' '.join(args.set) or '(airr-fit defaults)'}: "
+        print(f"rendered_bias {args.dataset} {' '.join(args.fit_overrides) or '(airr-fit defaults)'}: "
               f"a {res.da_pct:+.2f} % (sigma {res.sigma_a_pct:.2f} %), c_mm {res.dc_pct:+.2f} % "
               f"(sigma {res.sigma_c_pct:.2f} %), chi2 {res.chi2:.1f} / {res.dof} at the truth, {res.seconds:.0f} s")
         print("  per distance (da, dc) %: " + ", ".join(f"({u:+.2f}, {v:+.2f})" for u, v in res.per_distance_pct))
@@ -130,4 +155,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

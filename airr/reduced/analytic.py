@@ -36,7 +36,7 @@ within :data:`AUTO_GRID_CELLS` cells per side: a wide (diffraction) PSF needs a 
 padding but little oversampling, a sharp one the reverse, at about the same cost, and the
 automatic choice keeps the sampling error against a much finer grid small for sharp and
 wide PSFs alike, where a fixed oversample of 1 or 2 does not (the error per case:
-``python -m airr.bench.reduced_model --accuracy``, recorded in docs/benchmarks.md, "Figures
+``python -m airr.bench.reduced_model accuracy=true``, recorded in docs/benchmarks.md, "Figures
 behind the other modules' docstrings").
 
 An independent Monte Carlo of the same physics agrees within its noise (tests/reduced).

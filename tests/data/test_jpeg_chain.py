@@ -121,3 +121,20 @@ def test_work_dir_keeps_out_and_removes_its_own_temporary_folder(tmp_path: Path)
         (d / "x").write_text("1")
         made = d
     assert not made.exists()
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["csv=out.csv"], "csv='out.csv' needs fit=true"),
+    (["seed=[0,1]"], "several seed values (seed=[0, 1]) need fit=true"),
+    (["fit=true", "c_mm=-0.2"], "truth c_mm=-0.2 must be a finite number > 0"),
+])
+def test_the_command_refuses_settings_that_do_not_go_together(argv, says, tmp_path: Path, capsys):
+    """Before anything is rendered or written: one line, exit status 2."""
+    from airr.bench.jpeg_chain import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main([*argv, f"out={tmp_path / 'o'}"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"python -m airr.bench.jpeg_chain: {says}") and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
