@@ -79,6 +79,7 @@ def linearised_bias(root: str, a: float, c_mm: float, overrides: Sequence[str] =
     from airr.fit.likelihood import joint_residuals_weighted, update_weights
     from airr.fit.problem import build_problem, refresh_render_geometry
     from airr.fit.rendering import update_corrections
+    from airr.fit.stages import estimate_render_mu
 
     t0 = time.perf_counter()
     cfg = OmegaConf.merge({"retroreflector": {"a": float(a), "c_mm": float(c_mm)}},
@@ -88,6 +89,7 @@ def linearised_bias(root: str, a: float, c_mm: float, overrides: Sequence[str] =
         typed = typed_config(cfg)
         problem = build_problem(from_dataset(airr.data.load_dataset(root)), typed)
         points = [(0.0, d) for d in problem.distances_mm]
+        estimate_render_mu(problem, 0.0, a, c_mm, source_spp=int(typed.render.source_spp))  # as stage 1 starts
         refresh_render_geometry(problem, points, a, c_mm)
         update_corrections(problem, points, a, c_mm)
         update_weights(problem, points, a, c_mm, int(typed.fit.variance_seeds))

@@ -50,6 +50,7 @@ from airr.fit.result import AngleResult, FitResult
 from airr.fit.stages import (
     StageResult,
     check_loss,
+    estimate_render_mu,
     fit_angle,
     fit_joint,
     fit_reflectance,
@@ -216,12 +217,14 @@ def _stages(
         return r
 
     # Stage 1 -----------------------------------------------------------------------------
-    joint = cached(
-        "joint", None,
-        lambda: fit_joint(problem, cfg.stages.joint, solver, float(init.a), float(init.c_mm), loss=loss,
-                          weight_seeds=int(opts.variance_seeds), progress=cb("stage 1: a, c_mm at 0 deg")),
-        "stage 1",
-    )
+    source_spp = int(cfg.render.source_spp)
+
+    def joint_run() -> StageResult:
+        estimate_render_mu(problem, 0.0, float(init.a), float(init.c_mm), source_spp=source_spp)
+        return fit_joint(problem, cfg.stages.joint, solver, float(init.a), float(init.c_mm), loss=loss,
+                         weight_seeds=int(opts.variance_seeds), progress=cb("stage 1: a, c_mm at 0 deg"))
+
+    joint = cached("joint", None, joint_run, "stage 1")
     a0, c_mm = joint.params["a"], joint.params["c_mm"]
     fix_oblique_camera_blur(problem, a0, c_mm)
 
@@ -234,12 +237,12 @@ def _stages(
                 params={"a": a0}, loss=joint.components.get("eq6", math.nan), method="stage 1"
             )
             continue
-        per_angle[angle] = r2 = cached(
-            "per_angle", angle,
-            lambda: fit_angle(problem, cfg.stages.per_angle, solver, angle, a_prev, c_mm, loss=loss,
-                              weight_seeds=int(opts.variance_seeds), progress=cb(f"stage 2: a at {angle:g} deg")),
-            f"stage 2 ({angle:g} deg)",
-        )
+        def angle_run() -> StageResult:
+            estimate_render_mu(problem, angle, a_prev, c_mm, source_spp=source_spp)
+            return fit_angle(problem, cfg.stages.per_angle, solver, angle, a_prev, c_mm, loss=loss,
+                             weight_seeds=int(opts.variance_seeds), progress=cb(f"stage 2: a at {angle:g} deg"))
+
+        per_angle[angle] = r2 = cached("per_angle", angle, angle_run, f"stage 2 ({angle:g} deg)")
         a_prev = r2.params["a"]
 
     # Stage 3 -----------------------------------------------------------------------------
@@ -251,7 +254,7 @@ def _stages(
         refl[angle] = cached(
             "reflectance", angle,
             lambda: fit_reflectance(problem, cfg.stages.reflectance, angle, per_angle[angle].params["a"], c_mm,
-                                    float(init.mu), source_spp=int(cfg.render.source_spp),
+                                    float(init.mu), source_spp=source_spp,
                                     progress=cb(f"stage 3: mu at {angle:g} deg")),
             f"stage 3 ({angle:g} deg)",
         )

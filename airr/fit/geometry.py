@@ -15,7 +15,7 @@ import torch
 
 from airr.fit.fitproblem import FitProblem
 from airr.fit.points import Point, point
-from airr.fit.rendering import render
+from airr.fit.rendering import render, render_mu
 from airr.fit.state import RenderGeometry
 from airr.mtf import EdgeGeometry, slanted_edge_mtf
 
@@ -86,7 +86,7 @@ def _render_geometry(
 ) -> EdgeGeometry:
     """The exact estimator's edge geometry of one detached fit render at (a, c_mm)."""
     with torch.no_grad():
-        img = render(problem, angle, dist, a, c_mm, problem.mu_render, source_image=source_image)
+        img = render(problem, angle, dist, a, c_mm, render_mu(problem, angle), source_image=source_image)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return slanted_edge_mtf(img.detach().numpy().astype(np.float64), problem.scene.pixel_pitch_mm,

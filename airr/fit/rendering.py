@@ -24,7 +24,7 @@ import torch
 from airr._cache import LRUCache
 from airr.fit.fitproblem import FitProblem
 from airr.fit.noise import capture_mtf_covariance, capture_noise_variance, noise_power
-from airr.fit.points import Point, point
+from airr.fit.points import Point, key, point
 from airr.model import render as model_render
 from airr.mtf import EdgeGeometry, mtf_on_grid, slanted_edge_mtf
 from airr.render.api import render_midair
@@ -267,9 +267,20 @@ def _imaged(
     source_image: str | None,
 ) -> torch.Tensor:
     """``(n, n)`` the fit's image of the capture at (angle, distance): its render plus its ghost."""
-    img = render(problem, angle, distance, a, c_mm, problem.mu_render, spp=spp, seed=seed, source_image=source_image)
+    img = render(problem, angle, distance, a, c_mm, render_mu(problem, angle), spp=spp, seed=seed,
+                 source_image=source_image)
     ghost = surface_ghost_image(problem, angle, distance, source_image)
     return img if ghost is None else img + ghost.to(img.dtype)
+
+
+def render_mu(problem: FitProblem, angle: float) -> float:
+    """The mu the MTF stages render ``angle``'s points at: the captures' own where the fit has
+    estimated it (:attr:`airr.fit.state.FitState.render_mu`), else ``problem.mu_render``.
+
+    Without a ghost the MTF does not depend on mu (a gain); with one it does, through the
+    ghost's share of the image, which is larger the dimmer the sheet's retro image.
+    """
+    return problem.state.render_mu.get(key(angle), problem.mu_render)
 
 
 def _measure(problem: FitProblem, img: torch.Tensor, geometry: EdgeGeometry | None) -> torch.Tensor:

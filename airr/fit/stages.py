@@ -55,6 +55,8 @@ from airr.render.api import render_source
 from airr.render.stray import surface_ghost_ratio
 
 __all__ = [
+    "RENDER_MU_RANGE",
+    "estimate_render_mu",
     "LOSSES",
     "StageResult",
     "angle_loss",
@@ -423,6 +425,40 @@ def _surface_ghost(problem: FitProblem, angle: float, source_view: torch.Tensor)
     if adds_surface_ghost(problem, angle, dist):
         return surface_ghost_ratio(problem.scene_for(angle, dist), source_view, problem.target(angle, dist).mask)
     return 0.0
+
+
+#: Range of the render mu :func:`estimate_render_mu` sets (mu's own range, kept off 0).
+RENDER_MU_RANGE = (1e-3, 1.0)
+
+
+def estimate_render_mu(problem: FitProblem, angle: float, a: float, c_mm: float, *, source_spp: int = 64) -> float | None:
+    """Sets the mu the MTF stages render ``angle``'s points at to the captures' own, from Eq. 8.
+
+    The fit adds the sheet's surface ghost to its images, and the ghost does not scale with mu
+    while the retro image does: rendered at any other mu, the ghost's share of the fit's image
+    is not the captures', and the MTF curves differ by it (at mu 0.5 against a render mu of
+    0.8, a at 0 deg 1.5 % low on noise-free captures; docs/fitting.md, "The ghost's share").
+    Eq. 8's ratio is linear in mu, r(mu) = mu (r(1) - g) + g with g the ghost's ratio, so one
+    render at mu = 1 and the source view give mu = (r_measured - g) / (r(1) - g) at (a, c_mm),
+    where the ratio's weak dependence on a and c_mm is the only approximation.
+
+    Returns:
+        The mu set (clamped to :data:`RENDER_MU_RANGE`), or None where nothing is set: no
+        ghost is added at ``angle``, or no source capture gives Eq. 8's ratio there.
+    """
+    dist = problem.shortest_at(angle)
+    target = problem.target(angle, dist)
+    if target.ratio is None or not adds_surface_ghost(problem, angle, dist):
+        return None
+    with torch.no_grad():
+        src = source_view(problem, angle, int(source_spp))
+        r1 = float(rendered_ratio(problem, angle, a, c_mm, 1.0, src))
+        g = float(_surface_ghost(problem, angle, src))
+    if not (math.isfinite(r1) and r1 > g):
+        return None
+    mu = min(max((float(target.ratio) - g) / (r1 - g), RENDER_MU_RANGE[0]), RENDER_MU_RANGE[1])
+    problem.state.set_render_mu(angle, mu)
+    return mu
 
 
 def source_view(problem: FitProblem, angle: float, spp: int) -> torch.Tensor:

@@ -7,6 +7,7 @@ targets, the models); this is the part the stages change as the estimate moves, 
   (:func:`airr.fit.rendering.update_corrections`);
 * the render variances and the whiteners of the likelihood (:func:`airr.fit.likelihood.update_weights`);
 * the render's own edge geometry where the surrogate measures along it (:mod:`airr.fit.geometry`);
+* the mu the MTF stages render at, from the captures' luminance (:func:`airr.fit.stages.estimate_render_mu`);
 * the memo of detached renders (:func:`airr.fit.rendering.render`).
 
 Each is written through one method here, by one module, and a stage's whole state goes to
@@ -22,7 +23,7 @@ import numpy as np
 import torch
 
 from airr._cache import LRUCache
-from airr.fit.points import Point, parse_point_text, point, point_text
+from airr.fit.points import Point, key, parse_point_text, point, point_text
 from airr.mtf import EdgeGeometry
 
 __all__ = ["RENDER_MEMO_SIZE", "FitState", "RenderGeometry", "StateRecord"]
@@ -33,7 +34,7 @@ __all__ = ["RENDER_MEMO_SIZE", "FitState", "RenderGeometry", "StateRecord"]
 #: first residuals; a stage's last loss is the curvature's centre and the plots' curve).
 RENDER_MEMO_SIZE = 256
 
-#: ``{"corrections" | "render_var" | "reference_cov" | "render_geometry_at": {"angle|distance": list}}``
+#: ``{"corrections" | "render_var" | "reference_cov" | "render_geometry_at" | "render_mu": {"angle|distance": list}}``
 StateRecord = dict[str, dict[str, list[Any]]]
 
 
@@ -73,6 +74,11 @@ class FitState:
     whiteners: dict[Point, torch.Tensor] = field(default_factory=dict)
     #: the render's own edge geometry, where the surrogate measures along it
     render_geometry: dict[Point, RenderGeometry] = field(default_factory=dict)
+    #: mu the MTF stages render the point at, where it matters: the surface ghost added to the
+    #: fit's images does not scale with mu, so the ghost's share of the image is the captures'
+    #: only at their own mu (:func:`airr.fit.stages.estimate_render_mu`); elsewhere
+    #: :attr:`airr.fit.fitproblem.FitProblem.mu_render`; one per observation angle (its key, deg)
+    render_mu: dict[float, float] = field(default_factory=dict)
     #: camera blur variance (mm^2) held fixed at a point instead of profiled there
     #: (``fit.camera_blur``: the oblique angles, :func:`airr.fit.stages.fix_oblique_camera_blur`);
     #: made again from stage 1 in every run, so not in the checkpoint's record
@@ -97,10 +103,14 @@ class FitState:
     def set_render_geometry(self, p: Point, geometry: RenderGeometry) -> None:
         self.render_geometry[p] = geometry
 
+    def set_render_mu(self, angle: float, mu: float) -> None:
+        self.render_mu[key(angle)] = float(mu)
+
     def record(self, points: Iterable[Point]) -> StateRecord:
-        """The corrections, render variances, reference covariances and render-geometry points
-        of ``points`` as JSON-ready lists (a stage's checkpoint record)."""
-        out: StateRecord = {"corrections": {}, "render_var": {}, "render_geometry_at": {}, "reference_cov": {}}
+        """The corrections, render variances, reference covariances, render-geometry points and
+        render mus of ``points`` as JSON-ready lists (a stage's checkpoint record)."""
+        out: StateRecord = {"corrections": {}, "render_var": {}, "render_geometry_at": {}, "reference_cov": {},
+                            "render_mu": {}}
         for p in points:
             k = point(*p)
             rg = self.render_geometry.get(k)
@@ -112,10 +122,13 @@ class FitState:
                 out["render_var"][point_text(k)] = np.asarray(self.render_var[k]).tolist()
             if k in self.reference_cov:
                 out["reference_cov"][point_text(k)] = np.asarray(self.reference_cov[k]).tolist()
+            if k[0] in self.render_mu:  # the angle's, under each of its points in the record
+                out["render_mu"][point_text(k)] = [self.render_mu[k[0]]]
         return out
 
     def load(self, record: StateRecord | None) -> tuple[dict[Point, tuple[float, float]], list[Point]]:
-        """Puts a :meth:`record`'s corrections, render variances and reference covariances back.
+        """Puts a :meth:`record`'s corrections, render variances, reference covariances and
+        render mus back.
 
         Returns:
             The render-geometry points it names with their (a, c_mm) (the caller fits the
@@ -132,6 +145,8 @@ class FitState:
                     geometry_at[p] = (float(v[0]), float(v[1]))
                 elif name == "reference_cov":
                     self.reference_cov[p] = np.asarray(v, dtype=np.float64)
+                elif name == "render_mu":
+                    self.render_mu[p[0]] = float(v[0])
                 else:
                     self.render_var[p] = np.asarray(v, dtype=np.float64)
         weighted = [parse_point_text(text) for text in (record or {}).get("render_var", {})]

@@ -46,3 +46,39 @@ def test_stage3_models_the_ghost_the_captures_hold():
                              source_spp=cfg_off.render.source_spp).params["mu"]
     assert ghost / slope > 0.01
     assert mu_off - mu == pytest.approx(ghost / slope, abs=0.002), (mu, mu_off, ghost, slope)
+
+
+@pytest.mark.parametrize("mu_true", [0.5, 0.9])
+def test_the_mtf_stages_render_at_the_captures_mu_so_the_ghost_has_its_share(mu_true):
+    """The ghost the fit adds does not scale with mu while the retro image does: rendered at
+    retroreflector.mu (0.8) instead of the captures' mu, the ghost's share of the fit's image
+    is not the captures'. estimate_render_mu reads mu from Eq. 8 (linear in mu) before the
+    MTF stages, here from a start 20 % off in a and c_mm; the 0.02 allows for the ratio's
+    weak dependence on a and c_mm and the 256-spp captures' noise. Points at other angles
+    keep retroreflector.mu, and the checkpoint record carries the value."""
+    from airr.fit.rendering import render_mu
+    from airr.fit.stages import estimate_render_mu
+
+    over = [*SMOKE, f"data.inline.mu=[{mu_true},0.75]", "retroreflector.mu=0.8"]
+    cfg = OmegaConf.to_object(_compose(over))
+    problem = build_problem(_load_data(_compose(over)), cfg)
+    assert render_mu(problem, 0.0) == 0.8  # before the estimate: the config's start
+    mu = estimate_render_mu(problem, 0.0, 1200.0 * 1.2, 0.5 / 1.2, source_spp=cfg.render.source_spp)
+    assert mu == pytest.approx(mu_true, abs=0.02)
+    assert render_mu(problem, 0.0) == mu and render_mu(problem, 20.0) == 0.8
+    record = problem.state.record([(0.0, 50.0), (0.0, 250.0)])
+    assert record["render_mu"] == {"0|50": [mu], "0|250": [mu]}
+    fresh = build_problem(_load_data(_compose(over)), cfg)
+    fresh.state.load(record)
+    assert render_mu(fresh, 0.0) == mu
+
+
+def test_without_a_ghost_the_render_mu_is_left_alone():
+    from airr.fit.rendering import render_mu
+    from airr.fit.stages import estimate_render_mu
+
+    over = [*SMOKE, "scene.surface_reflection=false"]
+    cfg = OmegaConf.to_object(_compose(over))
+    problem = build_problem(_load_data(_compose(over)), cfg)
+    assert estimate_render_mu(problem, 0.0, 1200.0, 0.5, source_spp=cfg.render.source_spp) is None
+    assert render_mu(problem, 0.0) == problem.mu_render and problem.state.render_mu == {}
