@@ -34,7 +34,7 @@ class FitProblem:
     targets: dict[Point, Target]
     distances_mm: list[float]  #: at 0 degrees, increasing
     angles_deg: list[float]  #: 0 first
-    mu_render: float = 0.8  #: mu of the MTF stages' renders (the MTF does not depend on it)
+    mu_render: float = 0.8  #: mu of the MTF stages' renders until an angle has its own (FitState.render_mu)
     reference_spp: int = 0  #: spp of the control-variate reference renders (0: none)
     noise_realizations: int = 0  #: draws of the camera-noise bias estimate (0: no correction)
     noise_draws: int = 0  #: draws of the captures' MTF covariance (0: none; fit.noise_draws)
