@@ -102,9 +102,7 @@ def run_command(
             settings = precheck(argv, conf_dir=None, config_name=name, job_name=name)
         if settings is not None and check is not None:
             check(settings)
-    except BadInput as exc:
-        fail(prog, str(exc), 2)
-    except ValueError as exc:  # the command's own checks say what is wrong themselves
+    except (BadInput, ValueError) as exc:  # a bad config, or the command's own check saying what is wrong
         fail(prog, str(exc), 2)
     checked = settings is not None  # a sweep's jobs (-m) are left to Hydra: each is checked in its job
     statuses: list[int] = []

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from airr._validate import number
 from airr.bench.command import run_command
 from airr.optics import RayShiftTable, simulate_ray_shift
 from airr.optics.corner_cube import simulate_shift_magnitudes
@@ -49,8 +50,7 @@ def main(argv: list[str] | None = None) -> int:
 def _check(s: CornerCubeSettings) -> None:
     """Refuses ``n_rays`` or ``repeat`` below 1."""
     for key in ("n_rays", "repeat"):
-        if getattr(s, key) < 1:
-            raise ValueError(f"{key}={getattr(s, key)}: must be at least 1")
+        number(key, getattr(s, key), ge=1, integer=True)
 
 
 def _run(args: CornerCubeSettings) -> int:

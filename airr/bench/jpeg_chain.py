@@ -45,6 +45,7 @@ import numpy as np
 import torch
 import yaml
 
+from airr._validate import number
 from airr.bench.command import run_command
 
 PROG = "python -m airr.bench.jpeg_chain"
@@ -156,8 +157,7 @@ class JpegChainSettings:
 
 def _check_truth(truth: dict) -> None:
     for name, v in truth.items():
-        if not (math.isfinite(float(v)) and float(v) > 0):
-            raise ValueError(f"{PROG}: truth {name}={v!r} must be a finite number > 0.")
+        number(f"{PROG}: truth {name}", v, gt=0)
 
 
 def _check(s: JpegChainSettings) -> None:

@@ -28,6 +28,7 @@ import numpy as np
 import torch
 
 from airr.bench.charts import save_figure, write_csv
+from airr._validate import number
 from airr.bench.command import run_command
 from airr.mtf import edge_image, edge_mtf_crossing, edge_mtf_truth, mtf_difference, slanted_edge_mtf, surrogate_mtf
 
@@ -88,8 +89,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _check(s: MtfAccuracySettings) -> None:
     """Refuses a ``noisy_seeds`` below 1 (the noisy figures need at least one realisation)."""
-    if s.noisy_seeds < 1:
-        raise ValueError(f"noisy_seeds={s.noisy_seeds}: must be at least 1")
+    number("noisy_seeds", s.noisy_seeds, ge=1, integer=True)
 
 
 def _run(args: MtfAccuracySettings) -> int:

@@ -48,6 +48,7 @@ import numpy as np
 import torch
 
 from airr._resources import checkout_root
+from airr._validate import number
 from airr.bench.command import run_command
 from airr.mtf import edge_image, fit_edge_geometry, slanted_edge_mtf, surrogate_mtf
 
@@ -120,8 +121,7 @@ def _surrogate_at(rev: str) -> ModuleType:
 def _check(s: MtfSpeedSettings) -> None:
     """Refuses ``repeats`` below 1 and a revision ``against`` that cannot be read, before anything
     is timed or written."""
-    if s.repeats < 1:
-        raise ValueError(f"repeats={s.repeats}: must be at least 1")
+    number("repeats", s.repeats, ge=1, integer=True)
     if s.against:
         _sources_at(s.against)
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from airr._validate import number
 from airr.bench.command import run_command
 from airr.reduced import render_midair_analytic
 from airr.reduced.gain import retro_gain_map
@@ -53,10 +54,8 @@ class ParitySettings:
 
 def check(s: ParitySettings) -> None:
     """Refuses what :func:`~airr.render.parity.parity_statistics` or the renderer would, before rendering."""
-    if s.seeds < 5:
-        raise ValueError(f"seeds={s.seeds}: must be >= 5 (the statistics need 5 seeds at least)")
-    if s.spp < 1:
-        raise ValueError(f"spp={s.spp}: must be >= 1")
+    number("seeds", s.seeds, ge=5, integer=True, unit="the statistics need 5 seeds at least")
+    number("spp", s.spp, ge=1, integer=True)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -24,6 +24,7 @@ import torch
 from scipy.ndimage import uniform_filter1d
 from scipy.optimize import least_squares
 
+from airr._validate import number
 from airr.bench.command import run_command
 from airr.reduced import render_midair_analytic
 from airr.reduced.gain import retro_gain_map
@@ -49,10 +50,8 @@ class ParityFitSettings:
 
 def check(s: ParityFitSettings) -> None:
     """Refuses settings the weights cannot be made from, before rendering."""
-    if s.seeds < 2:
-        raise ValueError(f"seeds={s.seeds}: must be >= 2 (the weights are the seeds' standard error)")
-    if s.spp < 1:
-        raise ValueError(f"spp={s.spp}: must be >= 1")
+    number("seeds", s.seeds, ge=2, integer=True, unit="the weights are the seeds' standard error")
+    number("spp", s.spp, ge=1, integer=True)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import MISSING
 
+from airr._validate import number
 from airr.bench.command import run_command
 
 PROG = "python -m airr.bench.real_prediction"
@@ -78,8 +79,8 @@ def _predictions(results: list[str]) -> list[tuple[str, float, float, float]]:
 
 def _check(s: RealPredictionSettings) -> None:
     """Refuses bad settings and results entries before anything is rendered."""
-    if s.spp < 1 or not (s.f_max > 0):
-        raise ValueError(f"spp={s.spp} and f_max={s.f_max} must be >= 1 and > 0")
+    number("spp", s.spp, ge=1, integer=True)
+    number("f_max", s.f_max, gt=0, unit="lp/mm")
     if not s.results:
         raise ValueError("results=[] is empty; allowed: one airr-fit results.json or more (LABEL=PATH to name one)")
     _predictions(s.results)

@@ -37,6 +37,7 @@ import numpy as np
 import torch
 from omegaconf import MISSING
 
+from airr._validate import number
 from airr.bench.command import run_command
 
 __all__ = ["BiasResult", "RenderedBiasSettings", "linearised_bias", "main"]
@@ -127,8 +128,8 @@ class RenderedBiasSettings:
 
 def check(s: RenderedBiasSettings) -> None:
     """Refuses a truth that is not positive, or overrides the fit's config refuses (ValueError)."""
-    if not (s.a > 0 and s.c_mm > 0):
-        raise ValueError(f"a={s.a!r} and c_mm={s.c_mm!r} must be > 0")
+    number("a", s.a, gt=0, unit="1/rad")
+    number("c_mm", s.c_mm, gt=0, unit="mm")
     from omegaconf import OmegaConf
 
     from airr.fit.core import typed_config

@@ -436,8 +436,8 @@ def estimate_render_mu(problem: FitProblem, angle: float, a: float, c_mm: float,
 
     The fit adds the sheet's surface ghost to its images, and the ghost does not scale with mu
     while the retro image does: rendered at any other mu, the ghost's share of the fit's image
-    is not the captures', and the MTF curves differ by it (at mu 0.5 against a render mu of
-    0.8, a at 0 deg 1.5 % low on noise-free captures; docs/fitting.md, "The ghost's share").
+    is not the captures', and the MTF curves differ by it: a dim sheet's fit then reads a and
+    c_mm low, a bright one's high (measured in docs/fitting.md, "The ghost's share").
     Eq. 8's ratio is linear in mu, r(mu) = mu (r(1) - g) + g with g the ghost's ratio, so one
     render at mu = 1 and the source view give mu = (r_measured - g) / (r(1) - g) at (a, c_mm),
     where the ratio's weak dependence on a and c_mm is the only approximation.
